@@ -1,0 +1,202 @@
+"""Every message on the wire, as pydantic v2 models.
+
+Each message has a ``type`` tag (so one decoder can tell them apart) and a protocol version ``v``.
+Floats that describe the physical world must be finite: a NaN pose is refused at the boundary, not
+discovered later inside a planner.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import StrEnum
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+
+from .arrays import ArrayField
+from .keys import ID_PATTERN
+from .version import PROTOCOL_VERSION
+
+RobotId = Annotated[str, Field(pattern=f"^{ID_PATTERN}$")]
+MissionId = Annotated[str, Field(pattern=f"^{ID_PATTERN}$")]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+SimTime = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+
+
+def _finite_matrix(m: list[list[float]]) -> list[list[float]]:
+    if len(m) != 4 or any(len(row) != 4 for row in m):
+        raise ValueError("camera pose must be a 4x4 matrix")
+    if not all(math.isfinite(v) for row in m for v in row):
+        raise ValueError("camera pose must be finite")
+    return m
+
+
+class Mode(StrEnum):
+    """Scanning mode of a robot (paper section 3): fast/far/wide or slow/near/narrow."""
+
+    EXPLORER = "explorer"
+    RECONSTRUCTOR = "reconstructor"
+
+
+class TaskKind(StrEnum):
+    TURNAROUND = "turnaround"
+    EXPLORATION = "exploration"
+    RECONSTRUCTION = "reconstruction"
+
+    @property
+    def mode(self) -> Mode:
+        return Mode.RECONSTRUCTOR if self is TaskKind.RECONSTRUCTION else Mode.EXPLORER
+
+
+class RobotState(StrEnum):
+    STARTING = "starting"
+    IDLE = "idle"
+    MOVING = "moving"
+    SCANNING = "scanning"
+    SWITCHING = "switching"
+    STOPPED = "stopped"
+
+
+class WireModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+
+class Message(WireModel):
+    v: int = PROTOCOL_VERSION
+
+
+class Pose2D(WireModel):
+    x: FiniteFloat
+    y: FiniteFloat
+    theta: FiniteFloat
+
+
+class Task(WireModel):
+    """One viewpoint to visit and scan. ``route`` leads from the previous task (or the robot) to it."""
+
+    id: Annotated[str, Field(min_length=1, max_length=64)]
+    kind: TaskKind
+    x: FiniteFloat
+    y: FiniteFloat
+    theta: FiniteFloat
+    z: FiniteFloat | None = None
+    phi: FiniteFloat | None = None
+    target_instance: int | None = None
+    route: list[tuple[FiniteFloat, FiniteFloat]] = Field(default_factory=list, max_length=20_000)
+
+
+class TaskPath(Message):
+    """A robot's whole current task path. Revisions only grow; tasks already given never change order."""
+
+    type: Literal["task_path"] = "task_path"
+    mission_id: MissionId
+    robot_id: RobotId
+    revision: Annotated[int, Field(ge=0)]
+    tasks: list[Task] = Field(max_length=5_000)
+    sim_time: SimTime = 0.0
+
+
+class RobotStatus(Message):
+    """Heartbeat of a robot: sent at a fixed rate and at every task end."""
+
+    type: Literal["status"] = "status"
+    mission_id: MissionId
+    robot_id: RobotId
+    seq: Annotated[int, Field(ge=0)]
+    sim_time: SimTime
+    pose: Pose2D
+    mode: Mode
+    state: RobotState
+    path_revision: Annotated[int, Field(ge=-1)] = -1
+    task_index: Annotated[int, Field(ge=0)] = 0
+    """Number of tasks of the current path that are finished (done or failed), in path order."""
+    failed_task_ids: list[str] = Field(default_factory=list, max_length=256)
+    distance_m: NonNegFloat = 0.0
+    busy_s: NonNegFloat = 0.0
+    idle_s: NonNegFloat = 0.0
+    mode_switches: Annotated[int, Field(ge=0)] = 0
+    battery: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
+
+
+class LidarScan(Message):
+    """A planar range scan taken at ``pose`` (angles in the robot frame, inf = no return)."""
+
+    type: Literal["lidar"] = "lidar"
+    mission_id: MissionId
+    robot_id: RobotId
+    seq: Annotated[int, Field(ge=0)]
+    sim_time: SimTime
+    pose: Pose2D
+    angles: ArrayField("float32", 1)
+    ranges: ArrayField("float32", 1)
+    max_range: Annotated[float, Field(gt=0.0, le=100.0)]
+
+    @model_validator(mode="after")
+    def _same_length(self) -> LidarScan:
+        if self.angles.shape != self.ranges.shape:
+            raise ValueError(f"angles {self.angles.shape} and ranges {self.ranges.shape} differ")
+        return self
+
+
+class Intrinsics(WireModel):
+    fx: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    fy: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    cx: FiniteFloat
+    cy: FiniteFloat
+    width: Annotated[int, Field(gt=0, le=4096)]
+    height: Annotated[int, Field(gt=0, le=4096)]
+
+
+class DepthFrame(Message):
+    """One depth image (uint16, ``depth_unit`` metres per count, 0 = no return) with its camera pose."""
+
+    type: Literal["depth"] = "depth"
+    mission_id: MissionId
+    robot_id: RobotId
+    seq: Annotated[int, Field(ge=0)]
+    sim_time: SimTime
+    sensor: Literal["head", "hand"]
+    pose: Pose2D
+    camera_pose: Annotated[list[list[float]], AfterValidator(_finite_matrix)]
+    """world_from_camera, OpenCV convention (x right, y down, z forward)."""
+    intrinsics: Intrinsics
+    depth: ArrayField("uint16", 2)
+    depth_unit: Annotated[float, Field(gt=0.0, le=1.0)] = 0.001
+    min_range: NonNegFloat = 0.0
+    max_range: Annotated[float, Field(gt=0.0, le=100.0)] = 5.0
+    instance: ArrayField("int32", 2) | None = None
+    task_id: str | None = None
+
+    @model_validator(mode="after")
+    def _shapes_match(self) -> DepthFrame:
+        want = (self.intrinsics.height, self.intrinsics.width)
+        if self.depth.shape != want:
+            raise ValueError(f"depth shape {self.depth.shape} does not match intrinsics {want}")
+        if self.instance is not None and self.instance.shape != want:
+            raise ValueError(f"instance shape {self.instance.shape} does not match depth {want}")
+        return self
+
+
+class RobotSummary(WireModel):
+    id: RobotId
+    path_revision: int
+    tasks_total: int
+    tasks_done: int
+    lost: bool = False
+
+
+class MissionSummary(Message):
+    """What the center's state queryable answers, for agents that (re)join."""
+
+    type: Literal["mission_summary"] = "mission_summary"
+    mission_id: MissionId
+    state: str
+    sim_time: SimTime
+    robots: list[RobotSummary] = Field(default_factory=list)
+
+
+Scan = Annotated[LidarScan | DepthFrame, Field(discriminator="type")]
+AnyMessage = Annotated[
+    TaskPath | RobotStatus | LidarScan | DepthFrame | MissionSummary, Field(discriminator="type")
+]
