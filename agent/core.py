@@ -1,0 +1,315 @@
+"""The robot-side logic: follow the task path the center sends, scan, report. Transport-free.
+
+``AgentCore.step(now)`` is called in a loop (by the agent process on a scaled wall clock, or by the
+lockstep runner on a virtual clock). It drives a state machine over the tasks of the current path:
+
+    next task -> (switch mode) -> move along its route -> scan at the viewpoint -> report -> next task
+
+Along the way it streams lidar scans and head-camera frames; at an exploration viewpoint it does the
+explorer's head tilt sweep, for the initial turn-around a full in-place turn with frames all round.
+Messages go out through the ``send`` callable as protocol models; the caller encodes and publishes.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from protocol import (
+    DepthFrame,
+    Intrinsics,
+    LidarScan,
+    Message,
+    Mode,
+    Pose2D,
+    RobotState,
+    RobotStatus,
+    Task,
+    TaskKind,
+    TaskPath,
+)
+
+from .drivers.base import DepthReading, Driver, LidarReading, MotionStatus
+from .params import AgentParams
+
+log = logging.getLogger(__name__)
+Send = Callable[[str, Message], None]  # (leaf: "status" | "scan", message)
+
+
+class Phase(StrEnum):
+    WAITING = "waiting"  # nothing to do: path finished or not yet received
+    SWITCHING = "switching"
+    MOVING = "moving"
+    TURNING = "turning"
+    SWEEPING = "sweeping"
+
+
+@dataclass
+class AgentStats:
+    busy_s: float = 0.0
+    idle_s: float = 0.0
+    mode_switches: int = 0
+    tasks_done: int = 0
+    tasks_failed: int = 0
+    paths_received: int = 0
+    paths_rejected: int = 0
+
+
+@dataclass
+class _Progress:
+    """Where the agent stands on the current task."""
+
+    phase: Phase = Phase.WAITING
+    until: float = 0.0  # end of a timed phase (switching, one sweep frame)
+    frames_left: int = 0
+    tilts: list[float] = field(default_factory=list)
+    next_turn_frame_angle: float = 0.0
+
+
+class AgentCore:
+    """Executes a robot's task path on a ``Driver`` and reports through ``send``."""
+
+    def __init__(
+        self,
+        mission_id: str,
+        robot_id: str,
+        driver: Driver,
+        send: Send,
+        params: AgentParams | None = None,
+    ) -> None:
+        self.mission_id = mission_id
+        self.robot_id = robot_id
+        self.driver = driver
+        self.send = send
+        self.params = params or AgentParams()
+        self.stats = AgentStats()
+        self.path: list[Task] = []
+        self.revision = -1
+        self.index = 0  # tasks of ``path`` finished (done or failed), a prefix
+        self.finished_ids: set[str] = set()
+        self.failed_ids: list[str] = []
+        self.mode = Mode.EXPLORER
+        self._progress = _Progress()
+        self._seq = 0
+        self._status_seq = 0
+        self._last_time: float | None = None
+        self._next_status = 0.0
+        self._next_lidar = 0.0
+        self._next_depth = 0.0
+        self._turn_start_theta = 0.0
+        self._turn_accum = 0.0
+        self._last_theta = 0.0
+
+    # ------------------------------------------------------------------ inputs
+    def on_path(self, path: TaskPath) -> bool:
+        """Adopt a newer path revision. Old or foreign revisions are ignored (idempotent)."""
+        if path.robot_id != self.robot_id or path.mission_id != self.mission_id:
+            self.stats.paths_rejected += 1
+            return False
+        if path.revision <= self.revision:
+            return False
+        current = self.current_task()
+        self.path = list(path.tasks)
+        self.revision = path.revision
+        self.stats.paths_received += 1
+        # finished tasks form a prefix of every revision the center sends; recompute it by id
+        index = 0
+        while index < len(self.path) and self.path[index].id in self.finished_ids:
+            index += 1
+        self.index = index
+        new_current = self.current_task()
+        if current is not None and (new_current is None or new_current.id != current.id):
+            # the task in progress was withdrawn (e.g. its frontier got explored by someone else)
+            self.driver.stop()
+            self._progress = _Progress()
+        self._next_status = 0.0  # acknowledge the revision at once
+        return True
+
+    # ------------------------------------------------------------------ loop
+    def current_task(self) -> Task | None:
+        return self.path[self.index] if self.index < len(self.path) else None
+
+    def step(self, now: float) -> None:
+        """Advance the state machine to simulated time ``now`` (the driver has already moved)."""
+        dt = 0.0 if self._last_time is None else max(0.0, now - self._last_time)
+        self._last_time = now
+        if self._progress.phase is Phase.WAITING:
+            self.stats.idle_s += dt
+        else:
+            self.stats.busy_s += dt
+        self._run_tasks(now)
+        self._stream_scans(now)
+        if now >= self._next_status:
+            self.publish_status(now)
+
+    def _run_tasks(self, now: float) -> None:
+        for _ in range(4):  # a few transitions per step, never an unbounded loop
+            task = self.current_task()
+            prog = self._progress
+            if task is None:
+                prog.phase = Phase.WAITING
+                return
+            if prog.phase is Phase.WAITING:
+                self._start_task(task, now)
+                continue
+            if prog.phase is Phase.SWITCHING:
+                if now < prog.until:
+                    return
+                self._start_motion(task, now)
+                continue
+            if prog.phase is Phase.MOVING:
+                status = self.driver.motion_status()
+                if status is MotionStatus.MOVING:
+                    return
+                if status is MotionStatus.BLOCKED:
+                    self._finish_task(task, ok=False, now=now)
+                    continue
+                self._start_scanning(task, now)
+                continue
+            if prog.phase is Phase.TURNING:
+                self._track_turn(now)
+                if self.driver.motion_status() is MotionStatus.MOVING:
+                    return
+                self._finish_task(task, ok=True, now=now)
+                continue
+            if prog.phase is Phase.SWEEPING:
+                if now < prog.until:
+                    return
+                if prog.tilts:
+                    self._emit_depth(now, "head", prog.tilts.pop(0), task.id)
+                    prog.until = now + self.params.frame_time_s
+                    return
+                self._finish_task(task, ok=True, now=now)
+                continue
+            return
+
+    def _start_task(self, task: Task, now: float) -> None:
+        wanted = task.kind.mode
+        if wanted is not self.mode:
+            duration = self.driver.set_mode(wanted)
+            self.mode = wanted
+            self.stats.mode_switches += 1
+            self._progress = _Progress(phase=Phase.SWITCHING, until=now + duration)
+            return
+        self._start_motion(task, now)
+
+    def _start_motion(self, task: Task, now: float) -> None:
+        x, y, _ = self.driver.pose()
+        if task.kind is TaskKind.TURNAROUND and not task.route and math.hypot(task.x - x, task.y - y) < 0.3:
+            self._start_scanning(task, now)
+            return
+        waypoints = np.asarray(task.route if task.route else [(task.x, task.y)], dtype=np.float64)
+        if waypoints.shape[0] == 0 or np.hypot(*(waypoints[-1] - (task.x, task.y))) > 1e-6:
+            waypoints = np.vstack([waypoints.reshape(-1, 2), [[task.x, task.y]]])
+        heading = None if task.kind is TaskKind.TURNAROUND else task.theta
+        self.driver.move_along(waypoints, self.driver.speed(self.mode), heading)
+        self._progress = _Progress(phase=Phase.MOVING)
+
+    def _start_scanning(self, task: Task, now: float) -> None:
+        if task.kind is TaskKind.TURNAROUND:
+            self._turn_start_theta = self.driver.pose()[2]
+            self._last_theta = self._turn_start_theta
+            self._turn_accum = 0.0
+            self.driver.rotate(2.0 * math.pi)
+            self._progress = _Progress(phase=Phase.TURNING, next_turn_frame_angle=0.0)
+            self._emit_lidar(now)
+            self._track_turn(now)
+            return
+        tilts = self.driver.head_tilts(self.params.sweep_frames)
+        self._progress = _Progress(phase=Phase.SWEEPING, until=now, tilts=list(tilts))
+        self._emit_lidar(now)
+
+    def _track_turn(self, now: float) -> None:
+        """During the turn-around: a head frame every 360/turnaround_frames degrees."""
+        theta = self.driver.pose()[2]
+        delta = (theta - self._last_theta + math.pi) % (2 * math.pi) - math.pi
+        self._turn_accum += abs(delta)
+        self._last_theta = theta
+        step = 2 * math.pi / self.params.turnaround_frames
+        prog = self._progress
+        while prog.next_turn_frame_angle <= self._turn_accum + 1e-6 and prog.next_turn_frame_angle < 2 * math.pi:
+            self._emit_depth(now, "head", 0.0, self.current_task().id if self.current_task() else None)
+            prog.next_turn_frame_angle += step
+
+    def _finish_task(self, task: Task, ok: bool, now: float) -> None:
+        self.finished_ids.add(task.id)
+        if ok:
+            self.stats.tasks_done += 1
+        else:
+            self.stats.tasks_failed += 1
+            self.failed_ids.append(task.id)
+            self.failed_ids = self.failed_ids[-128:]
+            log.info("%s: task %s failed (blocked)", self.robot_id, task.id)
+        self.index += 1
+        self._progress = _Progress()
+        self.publish_status(now)
+
+    # ------------------------------------------------------------------ outputs
+    def _stream_scans(self, now: float) -> None:
+        phase = self._progress.phase
+        if phase in (Phase.MOVING, Phase.TURNING) and now >= self._next_lidar:
+            self._emit_lidar(now)
+        if phase is Phase.MOVING and now >= self._next_depth:
+            task = self.current_task()
+            self._emit_depth(now, "head", 0.0, task.id if task else None)
+
+    def _next_seq(self) -> int:
+        self._seq += 1
+        return self._seq
+
+    def _emit_lidar(self, now: float) -> None:
+        reading: LidarReading = self.driver.scan_lidar()
+        self._next_lidar = now + self.params.lidar_period_s
+        self.send(
+            "scan",
+            LidarScan(
+                mission_id=self.mission_id, robot_id=self.robot_id, seq=self._next_seq(), sim_time=now,
+                pose=Pose2D(x=reading.x, y=reading.y, theta=reading.theta),
+                angles=reading.angles, ranges=reading.ranges, max_range=reading.max_range,
+            ),
+        )
+
+    def _emit_depth(self, now: float, sensor: str, tilt: float, task_id: str | None) -> None:
+        r: DepthReading = self.driver.scan_depth(sensor, tilt)
+        self._next_depth = now + self.params.depth_period_s
+        h, w = r.depth_mm.shape
+        self.send(
+            "scan",
+            DepthFrame(
+                mission_id=self.mission_id, robot_id=self.robot_id, seq=self._next_seq(), sim_time=now,
+                sensor=r.sensor, pose=Pose2D(x=r.x, y=r.y, theta=r.theta),
+                camera_pose=np.asarray(r.world_from_camera, dtype=np.float64).tolist(),
+                intrinsics=Intrinsics(fx=r.fx, fy=r.fy, cx=r.cx, cy=r.cy, width=w, height=h),
+                depth=r.depth_mm, min_range=r.min_range, max_range=r.max_range,
+                instance=r.instance if self.params.send_instance_masks else None, task_id=task_id,
+            ),
+        )
+
+    def robot_state(self) -> RobotState:
+        return {
+            Phase.WAITING: RobotState.IDLE,
+            Phase.SWITCHING: RobotState.SWITCHING,
+            Phase.MOVING: RobotState.MOVING,
+            Phase.TURNING: RobotState.SCANNING,
+            Phase.SWEEPING: RobotState.SCANNING,
+        }[self._progress.phase]
+
+    def status(self, now: float) -> RobotStatus:
+        x, y, theta = self.driver.pose()
+        self._status_seq += 1
+        return RobotStatus(
+            mission_id=self.mission_id, robot_id=self.robot_id, seq=self._status_seq, sim_time=now,
+            pose=Pose2D(x=x, y=y, theta=theta), mode=self.mode, state=self.robot_state(),
+            path_revision=self.revision, task_index=self.index, failed_task_ids=self.failed_ids[-32:],
+            distance_m=self.driver.distance_travelled(), busy_s=self.stats.busy_s,
+            idle_s=self.stats.idle_s, mode_switches=self.stats.mode_switches,
+        )
+
+    def publish_status(self, now: float) -> None:
+        self._next_status = now + self.params.status_period_s
+        self.send("status", self.status(now))

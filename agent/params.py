@@ -1,0 +1,45 @@
+"""Agent timing parameters: how often it reports and scans, how long a head sweep takes."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    status_period_s: float = 1.0
+    """Heartbeat period (simulated seconds); a status also goes out at every task end."""
+    lidar_period_s: float = 0.5
+    """Lidar scans while moving or turning."""
+    depth_period_s: float = 1.5
+    """Head-camera frames while moving (the paper keeps scanning on the route)."""
+    sweep_frames: int = 5
+    """Frames of the explorer's head tilt sweep at an exploration viewpoint."""
+    frame_time_s: float = 0.6
+    """Time to settle the head and take one frame of a sweep."""
+    turnaround_frames: int = 8
+    """Head frames during the initial 360-degree turn."""
+    send_instance_masks: bool = True
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool):
+                continue
+            if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"AgentParams.{f.name} must be a positive finite number, got {value!r}")
+        if self.sweep_frames < 1 or self.turnaround_frames < 1:
+            raise ValueError("sweep_frames and turnaround_frames must be >= 1")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> AgentParams:
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown agent parameters: {sorted(unknown)}")
+        return cls(**data)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)

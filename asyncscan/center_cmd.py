@@ -1,0 +1,66 @@
+"""``asyncscan center``: parsed flags -> settings -> the center process, stopped cleanly by SIGINT/TERM."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from .errors import UsageError
+
+
+def settings_from_args(args: argparse.Namespace) -> Any:
+    from center.settings import CenterSettings
+
+    overrides: dict[str, Any] = {
+        "mission_id": args.mission_id, "zenoh_mode": args.mode if args.mode != "peer" else None,
+        "listen": args.listen, "connect": args.connect, "zenoh_config": args.zenoh_config,
+        "api_host": args.api_host, "api_port": args.api_port, "data_dir": args.data_dir,
+        "method": args.method, "expected_robots": args.expected_robots, "time_scale": args.time_scale,
+        "epoch": args.epoch, "ground_truth": args.ground_truth,
+        "max_mission_s": args.max_sim_minutes * 60.0 if args.max_sim_minutes else None,
+    }
+    if args.no_api:
+        overrides["api_enabled"] = False
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    try:
+        if args.config:
+            if not Path(args.config).is_file():
+                raise UsageError(f"config file not found: {args.config}")
+            return CenterSettings.from_file(Path(args.config), **overrides)
+        return CenterSettings(**overrides)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        loc = ".".join(str(p) for p in first.get("loc", ())) or "settings"
+        raise UsageError(f"{loc}: {first.get('msg')}") from None
+    except (ValueError, OSError) as exc:
+        raise UsageError(str(exc)) from None
+
+
+def center_command(args: argparse.Namespace) -> int:
+    if args.resume:
+        raise UsageError("--resume is not available yet: mission persistence has not landed")
+    settings = settings_from_args(args)
+    if settings.method not in ("ours", "noflow"):
+        raise UsageError(f"method {settings.method!r} is not available yet (available: ours, noflow)")
+    if settings.method == "noflow":
+        settings.mission_params.setdefault("synchronous", True)
+    from center.runtime import CenterRuntime
+
+    try:
+        runtime = CenterRuntime(settings)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+    def stop(signum: int, frame: Any) -> None:
+        runtime.stop_event.set()
+
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        return runtime.run()
+    except OSError as exc:
+        raise UsageError(str(exc)) from None

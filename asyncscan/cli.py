@@ -1,0 +1,175 @@
+"""``asyncscan`` command line: run, center, agent, scene. Flag parsing lives here only.
+
+Exit codes (DESIGN.md): 0 success, 1 failed mission, 2 bad arguments or configuration (one line on
+stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+from .errors import UsageError
+
+METHODS = ("ours", "dong", "nbo1", "nbo4", "nosw-3e1r", "nosw-2e2r", "nosw-1e3r", "nore", "noex", "noflow")
+AVAILABLE_METHODS = ("ours", "noflow")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number: {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 1 <= value <= 64:
+        raise argparse.ArgumentTypeError(f"must be between 1 and 64: {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= value < 2**31:
+        raise argparse.ArgumentTypeError(f"seed must be in [0, 2^31): {text!r}")
+    return value
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port: {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port out of range: {text!r}")
+    return value
+
+
+def _add_zenoh_flags(p: argparse.ArgumentParser, listen_default: list[str], connect_default: list[str]) -> None:
+    """The Zenoh flags shared by ``center`` and ``agent`` (one place, as zenoh-python's examples do)."""
+    g = p.add_argument_group("zenoh")
+    g.add_argument("--mode", choices=("peer", "client", "router"), default="peer", help="zenoh session mode")
+    g.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
+                   help=f"endpoint to listen on (repeatable; default {listen_default or 'none'})")
+    g.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
+                   help=f"endpoint to connect to (repeatable; default {connect_default or 'none'})")
+    g.add_argument("--zenoh-config", default=None, metavar="FILE", help="a zenoh JSON5 config file")
+    p.set_defaults(_listen_default=listen_default, _connect_default=connect_default)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="asyncscan", description=__doc__.splitlines()[0])
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv for debug)")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="a whole simulated mission: center + simulated robots")
+    run.add_argument("--lockstep", action="store_true",
+                     help="one process on a virtual clock, deterministic by seed (no Zenoh)")
+    run.add_argument("--scene-size", choices=("small", "medium", "large"), default="medium")
+    run.add_argument("--scene", default=None, metavar="DIR", help="a saved scene folder instead of generating one")
+    run.add_argument("--seed", type=_seed, default=0)
+    run.add_argument("--robots", type=_count, default=4)
+    run.add_argument("--method", choices=METHODS, default="ours")
+    run.add_argument("--time-scale", type=_positive_float, default=10.0,
+                     help="simulated seconds per wall second in distributed runs (default 10)")
+    run.add_argument("--out", default="out", metavar="DIR", help="missions are written to DIR/<mission-id>/")
+    run.add_argument("--mission-id", default=None)
+    run.add_argument("--api-port", type=_port, default=8000)
+    run.add_argument("--zenoh-port", type=_port, default=7447)
+    run.add_argument("--max-sim-minutes", type=_positive_float, default=120.0)
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--config", default=None, metavar="FILE", help="TOML with [mission], [exploration], [agent]")
+
+    center = sub.add_parser("center", help="the control center process")
+    center.add_argument("--mission-id", default=None)
+    center.add_argument("--config", default=None, metavar="FILE", help="center settings (TOML or JSON)")
+    _add_zenoh_flags(center, ["tcp/127.0.0.1:7447"], [])
+    center.add_argument("--api-host", default=None)
+    center.add_argument("--api-port", type=_port, default=None)
+    center.add_argument("--no-api", action="store_true")
+    center.add_argument("--data-dir", default=None, metavar="DIR")
+    center.add_argument("--resume", default=None, metavar="ID", help="resume a persisted mission")
+    center.add_argument("--method", choices=METHODS, default=None)
+    center.add_argument("--expected-robots", type=int, default=None)
+    center.add_argument("--time-scale", type=_positive_float, default=None)
+    center.add_argument("--epoch", type=float, default=None, help="unix time of simulated t = 0")
+    center.add_argument("--ground-truth", default=None, metavar="NPZ", help="reachable free area, for metrics")
+    center.add_argument("--max-sim-minutes", type=_positive_float, default=None)
+
+    agent = sub.add_parser("agent", help="the robot-side agent process")
+    agent.add_argument("--robot-id", required=True)
+    agent.add_argument("--mission-id", default="mission")
+    agent.add_argument("--driver", choices=("sim", "ros2"), default="sim")
+    _add_zenoh_flags(agent, [], ["tcp/127.0.0.1:7447"])
+    agent.add_argument("--scene", default=None, metavar="DIR", help="scene folder (sim driver)")
+    agent.add_argument("--start-index", type=int, default=None, help="which of the scene's start poses")
+    agent.add_argument("--start-pose", default=None, metavar="X,Y,THETA")
+    agent.add_argument("--seed", type=_seed, default=0)
+    agent.add_argument("--time-scale", type=_positive_float, default=1.0)
+    agent.add_argument("--epoch", type=float, default=None)
+    agent.add_argument("--config", default=None, metavar="FILE", help="TOML with [agent] and [sim] tables")
+
+    scene = sub.add_parser("scene", help="generate or inspect scenes")
+    from sim_agents.scenes.cli import add_scene_commands
+
+    add_scene_commands(scene.add_subparsers(dest="scene_command", required=True, parser_class=_Parser))
+    return parser
+
+
+def _setup_logging(verbose: int) -> None:
+    level = logging.WARNING if verbose == 0 else logging.INFO if verbose == 1 else logging.DEBUG
+    logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _setup_logging(args.verbose)
+    try:
+        if args.command == "run":
+            from .run_cmd import run_command
+
+            return run_command(args)
+        if args.command == "center":
+            from .center_cmd import center_command
+
+            return center_command(args)
+        if args.command == "agent":
+            from .agent_cmd import agent_command
+
+            return agent_command(args)
+        if args.command == "scene":
+            from sim_agents.scenes.cli import run_scene_command
+
+            return run_scene_command(args)
+    except UsageError as exc:
+        print(f"asyncscan {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    parser.error(f"unknown command {args.command}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

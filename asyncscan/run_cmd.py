@@ -1,0 +1,233 @@
+"""``asyncscan run``: a whole simulated mission, distributed (processes over Zenoh) or lockstep."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import tomllib
+import urllib.error
+import urllib.request
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from .errors import UsageError
+
+
+def _load_run_config(path: str | None) -> dict[str, Any]:
+    if not path:
+        return {}
+    p = Path(path)
+    if not p.is_file():
+        raise UsageError(f"config file not found: {path}")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"bad TOML in {path}: {exc}") from None
+    unknown = set(data) - {"mission", "exploration", "agent", "sim"}
+    if unknown:
+        raise UsageError(f"unknown sections in {path}: {sorted(unknown)} (use mission, exploration, agent, sim)")
+    return data
+
+
+def _scene(args: argparse.Namespace) -> Any:
+    from sim_agents.scenes import Scene, SceneError, generate_scene
+
+    if args.scene:
+        try:
+            return Scene.load(Path(args.scene))
+        except (SceneError, OSError) as exc:
+            raise UsageError(f"cannot load scene {args.scene}: {exc}") from None
+    return generate_scene(args.scene_size, args.seed)
+
+
+def _mission_id(args: argparse.Namespace, scene: Any) -> str:
+    if args.mission_id:
+        from protocol import ProtocolError, keys
+
+        try:
+            return keys.check_id(args.mission_id, "mission id")
+        except ProtocolError as exc:
+            raise UsageError(exc.detail) from None
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    name = "".join(c if c.isalnum() or c in "-_" else "-" for c in scene.name)[:24]
+    return f"{args.method}-{name}-s{args.seed}-{stamp}"
+
+
+def _summary_line(metrics: dict[str, Any], out_dir: Path) -> str:
+    frac = metrics.get("explored_fraction")
+    explored = f", explored {100 * frac:.1f} %" if frac is not None else ""
+    return (f"mission {metrics['mission_id']}: {metrics['state']} ({metrics.get('end_reason')}) — "
+            f"T-C {metrics['t_c_min']:.1f} min, D-C {metrics['d_c_m']:.1f} m, D-LB {metrics['d_lb']:.3f}, "
+            f"T-LB {metrics['t_lb']:.3f}{explored}\n  outputs in {out_dir}/ (metrics.json, map.png, events.jsonl)")
+
+
+def run_command(args: argparse.Namespace) -> int:
+    config = _load_run_config(args.config)
+    if args.method not in ("ours", "noflow"):
+        raise UsageError(f"method {args.method!r} is not available yet (available: ours, noflow)")
+    scene = _scene(args)
+    if len(scene.start_poses) < args.robots:
+        raise UsageError(f"the scene has {len(scene.start_poses)} start poses, fewer than --robots {args.robots}")
+    mission_id = _mission_id(args, scene)
+    out_dir = Path(args.out) / mission_id
+    if args.lockstep:
+        return _run_lockstep(args, config, scene, mission_id, out_dir)
+    return _run_distributed(args, config, scene, mission_id, out_dir)
+
+
+# ---------------------------------------------------------------------------- lockstep
+def _run_lockstep(args: argparse.Namespace, config: dict[str, Any], scene: Any, mission_id: str,
+                  out_dir: Path) -> int:
+    from sim_agents.lockstep import LockstepConfig, run_lockstep
+
+    try:
+        cfg = LockstepConfig(robots=args.robots, seed=args.seed, method=args.method,
+                             mission=config.get("mission", {}), exploration=config.get("exploration", {}),
+                             agent=config.get("agent", {}), sim=config.get("sim", {}))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    bar = None if args.no_progress else _Bar()
+    try:
+        result = run_lockstep(scene, cfg, mission_id, out_dir, bar.update_core if bar else None,
+                              max_sim_s=args.max_sim_minutes * 60.0)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    finally:
+        if bar:
+            bar.close()
+    print(_summary_line(result.metrics, out_dir))
+    return 0 if result.metrics["terminated"] else 1
+
+
+class _Bar:
+    """tqdm bar of explored area (percent), with tasks done and simulated time."""
+
+    def __init__(self) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=100.0, unit="%", desc="explored", bar_format=(
+            "{desc} {percentage:5.1f}%|{bar}| {postfix} [{elapsed}]"), dynamic_ncols=True)
+
+    def update(self, explored: float | None, tasks_done: int, tasks_total: int, sim_s: float, state: str) -> None:
+        value = 100.0 * (explored or 0.0)
+        self.bar.n = min(100.0, value)
+        self.bar.set_postfix_str(f"tasks {tasks_done}/{tasks_total}, sim {sim_s / 60:.1f} min, {state}", refresh=False)
+        self.bar.refresh()
+
+    def update_core(self, core: Any) -> None:
+        from center.core.views import mission_view
+
+        v = mission_view(core)
+        self.update(v["explored_fraction"], v["tasks_done"], v["tasks_total"], v["sim_time_s"], v["state"])
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+# ---------------------------------------------------------------------------- distributed
+def _port_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def _get_json(url: str, timeout: float = 1.0) -> dict[str, Any] | None:
+    try:
+        with urllib.request.urlopen(url, timeout=timeout) as resp:  # noqa: S310 - loopback only
+            return json.loads(resp.read())
+    except (urllib.error.URLError, OSError, json.JSONDecodeError, TimeoutError):
+        return None
+
+
+def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: Any, mission_id: str,
+                     out_dir: Path) -> int:
+    from sim_agents.evaluation import reachable_free_area
+
+    for port, what in ((args.zenoh_port, "--zenoh-port"), (args.api_port, "--api-port")):
+        if not _port_free(port):
+            raise UsageError(f"port {port} ({what}) is already in use on 127.0.0.1")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scene_dir = Path(args.scene) if args.scene else out_dir / "scene"
+    if not args.scene:
+        scene.save(scene_dir)
+    gt_path = out_dir / "ground_truth.npz"
+    reachable_free_area(scene).save(gt_path)
+    settings = {"mission_params": config.get("mission", {}), "exploration_params": config.get("exploration", {})}
+    if args.method == "noflow":
+        settings["mission_params"].setdefault("synchronous", True)
+    settings_path = out_dir / "center_settings.json"
+    settings_path.write_text(json.dumps(settings, indent=2))
+    endpoint = f"tcp/127.0.0.1:{args.zenoh_port}"
+    epoch = time.time() + 4.0
+    common = ["--time-scale", str(args.time_scale), "--epoch", repr(epoch)]
+    py = [sys.executable, "-m", "asyncscan"] + (["-v"] if args.verbose else [])
+    center_cmd = py + ["center", "--mission-id", mission_id, "--listen", endpoint, "--api-port", str(args.api_port),
+                       "--data-dir", str(args.out), "--expected-robots", str(args.robots), "--method", args.method,
+                       "--ground-truth", str(gt_path), "--max-sim-minutes", str(args.max_sim_minutes),
+                       "--config", str(settings_path), *common]
+    logs = out_dir / "logs"
+    logs.mkdir(exist_ok=True)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    procs: list[subprocess.Popen[bytes]] = []
+    center = subprocess.Popen(center_cmd, stdout=open(logs / "center.log", "wb"), stderr=subprocess.STDOUT, env=env)  # noqa: SIM115
+    procs.append(center)
+    for i in range(args.robots):
+        agent_cmd = py + ["agent", "--robot-id", f"r{i}", "--mission-id", mission_id, "--connect", endpoint,
+                          "--scene", str(scene_dir), "--start-index", str(i), "--seed", str(args.seed * 1000 + i),
+                          *common] + (["--config", args.config] if args.config else [])
+        procs.append(subprocess.Popen(agent_cmd, stdout=open(logs / f"agent-r{i}.log", "wb"),  # noqa: SIM115
+                                      stderr=subprocess.STDOUT, env=env))
+    bar = None if args.no_progress else _Bar()
+    url = f"http://127.0.0.1:{args.api_port}/mission"
+    interrupted = False
+    try:
+        while center.poll() is None:
+            view = _get_json(url)
+            if view is not None and bar is not None:
+                bar.update(view["explored_fraction"], view["tasks_done"], view["tasks_total"], view["sim_time_s"],
+                           view["state"])
+            for p in procs[1:]:
+                if p.poll() not in (None, 0):
+                    print(f"warning: agent process {p.args[p.args.index('--robot-id') + 1]} exited "
+                          f"with {p.returncode}; see {logs}", file=sys.stderr)
+                    procs.remove(p)
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        interrupted = True
+        center.send_signal(signal.SIGINT)
+        center.wait(timeout=30)
+    finally:
+        if bar:
+            bar.close()
+        for p in procs[1:]:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs[1:]:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    metrics_path = out_dir / "metrics.json"
+    if not metrics_path.is_file():
+        print(f"error: the center wrote no metrics (exit code {center.returncode}); see {logs}/center.log",
+              file=sys.stderr)
+        return 1
+    metrics = json.loads(metrics_path.read_text())
+    metrics.update({"seed": args.seed, "scene": scene.name, "robots_count": args.robots, "mode": "distributed",
+                    "time_scale": args.time_scale, "scene_floor_area_m2": scene.floor_area_m2()})
+    metrics_path.write_text(json.dumps(metrics, indent=2) + "\n")
+    print(_summary_line(metrics, out_dir))
+    if interrupted:
+        return 130
+    return 0 if metrics.get("terminated") else 1

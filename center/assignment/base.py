@@ -1,0 +1,59 @@
+"""The ``Assigner`` plug-in point: who does which new task, in which order.
+
+An assignment round sees each robot's *end point* (the last unfinished task of its path, or its pose
+when the path is done) and the new tasks, plus a travel-cost matrix over all of them. It returns, per
+robot, an ordered list of task indices to append to that robot's path. Tasks it leaves out are dropped
+for this round (they come back in a later one if still useful).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from protocol import Mode, TaskKind
+
+
+@dataclass(frozen=True)
+class RobotSlot:
+    id: str
+    xy: np.ndarray  # (2,) end point of its current path
+    mode: Mode  # mode at that end point
+    remaining: int  # unfinished tasks already on its path
+    hungry: bool  # it asked for work (its path is about to end)
+    speeds: dict[Mode, float]
+
+
+@dataclass(frozen=True)
+class TaskSlot:
+    kind: TaskKind
+    xy: np.ndarray  # (2,)
+
+
+@dataclass(frozen=True)
+class AssignmentProblem:
+    robots: list[RobotSlot]
+    tasks: list[TaskSlot]
+    cost: np.ndarray
+    """(R+T, R+T) travel distances in metres, robots first then tasks; np.inf = unreachable."""
+
+    def __post_init__(self) -> None:
+        n = len(self.robots) + len(self.tasks)
+        if self.cost.shape != (n, n):
+            raise ValueError(f"cost matrix {self.cost.shape} does not match {n} nodes")
+
+
+@dataclass(frozen=True)
+class Assignment:
+    tours: dict[str, list[int]]  # robot id -> ordered task indices
+
+    def assigned(self) -> set[int]:
+        return {t for tour in self.tours.values() for t in tour}
+
+
+class Assigner(Protocol):
+    name: str
+
+    def assign(self, problem: AssignmentProblem) -> Assignment: ...

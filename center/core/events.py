@@ -1,0 +1,42 @@
+"""The mission's event log: what happened when, kept in memory and streamed to a sink (a file)."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+Sink = Callable[[dict[str, Any]], None]
+
+
+@dataclass
+class EventLog:
+    keep: int = 5000
+    sink: Sink | None = None
+    recent: deque[dict[str, Any]] = field(default_factory=lambda: deque(maxlen=5000))
+    count: int = 0
+    listeners: list[Sink] = field(default_factory=list)
+
+    def emit(self, sim_time: float, kind: str, **data: Any) -> dict[str, Any]:
+        event = {"t": round(float(sim_time), 3), "wall": round(time.time(), 3), "type": kind, **data}
+        self.count += 1
+        self.recent.append(event)
+        if self.sink is not None:
+            self.sink(event)
+        for listener in list(self.listeners):
+            listener(event)
+        return event
+
+
+def jsonl_sink(path: str) -> tuple[Sink, Callable[[], None]]:
+    """A sink that appends one JSON object per line, flushed per event (kept if the process dies)."""
+    fh = open(path, "a", encoding="utf-8")  # noqa: SIM115 - closed by the returned closer
+
+    def write(event: dict[str, Any]) -> None:
+        fh.write(json.dumps(event, default=str) + "\n")
+        fh.flush()
+
+    return write, fh.close

@@ -1,0 +1,463 @@
+"""The transport-free mission core: events in (status, scans, liveliness), task-path updates out.
+
+The Zenoh service and the lockstep runner both feed this object and publish what ``tick`` returns; it
+never touches a socket, a thread or a clock of its own — ``now`` (simulated seconds) is passed in.
+
+Task-flow (paper section 3): whenever any robot's path is about to run out, a planning round runs at
+once — exploration-task generation on the current map, assignment over all robots, new tasks appended
+to every robot's path — and no robot waits for another. The mission ends when every robot has finished
+its path, nothing has arrived for a quiet period, and a last round can generate no task.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from enum import StrEnum
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from protocol import (
+    DepthFrame,
+    LidarScan,
+    MissionSummary,
+    Mode,
+    ProtocolError,
+    RobotStatus,
+    RobotSummary,
+    Task,
+    TaskKind,
+    TaskPath,
+)
+
+from ..assignment import Assigner, make_assigner
+from .events import EventLog
+from .params import MissionParams
+from .planner import ExplorationPlanner, PlanOutcome
+from .robots import RobotRecord
+from .world_map import WorldMap
+
+log = logging.getLogger(__name__)
+
+
+class MissionState(StrEnum):
+    WAITING = "waiting"
+    RUNNING = "running"
+    PAUSED = "paused"
+    FINISHED = "finished"
+    ABORTED = "aborted"
+    FAILED = "failed"
+
+
+@dataclass
+class MessageCounters:
+    received: int = 0
+    bytes: int = 0
+    rejected: int = 0
+    rejected_by_reason: Counter[str] = field(default_factory=Counter)
+    scans: int = 0
+    statuses: int = 0
+    stale: int = 0
+    by_robot: Counter[str] = field(default_factory=Counter)
+    bytes_by_robot: Counter[str] = field(default_factory=Counter)
+
+
+@dataclass
+class PlanningStats:
+    latencies_ms: list[float] = field(default_factory=list)
+    tasks_generated: int = 0
+    tasks_assigned: int = 0
+    tasks_pruned: int = 0
+
+    def summary(self) -> dict[str, Any]:
+        lat = np.asarray(self.latencies_ms, dtype=float)
+        return {
+            "rounds": len(self.latencies_ms),
+            "latency_ms_median": float(np.median(lat)) if lat.size else None,
+            "latency_ms_p95": float(np.percentile(lat, 95)) if lat.size else None,
+            "latency_ms_max": float(lat.max()) if lat.size else None,
+            "tasks_generated": self.tasks_generated,
+            "tasks_assigned": self.tasks_assigned,
+            "tasks_pruned": self.tasks_pruned,
+        }
+
+
+class MissionCore:
+    """One mission's state and decisions."""
+
+    def __init__(
+        self,
+        params: MissionParams | None = None,
+        assigner: Assigner | None = None,
+        planner: ExplorationPlanner | None = None,
+        events: EventLog | None = None,
+    ) -> None:
+        self.params = params or MissionParams()
+        self.assigner = assigner or make_assigner(self.params.assigner)
+        self.map = WorldMap(self.params)
+        self.planner = planner or ExplorationPlanner(self.params)
+        self.events = events or EventLog()
+        self.robots: dict[str, RobotRecord] = {}
+        self.state = MissionState.WAITING
+        self.started_at: float | None = None
+        self.finished_at: float | None = None
+        self.now = 0.0
+        self.counters = MessageCounters()
+        self.planning = PlanningStats()
+        self._task_seq = 0
+        self._task_targets: dict[str, np.ndarray] = {}  # exploration task id -> frontier points it covers
+        self._attempts: list[np.ndarray] = []  # frontier points targeted by finished tasks
+        self._last_plan_time = -math.inf
+        self._scans_since_plan = 0
+        self._last_scan_time = 0.0
+        self._end_check_done_at: float | None = None
+        self._first_join: float | None = None
+        self.end_reason: str | None = None
+        self._pending_paths: set[str] = set()
+        self.evaluator: Callable[[WorldMap], float] | None = None
+        self._explored_cache: tuple[int, float | None] = (-1, None)
+
+    # ------------------------------------------------------------------ inputs
+    def reject(self, error: ProtocolError | str, key: str | None = None) -> None:
+        """Count and log a bad message; nothing else changes."""
+        reason = error.reason if isinstance(error, ProtocolError) else str(error)
+        self.counters.rejected += 1
+        self.counters.rejected_by_reason[reason] += 1
+        if self.counters.rejected <= 20 or self.counters.rejected % 100 == 0:
+            log.warning("dropped message on %s: %s (rejected so far: %d)", key, error, self.counters.rejected)
+            self.events.emit(self.now, "message_rejected", key=key, reason=reason, detail=str(error)[:200])
+
+    def _count(self, robot_id: str, nbytes: int) -> None:
+        self.counters.received += 1
+        self.counters.bytes += nbytes
+        self.counters.by_robot[robot_id] += 1
+        self.counters.bytes_by_robot[robot_id] += nbytes
+
+    def handle_status(self, status: RobotStatus, nbytes: int = 0) -> None:
+        if status.mission_id != self.params.mission_id:
+            self.reject("mission", f"status for mission {status.mission_id}")
+            return
+        self._count(status.robot_id, nbytes)
+        self.counters.statuses += 1
+        robot = self.robots.get(status.robot_id)
+        if robot is None:
+            robot = self._join(status)
+        if robot.lost:
+            robot.lost = False
+            self.events.emit(self.now, "robot_back", robot=robot.id)
+            robot.planned_key = None
+        before = robot.task_index
+        if not robot.apply_status(status):
+            self.counters.stale += 1
+            return
+        for task in robot.path[before : robot.task_index]:
+            self._task_finished(robot, task)
+        if robot.is_idle():
+            if robot.idle_since is None:
+                robot.idle_since = status.sim_time
+        else:
+            robot.idle_since = None
+
+    def _join(self, status: RobotStatus) -> RobotRecord:
+        robot = RobotRecord(
+            id=status.robot_id, x=status.pose.x, y=status.pose.y, theta=status.pose.theta,
+            joined_at=self.now, last_seen=status.sim_time,
+        )
+        self.robots[robot.id] = robot
+        if self._first_join is None:
+            self._first_join = self.now
+        if self.state is MissionState.WAITING:
+            self.state = MissionState.RUNNING
+            self.started_at = self.now
+            self.events.emit(self.now, "mission_started", mission=self.params.mission_id)
+        self.events.emit(self.now, "robot_joined", robot=robot.id, x=robot.x, y=robot.y)
+        # every robot first turns around in place once (paper section 3)
+        turn = Task(id=self._new_task_id(), kind=TaskKind.TURNAROUND, x=robot.x, y=robot.y, theta=robot.theta)
+        self._pending_paths.add(robot.id)
+        robot.path = [turn]
+        robot.revision = 0
+        return robot
+
+    def handle_scan(self, scan: LidarScan | DepthFrame, nbytes: int = 0) -> None:
+        robot = self.robots.get(scan.robot_id)
+        if robot is None:
+            self.reject("unknown_robot", f"scan from {scan.robot_id} before any status")
+            return
+        if scan.mission_id != self.params.mission_id:
+            self.reject("mission", f"scan for mission {scan.mission_id}")
+            return
+        self._count(scan.robot_id, nbytes)
+        self.counters.scans += 1
+        exclude = self._other_bodies(scan.robot_id, scan.sim_time)
+        if isinstance(scan, LidarScan):
+            self.map.integrate_lidar(scan, exclude)
+        else:
+            self.map.integrate_depth(scan, exclude)
+        self._scans_since_plan += 1
+        self._last_scan_time = max(self._last_scan_time, self.now)
+
+    def handle_liveliness(self, robot_id: str, alive: bool) -> None:
+        robot = self.robots.get(robot_id)
+        if robot is None:
+            return
+        self.events.emit(self.now, "liveliness", robot=robot_id, alive=alive)
+        if not alive:
+            self._mark_lost(robot, "liveliness token dropped")
+
+    def _other_bodies(self, robot_id: str, t: float) -> np.ndarray:
+        """Discs (x, y, r) around the other robots, grown by how far they may have moved since."""
+        rows = []
+        for other in self.robots.values():
+            if other.id == robot_id or other.lost:
+                continue
+            age = min(abs(t - other.last_seen), 3.0)
+            r = self.params.robot_radius_m + self.params.body_mask_margin_m + self.params.explorer_speed * age
+            rows.append((other.x, other.y, r))
+        return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+
+    # ------------------------------------------------------------------ control
+    def pause(self) -> None:
+        if self.state is MissionState.RUNNING:
+            self.state = MissionState.PAUSED
+            self.events.emit(self.now, "mission_paused")
+
+    def resume(self) -> None:
+        if self.state is MissionState.PAUSED:
+            self.state = MissionState.RUNNING
+            self.events.emit(self.now, "mission_resumed")
+
+    def abort(self, reason: str = "aborted by user") -> list[TaskPath]:
+        if self.done:
+            return []
+        self.state = MissionState.ABORTED
+        self.finished_at = self.now
+        self.end_reason = reason
+        self.events.emit(self.now, "mission_aborted", reason=reason)
+        return self._stop_all()
+
+    @property
+    def done(self) -> bool:
+        return self.state in (MissionState.FINISHED, MissionState.ABORTED, MissionState.FAILED)
+
+    def _stop_all(self) -> list[TaskPath]:
+        """Withdraw every unstarted task (robots finish the one in progress and stop)."""
+        updates = []
+        for robot in self.robots.values():
+            keep = robot.path[: robot.task_index + (1 if robot.remaining else 0)]
+            if len(keep) != len(robot.path):
+                robot.path = keep
+                robot.revision += 1
+                updates.append(self._path_message(robot))
+        return updates
+
+    # ------------------------------------------------------------------ the loop
+    def tick(self, now: float) -> list[TaskPath]:
+        """Advance to simulated time ``now``: detect losses, run planning if triggered, detect the end."""
+        self.now = max(self.now, now)
+        updates = [self._path_message(self.robots[r]) for r in sorted(self._pending_paths)]
+        self._pending_paths.clear()
+        if self.state is not MissionState.RUNNING:
+            return updates
+        for robot in self.robots.values():
+            if not robot.lost and self.now - robot.last_seen > self.params.lost_timeout_s:
+                self._mark_lost(robot, f"no status for {self.now - robot.last_seen:.1f} s")
+        if self.started_at is not None and self.now - self.started_at > self.params.max_mission_s:
+            self.state = MissionState.FAILED
+            self.finished_at = self.now
+            self.end_reason = f"time limit of {self.params.max_mission_s:.0f} s reached"
+            self.events.emit(self.now, "mission_failed", reason=self.end_reason)
+            return updates + self._stop_all()
+        active = [r for r in self.robots.values() if not r.lost]
+        if not active:
+            return updates
+        if self._should_plan(active):
+            updates += self._plan_round(active)[0]
+        elif self._quiet_and_idle(active):
+            if self._end_check_done_at is None or self._scans_since_plan > 0:
+                outcome_updates, generated = self._plan_round(active, final_check=True)
+                updates += outcome_updates
+                self._end_check_done_at = self.now
+                if generated == 0 and self._enough_robots():
+                    self._finish("no task left to generate and all paths done")
+        return updates
+
+    def _enough_robots(self) -> bool:
+        if len(self.robots) >= self.params.expected_robots:
+            return True
+        return self._first_join is not None and self.now - self._first_join > self.params.join_timeout_s
+
+    def _finish(self, reason: str) -> None:
+        self.state = MissionState.FINISHED
+        self.finished_at = self.now
+        self.end_reason = reason
+        self.events.emit(self.now, "mission_finished", reason=reason)
+
+    def _hungry(self, robot: RobotRecord) -> bool:
+        if robot.lost or robot.acked_revision < robot.revision:
+            return False
+        if robot.remaining == 0:
+            return True
+        # the initial turn-around is not "about to finish": there is no map to plan on yet
+        only_turn = robot.task_index == 0 and robot.path and robot.path[0].kind is TaskKind.TURNAROUND
+        return robot.remaining <= self.params.trigger_remaining and not only_turn
+
+    def _should_plan(self, active: list[RobotRecord]) -> bool:
+        if self.params.synchronous:
+            if not all(r.remaining == 0 and r.acked_revision >= r.revision for r in active):
+                return False
+            key_changed = any(r.planned_key != (r.revision, r.task_index) for r in active)
+            return key_changed or self._may_replan_idle()
+        for robot in active:
+            if self._hungry(robot) and robot.planned_key != (robot.revision, robot.task_index):
+                return True
+        if any(r.remaining == 0 and self._hungry(r) for r in active):
+            return self._may_replan_idle()
+        return False
+
+    def _may_replan_idle(self) -> bool:
+        return self._scans_since_plan > 0 and self.now - self._last_plan_time >= self.params.min_replan_interval_s
+
+    def _quiet_and_idle(self, active: list[RobotRecord]) -> bool:
+        if not all(r.is_idle() for r in active):
+            return False
+        since = max(max(r.idle_since or self.now for r in active), self._last_scan_time)
+        return self.now - since >= self.params.end_quiet_s
+
+    # ------------------------------------------------------------------ planning
+    def _new_task_id(self) -> str:
+        self._task_seq += 1
+        return f"t{self._task_seq}"
+
+    def _task_finished(self, robot: RobotRecord, task: Task) -> None:
+        ok = task.id not in robot.failed
+        self.events.emit(self.now, "task_done" if ok else "task_failed", robot=robot.id, task=task.id,
+                         task_kind=str(task.kind), x=round(task.x, 3), y=round(task.y, 3))
+        targets = self._task_targets.pop(task.id, None)
+        if targets is not None and len(targets):
+            self._attempts.append(targets)
+
+    def _attempt_points(self) -> np.ndarray:
+        """Frontier points targeted by finished tasks (overtried ones get blocked by the planner)."""
+        if not self._attempts:
+            return np.zeros((0, 2))
+        return self.planner.overtried(np.vstack(self._attempts), self.params.max_frontier_attempts)
+
+    def _pending_points(self, active: list[RobotRecord]) -> np.ndarray:
+        """Frontier points already targeted by a queued task: no second task for them."""
+        rows = [self._task_targets[t.id] for r in active for t in r.path[r.task_index :]
+                if t.id in self._task_targets and len(self._task_targets[t.id])]
+        return np.vstack(rows) if rows else np.zeros((0, 2))
+
+    def _plan_round(self, active: list[RobotRecord], final_check: bool = False) -> tuple[list[TaskPath], int]:
+        t0 = time.perf_counter()
+        for robot in active:
+            robot.planned_key = (robot.revision, robot.task_index)
+        self._last_plan_time = self.now
+        self._scans_since_plan = 0
+        updates: dict[str, TaskPath] = {}
+        discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
+        snapshot = self.map.snapshot(discs)
+        if self.params.prune_stale_tasks:
+            for robot in active:
+                if self._prune_stale(robot, snapshot):
+                    updates[robot.id] = None  # type: ignore[assignment]
+        hungry = {r.id for r in active if self._hungry(r)}
+        outcome: PlanOutcome = self.planner.plan(
+            snapshot, active, hungry, self._attempt_points(), self._pending_points(active),
+            self.params.tasks_per_robot * len(active), self.assigner,
+        )
+        generated = len(outcome.tasks)
+        assigned = 0
+        for robot in active:
+            new = outcome.appended.get(robot.id, [])
+            if not new:
+                continue
+            for planned in new:
+                task = Task(id=self._new_task_id(), kind=planned.kind, x=planned.x, y=planned.y,
+                            theta=planned.theta, route=[tuple(p) for p in planned.route])
+                self._task_targets[task.id] = planned.targets
+                robot.path.append(task)
+                assigned += 1
+            updates[robot.id] = None  # type: ignore[assignment]
+        out = []
+        for rid in sorted(updates):
+            robot = self.robots[rid]
+            robot.revision += 1
+            out.append(self._path_message(robot))
+        latency = (time.perf_counter() - t0) * 1000.0
+        self.planning.latencies_ms.append(latency)
+        self.planning.tasks_generated += generated
+        self.planning.tasks_assigned += assigned
+        self.events.emit(self.now, "planning_round", latency_ms=round(latency, 2), generated=generated,
+                         assigned=assigned, frontiers=outcome.frontier_count, final_check=final_check,
+                         robots=sorted(hungry))
+        return out, generated
+
+    def _prune_stale(self, robot: RobotRecord, snapshot: Any) -> bool:
+        """Withdraw unstarted exploration tasks whose frontiers are already explored."""
+        pending = robot.exploration_pending()
+        stale = []
+        for task in pending:
+            targets = self._task_targets.get(task.id)
+            if targets is not None and not self.planner.any_frontier_near(snapshot, targets):
+                stale.append(task.id)
+        if not stale:
+            return False
+        keep_prefix = robot.path[: robot.task_index + 1]
+        rest = [t for t in robot.path[robot.task_index + 1 :] if t.id not in stale]
+        start = keep_prefix[-1] if keep_prefix else None
+        rerouted = self.planner.reroute(snapshot, robot, start, rest)
+        robot.path = keep_prefix + rerouted
+        for tid in stale:
+            self._task_targets.pop(tid, None)
+        self.planning.tasks_pruned += len(stale)
+        self.events.emit(self.now, "tasks_withdrawn", robot=robot.id, tasks=stale)
+        return True
+
+    def _mark_lost(self, robot: RobotRecord, why: str) -> None:
+        if robot.lost:
+            return
+        robot.lost = True
+        dropped = robot.path[robot.task_index + 1 :]
+        for task in dropped:
+            self._task_targets.pop(task.id, None)
+        robot.path = robot.path[: robot.task_index + 1] if robot.remaining else robot.path
+        self.events.emit(self.now, "robot_lost", robot=robot.id, reason=why, tasks_released=len(dropped))
+
+    def _path_message(self, robot: RobotRecord) -> TaskPath:
+        return TaskPath(mission_id=self.params.mission_id, robot_id=robot.id, revision=robot.revision,
+                        tasks=list(robot.path), sim_time=self.now)
+
+    # ------------------------------------------------------------------ views
+    def summary(self) -> MissionSummary:
+        return MissionSummary(
+            mission_id=self.params.mission_id, state=str(self.state), sim_time=self.now,
+            robots=[RobotSummary(id=r.id, path_revision=r.revision, tasks_total=len(r.path),
+                                 tasks_done=r.tasks_done, lost=r.lost) for r in self.robots.values()],
+        )
+
+    def path_of(self, robot_id: str) -> TaskPath | None:
+        robot = self.robots.get(robot_id)
+        return None if robot is None else self._path_message(robot)
+
+    def mission_time_s(self) -> float:
+        if self.started_at is None:
+            return 0.0
+        end = self.finished_at if self.finished_at is not None else self.now
+        return max(0.0, end - self.started_at)
+
+    def explored_fraction(self) -> float | None:
+        """Explored share of the reachable free area, when a ground-truth evaluator was given."""
+        if self.evaluator is None:
+            return None
+        if self._explored_cache[0] != self.counters.scans:
+            self._explored_cache = (self.counters.scans, float(self.evaluator(self.map)))
+        return self._explored_cache[1]
+
+    def speeds(self) -> dict[Mode, float]:
+        return {Mode.EXPLORER: self.params.explorer_speed, Mode.RECONSTRUCTOR: self.params.reconstructor_speed}

@@ -1,0 +1,69 @@
+"""Parameters of a mission as the center runs it (frozen, validated, loadable from a dict/TOML)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from protocol import keys
+
+
+@dataclass(frozen=True)
+class MissionParams:
+    mission_id: str = "mission"
+    method: str = "ours"
+    assigner: str = "nearest"
+    expected_robots: int = 0
+    """The mission may not end before this many robots joined (0: no minimum)."""
+    join_timeout_s: float = 60.0
+    map_resolution_m: float = 0.05
+    map_extent_m: float = 80.0
+    planning_resolution_m: float = 0.1
+    robot_radius_m: float = 0.3
+    explorer_speed: float = 0.6
+    reconstructor_speed: float = 0.2
+    trigger_remaining: int = 1
+    """Task-flow: a robot with at most this many unfinished tasks asks for more."""
+    tasks_per_robot: int = 2
+    """Exploration viewpoints generated per planning round, per active robot."""
+    min_replan_interval_s: float = 2.0
+    """While a robot waits with nothing to do, replan at most this often (simulated seconds)."""
+    max_frontier_attempts: int = 2
+    """Finished tasks aimed at a frontier before it is given up as unreachable."""
+    frontier_attempt_radius_m: float = 0.6
+    end_quiet_s: float = 3.0
+    """All robots idle and no scan for this long, then a last round; no task => the mission ends."""
+    lost_timeout_s: float = 20.0
+    max_mission_s: float = 7200.0
+    prune_stale_tasks: bool = True
+    synchronous: bool = False
+    """NoFlow: plan only when every robot has finished its path (the synchronous baseline)."""
+    depth_stride: int = 4
+    body_mask_margin_m: float = 0.15
+
+    def __post_init__(self) -> None:
+        keys.check_id(self.mission_id, "mission id")
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or isinstance(value, str):
+                continue
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"MissionParams.{f.name} must be finite and >= 0, got {value!r}")
+        if self.map_resolution_m <= 0 or self.planning_resolution_m < self.map_resolution_m:
+            raise ValueError("need 0 < map_resolution_m <= planning_resolution_m")
+        if self.tasks_per_robot < 1 or self.depth_stride < 1:
+            raise ValueError("tasks_per_robot and depth_stride must be >= 1")
+        if self.explorer_speed <= 0 or self.reconstructor_speed <= 0:
+            raise ValueError("speeds must be > 0")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> MissionParams:
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown mission parameters: {sorted(unknown)}")
+        return cls(**data)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)

@@ -1,0 +1,146 @@
+"""One planning round: exploration tasks on the current map, assignment, routes on the grid."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from protocol import Mode, Task, TaskKind
+
+from ..assignment import Assigner, AssignmentProblem, RobotSlot, TaskSlot
+from ..generation.exploration import generate_exploration_tasks
+from ..generation.exploration_params import ExplorationParams
+from ..generation.frontiers import extract_frontier_cells
+from .params import MissionParams
+from .robots import RobotRecord
+from .world_map import MapSnapshot
+
+
+@dataclass(frozen=True)
+class PlannedTask:
+    kind: TaskKind
+    x: float
+    y: float
+    theta: float
+    route: np.ndarray  # (N, 2) from the previous point of the path to this task
+    targets: np.ndarray  # (k, 2) frontier points it is meant to observe
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    tasks: list[PlannedTask]
+    appended: dict[str, list[PlannedTask]]
+    frontier_count: int
+
+
+def exploration_params(mission: MissionParams, overrides: dict[str, Any] | ExplorationParams | None) -> ExplorationParams:
+    if isinstance(overrides, ExplorationParams):
+        return overrides
+    data = dict(overrides or {})
+    known = {f.name for f in fields(ExplorationParams)}
+    unknown = set(data) - known
+    if unknown:
+        raise ValueError(f"unknown exploration parameters: {sorted(unknown)}")
+    data.setdefault("robot_radius_m", mission.robot_radius_m)
+    data.setdefault("coarse_resolution_m", mission.planning_resolution_m)
+    return ExplorationParams(**data)
+
+
+class ExplorationPlanner:
+    def __init__(self, params: MissionParams, exploration: dict[str, Any] | ExplorationParams | None = None) -> None:
+        self.params = params
+        self.exploration = exploration_params(params, exploration)
+
+    # ---------------------------------------------------------------- helpers
+    def frontier_cells(self, snapshot: MapSnapshot) -> np.ndarray:
+        if "frontiers" not in snapshot._cache:
+            snapshot._cache["frontiers"] = extract_frontier_cells(snapshot.grid, self.exploration.frontier_min_length_m)
+        return snapshot._cache["frontiers"]  # type: ignore[return-value]
+
+    def any_frontier_near(self, snapshot: MapSnapshot, targets: np.ndarray, radius: float = 0.35) -> bool:
+        cells = self.frontier_cells(snapshot)
+        if len(cells) == 0 or len(targets) == 0:
+            return False
+        tree = snapshot._cache.get("frontier_tree")
+        if tree is None:
+            tree = cKDTree(cells)
+            snapshot._cache["frontier_tree"] = tree
+        d, _ = tree.query(np.asarray(targets).reshape(-1, 2), k=1)  # type: ignore[union-attr]
+        return bool(np.any(d <= radius))
+
+    def overtried(self, points: np.ndarray, max_attempts: int) -> np.ndarray:
+        """Frontier points targeted by at least ``max_attempts`` finished tasks (within a radius)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        if len(pts) == 0:
+            return pts
+        tree = cKDTree(pts)
+        counts = np.array([len(n) for n in tree.query_ball_point(pts, self.params.frontier_attempt_radius_m)])
+        return pts[counts >= max_attempts]
+
+    def _route(self, snapshot: MapSnapshot, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        return snapshot.planning.route(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
+
+    def reroute(self, snapshot: MapSnapshot, robot: RobotRecord, start: Task | None, rest: list[Task]) -> list[Task]:
+        """Routes for ``rest`` chained from ``start`` (or the robot); tasks that became unreachable go."""
+        prev = np.array([start.x, start.y]) if start is not None else np.array([robot.x, robot.y])
+        out = []
+        for task in rest:
+            route = self._route(snapshot, prev, np.array([task.x, task.y]))
+            if route is None:
+                continue
+            out.append(task.model_copy(update={"route": [tuple(p) for p in route.tolist()]}))
+            prev = np.array([task.x, task.y])
+        return out
+
+    # ---------------------------------------------------------------- the round
+    def plan(
+        self,
+        snapshot: MapSnapshot,
+        robots: list[RobotRecord],
+        hungry: set[str],
+        attempts: np.ndarray,
+        pending: np.ndarray,
+        max_tasks: int,
+        assigner: Assigner,
+    ) -> PlanOutcome:
+        r_blk = self.params.frontier_attempt_radius_m
+        discs = [np.column_stack([p, np.full(len(p), r_blk)]) for p in (attempts, pending) if len(p)]
+        blocked = np.vstack(discs) if discs else None
+        robot_xy = np.array([[r.x, r.y] for r in robots], dtype=np.float64).reshape(-1, 2)
+        params = replace(self.exploration, max_tasks=max_tasks)
+        result = generate_exploration_tasks(snapshot.grid, snapshot.planning, robot_xy, params, blocked)
+        generated = [
+            PlannedTask(TaskKind.EXPLORATION, float(t.x), float(t.y), float(t.theta), np.zeros((0, 2)),
+                        np.asarray(t.covered, dtype=np.float64).reshape(-1, 2))
+            for t in result.tasks
+        ]
+        appended: dict[str, list[PlannedTask]] = {}
+        if not generated:
+            return PlanOutcome([], appended, len(result.frontier_points))
+        speeds = {Mode.EXPLORER: self.params.explorer_speed, Mode.RECONSTRUCTOR: self.params.reconstructor_speed}
+        slots, ends = [], []
+        for robot in robots:
+            end, mode = robot.end_point()
+            ends.append(end)
+            slots.append(RobotSlot(robot.id, end, mode, robot.remaining, robot.id in hungry, speeds))
+        task_xy = np.array([[t.x, t.y] for t in generated])
+        nodes = np.vstack([np.asarray(ends).reshape(-1, 2), task_xy])
+        cost = snapshot.planning.all_pairs(nodes)
+        problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y])) for t in generated], cost)
+        assignment = assigner.assign(problem)
+        for slot in slots:
+            prev = slot.xy
+            chain = []
+            for j in assignment.tours.get(slot.id, []):
+                task = generated[j]
+                route = self._route(snapshot, prev, np.array([task.x, task.y]))
+                if route is None:
+                    continue
+                chain.append(replace(task, route=route))
+                prev = np.array([task.x, task.y])
+            if chain:
+                appended[slot.id] = chain
+        return PlanOutcome(generated, appended, len(result.frontier_points))

@@ -1,0 +1,141 @@
+"""The center's 2D map, fused from every robot's lidar scans and depth frames.
+
+Two log-odds layers are kept apart and combined on demand: the lidar layer (a plane at the lidar's
+height) and the depth layer (the floor band and the obstacle band of back-projected depth points). A
+cell is occupied if either layer says so — the lidar sees under a table, the head camera sees its top,
+and the robot must not drive there — free if either says free and neither occupied, else unknown.
+Other robots' bodies, at their reported poses, are masked out of every update.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from protocol import DepthFrame, LidarScan
+
+from ..mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from ..planning.grid_paths import PlanningGrid
+from .params import MissionParams
+
+
+def depth_frame_points(frame: DepthFrame, stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """Back-project a depth frame to world points (N, 3); returns (camera position, points)."""
+    depth = frame.depth[::stride, ::stride].astype(np.float64) * frame.depth_unit
+    h, w = depth.shape
+    k = frame.intrinsics
+    v, u = np.mgrid[0:h, 0:w]
+    u = u * stride
+    v = v * stride
+    valid = (depth > max(frame.min_range, 1e-6)) & (depth <= frame.max_range)
+    z = depth[valid]
+    x = (u[valid] - k.cx) / k.fx * z
+    y = (v[valid] - k.cy) / k.fy * z
+    cam = np.stack([x, y, z], axis=1)
+    pose = np.asarray(frame.camera_pose, dtype=np.float64)
+    world = cam @ pose[:3, :3].T + pose[:3, 3]
+    return pose[:3, 3].copy(), world
+
+
+@dataclass
+class MapSnapshot:
+    """The combined map at one instant, with what planning derives from it (computed once)."""
+
+    grid: OccupancyGrid
+    robot_radius: float
+    planning_resolution: float
+    _cache: dict[str, object] = field(default_factory=dict)
+
+    @cached_property
+    def planning(self) -> PlanningGrid:
+        return PlanningGrid.from_occupancy(self.grid, robot_radius=self.robot_radius,
+                                           coarse_resolution=self.planning_resolution)
+
+
+class WorldMap:
+    def __init__(self, params: MissionParams) -> None:
+        self.params = params
+        res, ext = params.map_resolution_m, params.map_extent_m
+        self.lidar = OccupancyGrid(res, ext)
+        self.depth = OccupancyGrid(res, ext)
+        self._combined = OccupancyGrid(res, ext)
+        self._version = 0
+        self._combined_version = -1
+        self._robot_discs = np.zeros((0, 3))
+
+    def integrate_lidar(self, scan: LidarScan, exclude: np.ndarray) -> None:
+        self.lidar.integrate_lidar(scan.pose.x, scan.pose.y, scan.pose.theta, scan.angles, scan.ranges,
+                                   scan.max_range, exclude_discs=exclude)
+        self._version += 1
+
+    def integrate_depth(self, frame: DepthFrame, exclude: np.ndarray) -> None:
+        origin, points = depth_frame_points(frame, self.params.depth_stride)
+        if len(points) == 0:
+            return
+        self.depth.integrate_points(origin, points, exclude_discs=exclude, max_range=frame.max_range)
+        self._version += 1
+
+    def _window(self) -> tuple[int, int, int, int] | None:
+        a, b = self.lidar.touched_window(), self.depth.touched_window()
+        if a is None:
+            return b
+        if b is None:
+            return a
+        return (min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3]))
+
+    def combined(self) -> OccupancyGrid:
+        """The fused grid (recomputed only when a scan arrived since the last call)."""
+        if self._combined_version != self._version:
+            win = self._window()
+            if win is not None:
+                a, b = self.lidar.state(win), self.depth.state(win)
+                st = np.full(a.shape, UNKNOWN, dtype=np.int8)
+                st[(a == FREE) | (b == FREE)] = FREE
+                st[(a == OCCUPIED) | (b == OCCUPIED)] = OCCUPIED
+                self._combined.set_states(st, win)
+            self._combined_version = self._version
+        return self._combined
+
+    def snapshot(self, robot_discs: np.ndarray | None = None) -> MapSnapshot:
+        """A copy of the fused map to plan on; robots' own footprints count as free floor."""
+        grid = self.combined().copy()
+        if robot_discs is not None and len(robot_discs):
+            grid.mark_free_discs(robot_discs)
+        return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m)
+
+    def state(self) -> tuple[np.ndarray, tuple[int, int, int, int] | None]:
+        grid = self.combined()
+        win = grid.known_bbox()
+        return (grid.state(win) if win is not None else np.zeros((0, 0), np.int8)), win
+
+    def known_at(self, xy: np.ndarray) -> np.ndarray:
+        """Bool per point: the fused map knows the cell (free or occupied)."""
+        grid = self.combined()
+        iy, ix = grid.world_to_cell(np.asarray(xy, dtype=np.float64))
+        ok = grid.in_bounds(iy, ix)
+        out = np.zeros(len(iy), dtype=bool)
+        st = grid.logodds[iy[ok], ix[ok]]
+        p = grid.params
+        out[ok] = (st < p.free_threshold) | (st > p.occupied_threshold)
+        return out
+
+    def known_free_area_m2(self) -> float:
+        return self.combined().known_free_area_m2()
+
+    def image(self, margin_cells: int = 20) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+        """RGB of the known part (y up) and its extent (xmin, xmax, ymin, ymax) for imshow."""
+        grid = self.combined()
+        win = grid.known_bbox()
+        h, w = grid.shape
+        if win is None:
+            c = h // 2
+            win = (c - 20, c + 20, c - 20, c + 20)
+        win = (max(0, win[0] - margin_cells), min(h, win[1] + margin_cells),
+               max(0, win[2] - margin_cells), min(w, win[3] + margin_cells))
+        rgb = grid.to_rgb(win)
+        r = grid.resolution
+        extent = (grid.origin_x + win[2] * r, grid.origin_x + win[3] * r,
+                  grid.origin_y + win[0] * r, grid.origin_y + win[1] * r)
+        return rgb, extent

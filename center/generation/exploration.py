@@ -1,0 +1,250 @@
+"""Exploration task generation with viewpoint selection (paper section 4.1).
+
+Steps, mirroring the paper:
+
+1. Frontier cells (free cells bordering unknown, see :mod:`frontiers`), minus short
+   segments and minus ``blocked`` regions the center gave up on, are reduced by
+   farthest-point sampling to uniformly spread frontier points.
+2. Candidate viewpoints are traversable planning cells reachable from at least one
+   robot that lie within [min_view_dist, max_view_dist] of a frontier point and see
+   it: a visibility sweep casts rays from each frontier point through the fine
+   occupancy grid; occupied cells block, unknown cells block except within
+   ``unknown_los_grace_m`` of the frontier point (a frontier borders unknown space).
+   Line of sight is symmetric, so sweeping from the few frontier points is much
+   cheaper than ray casting from every candidate.
+3. Validity score.  The paper writes ``s = d_r - d_f`` and then selects the viewpoint
+   with the *highest* score, while stating the intent "close to the nearest robot (to
+   minimise moving effort) and far from obstacles (for safety)".  Maximising
+   ``d_r - d_f`` would pick far-away viewpoints hugging walls, the opposite of that
+   intent, so we maximise the negation: ``s = w_f * min(d_f, d_f_cap) - w_r * d_r``
+   (equivalently, the paper's formula minimised).  ``d_r`` is the *travel* distance on
+   the planning graph from the nearest robot (what the robot will actually drive;
+   Euclidean distance would favour viewpoints behind walls), ``d_f`` the Euclidean
+   distance from the cell to the nearest unfree (occupied or unknown) planning cell,
+   capped because beyond ~1 m more clearance is no safer.
+4. Greedy covering.  Repeatedly take the best remaining candidate, orient it so its
+   field of view (``fov_deg``, the explorer-mode head camera) covers the most visible
+   uncovered frontier points (centred on their angular span) and mark those covered.
+   The paper then "sets the score of any candidate associated with the covered
+   frontiers to zero"; since our scores can be negative we *remove* candidates
+   instead.  With ``strict_suppression`` every candidate seeing a covered point is
+   removed (literal); by default only candidates left with no uncovered visible point
+   are removed and later selections count only uncovered points (see
+   :class:`ExplorationParams`).  Either way each frontier point is covered at most
+   once.  Stop at ``max_tasks`` or when no frontier point / candidate is left.
+
+No reachable, unblocked frontier -> no tasks: that is how an exploration mission ends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from center.generation.exploration_params import ExplorationParams
+from center.generation.frontiers import extract_frontier_cells, farthest_point_sampling
+from center.mapping.occupancy import OCCUPIED, UNKNOWN, OccupancyGrid
+from center.planning.grid_paths import PlanningGrid
+
+__all__ = [
+    "ExplorationTask",
+    "ExplorationResult",
+    "frontier_visibility",
+    "generate_exploration_tasks",
+]
+
+_CHUNK = 16
+
+
+@dataclass(frozen=True, eq=False)
+class ExplorationTask:
+    """Viewpoint (x, y, theta) in world metres/radians; ``covered`` (k, 2) frontier points
+    it is meant to observe and ``covered_index`` their rows in ``frontier_points``."""
+
+    x: float
+    y: float
+    theta: float
+    score: float
+    covered: np.ndarray
+    covered_index: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+
+
+@dataclass(frozen=True, eq=False)
+class ExplorationResult:
+    """Tasks plus the intermediate sets (for visualisation and diagnostics).
+
+    ``scores`` are the initial validity scores of ``candidates`` (before greedy removal);
+    ``frontier_covered`` flags which ``frontier_points`` some task covers.
+    """
+
+    tasks: list[ExplorationTask]
+    frontier_points: np.ndarray
+    candidates: np.ndarray
+    scores: np.ndarray
+    frontier_covered: np.ndarray
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def frontier_visibility(
+    grid: OccupancyGrid,
+    frontier_xy: np.ndarray,
+    max_dist: float,
+    unknown_grace: float,
+    angular_res_deg: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Visible range around each frontier point: (F, A) metres, plus the (A,) sweep angles.
+
+    A point at distance d and bearing (from the frontier) nearest to sweep angle j is
+    visible iff ``d < vis[f, j]``.  Rays are sampled every half fine cell; cells
+    outside the known window count as unknown.
+    """
+    f = np.asarray(frontier_xy, dtype=np.float64).reshape(-1, 2)
+    n_ang = max(4, int(round(360.0 / angular_res_deg)))
+    angles = -np.pi + np.arange(n_ang) * (2.0 * np.pi / n_ang)
+    step = grid.resolution / 2.0
+    radii = np.arange(0.0, max_dist + step, step)
+    vis = np.full((f.shape[0], n_ang), max_dist + step)
+    bbox = grid.known_bbox()
+    if bbox is None or f.shape[0] == 0:
+        return vis, angles
+    st = grid.state(bbox)
+    blocking_occ = st == OCCUPIED
+    unknown = st == UNKNOWN
+    h, w = st.shape
+    ca, sa = np.cos(angles), np.sin(angles)
+    beyond_grace = radii > unknown_grace
+    for c0 in range(0, f.shape[0], _CHUNK):  # chunks of frontier points bound memory
+        fc = f[c0 : c0 + _CHUNK]
+        xs = fc[:, 0, None, None] + ca[None, :, None] * radii[None, None, :]
+        ys = fc[:, 1, None, None] + sa[None, :, None] * radii[None, None, :]
+        ix = np.floor((xs - grid.origin_x) / grid.resolution).astype(np.int64) - bbox[2]
+        iy = np.floor((ys - grid.origin_y) / grid.resolution).astype(np.int64) - bbox[0]
+        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        iyc, ixc = np.clip(iy, 0, h - 1), np.clip(ix, 0, w - 1)
+        occ = blocking_occ[iyc, ixc] & inside
+        unk = np.where(inside, unknown[iyc, ixc], True)
+        blocked = occ | (unk & beyond_grace[None, None, :])
+        first = np.argmax(blocked, axis=2)
+        any_b = blocked.any(axis=2)
+        vis[c0 : c0 + _CHUNK] = np.where(any_b, radii[first], max_dist + step)
+    return vis, angles
+
+
+def _visible_matrix(
+    cand_xy: np.ndarray,
+    frontier_xy: np.ndarray,
+    vis: np.ndarray,
+    angles: np.ndarray,
+    params: ExplorationParams,
+) -> np.ndarray:
+    """(N, F) bool: candidate n is within view range of frontier f and sees it."""
+    n_ang = angles.size
+    dang = 2.0 * np.pi / n_ang
+    out = np.zeros((cand_xy.shape[0], frontier_xy.shape[0]), dtype=bool)
+    for c0 in range(0, frontier_xy.shape[0], _CHUNK):
+        fc = frontier_xy[c0 : c0 + _CHUNK]
+        dx = cand_xy[:, 0, None] - fc[None, :, 0]
+        dy = cand_xy[:, 1, None] - fc[None, :, 1]
+        d = np.hypot(dx, dy)
+        j = np.rint((np.arctan2(dy, dx) + np.pi) / dang).astype(np.int64) % n_ang
+        vr = vis[c0 : c0 + _CHUNK][np.arange(fc.shape[0])[None, :], j]
+        out[:, c0 : c0 + _CHUNK] = (d >= params.min_view_dist_m) & (d <= params.max_view_dist_m) & (d < vr)
+    return out
+
+
+def _orient(view_xy: np.ndarray, pts: np.ndarray, half_fov: float) -> tuple[float, np.ndarray]:
+    """Heading covering the most points within +-half_fov, centred on their span."""
+    phi = np.arctan2(pts[:, 1] - view_xy[1], pts[:, 0] - view_xy[0])
+    diff = _wrap(phi[None, :] - phi[:, None])  # diff[j, i] = phi_i relative to phi_j
+    inside = np.abs(diff) <= half_fov + 1e-9
+    j = int(np.argmax(inside.sum(axis=1)))
+    rel = diff[j, inside[j]]
+    theta = float(_wrap(phi[j] + 0.5 * (rel.min() + rel.max())))
+    return theta, inside[j]
+
+
+def generate_exploration_tasks(
+    grid: OccupancyGrid,
+    planning: PlanningGrid | None,
+    robot_xy: np.ndarray,
+    params: ExplorationParams | None = None,
+    blocked: np.ndarray | list[tuple[float, float, float]] | None = None,
+) -> ExplorationResult:
+    """Exploration viewpoints for this round (see module docstring).
+
+    Args:
+        grid: fused occupancy grid.
+        planning: planning grid built from ``grid`` (built here from
+            ``params.robot_radius_m`` / ``coarse_resolution_m`` when None).
+        robot_xy: (R, 2) current robot positions (world metres).
+        params: generation parameters.
+        blocked: (x, y, radius) discs whose frontier cells are ignored (frontiers the
+            center gave up on), so missions terminate when the rest is unreachable.
+    """
+    p = params if params is not None else ExplorationParams()
+    if planning is None:
+        planning = PlanningGrid.from_occupancy(
+            grid, robot_radius=p.robot_radius_m, coarse_resolution=p.coarse_resolution_m
+        )
+    robots = np.asarray(robot_xy, dtype=np.float64).reshape(-1, 2)
+    blocked_arr = None if blocked is None or len(blocked) == 0 else np.asarray(blocked, dtype=np.float64).reshape(-1, 3)
+    empty2 = np.empty((0, 2))
+
+    cells = extract_frontier_cells(grid, p.frontier_min_length_m, blocked_arr)
+    start = robots.mean(axis=0) if robots.shape[0] else None
+    fidx = farthest_point_sampling(cells, p.frontier_spacing_m, start, p.max_frontier_points)
+    frontier_xy = cells[fidx] if cells.shape[0] else empty2
+    nf = frontier_xy.shape[0]
+    if nf == 0 or robots.shape[0] == 0 or planning.n_nodes == 0:
+        return ExplorationResult([], frontier_xy, empty2, np.empty(0), np.zeros(nf, dtype=bool))
+
+    d_r_field = planning.distance_field(robots)
+    node_xy = planning.node_xy()
+    d_r = d_r_field[planning.node_cells[:, 0], planning.node_cells[:, 1]]
+    reach = np.isfinite(d_r)
+    # only cells that can be within view range of some frontier point
+    lo = frontier_xy.min(axis=0) - p.max_view_dist_m
+    hi = frontier_xy.max(axis=0) + p.max_view_dist_m
+    near = reach & np.all((node_xy >= lo) & (node_xy <= hi), axis=1)
+    pool = np.flatnonzero(near)
+    vis, angles = frontier_visibility(
+        grid, frontier_xy, p.max_view_dist_m, p.unknown_los_grace_m, p.los_angular_res_deg
+    )
+    visible = _visible_matrix(node_xy[pool], frontier_xy, vis, angles, p)
+    is_cand = visible.any(axis=1)
+    cand_nodes = pool[is_cand]
+    visible = visible[is_cand]
+    cand_xy = node_xy[cand_nodes]
+    cells_c = planning.node_cells[cand_nodes]
+    d_f = planning.unfree_distance[cells_c[:, 0], cells_c[:, 1]]
+    scores = p.w_f * np.minimum(d_f, p.d_f_cap_m) - p.w_r * d_r[cand_nodes]
+
+    covered = np.zeros(nf, dtype=bool)
+    active = np.ones(cand_xy.shape[0], dtype=bool)
+    half_fov = np.deg2rad(p.fov_deg) / 2.0
+    tasks: list[ExplorationTask] = []
+    while len(tasks) < p.max_tasks and active.any() and not covered.all():  # <= max_tasks rounds
+        c = int(np.argmax(np.where(active, scores, -np.inf)))
+        seen = np.flatnonzero(visible[c] & ~covered)
+        if seen.size == 0:
+            active[c] = False
+            continue
+        theta, in_fov = _orient(cand_xy[c], frontier_xy[seen], half_fov)
+        cov = seen[in_fov]
+        covered[cov] = True
+        if p.strict_suppression:
+            active &= ~visible[:, cov].any(axis=1)
+        else:
+            active &= (visible & ~covered[None, :]).any(axis=1)
+        active[c] = False
+        pts = frontier_xy[cov].copy()
+        pts.setflags(write=False)
+        cov.setflags(write=False)
+        tasks.append(
+            ExplorationTask(float(cand_xy[c, 0]), float(cand_xy[c, 1]), theta, float(scores[c]), pts, cov)
+        )
+    return ExplorationResult(tasks, frontier_xy, cand_xy, scores, covered)

@@ -1,0 +1,152 @@
+"""Lockstep missions: center core, agents and simulated bodies in one process on a virtual clock.
+
+The same ``CenterService``, ``AgentNode`` and ``SimDriver`` as the distributed run, talking over the
+in-memory transport, stepped in a fixed order: same seed, same scene => the same mission, bit for bit.
+The experiment tables are made this way.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agent.drivers.sim import SimDriver
+from agent.node import AgentNode
+from agent.params import AgentParams
+from center.core.events import EventLog, jsonl_sink
+from center.core.metrics import mission_metrics
+from center.core.mission import MissionCore
+from center.core.params import MissionParams
+from center.core.planner import ExplorationPlanner
+from center.report import write_report
+from center.service import CenterService
+from protocol.transport import InMemoryBus
+
+from .clock import VirtualClock
+from .evaluation import reachable_free_area
+from .params import SimParams
+from .scenes import Scene
+
+log = logging.getLogger(__name__)
+Progress = Callable[[MissionCore], None]
+
+
+@dataclass
+class LockstepConfig:
+    robots: int = 4
+    seed: int = 0
+    method: str = "ours"
+    dt: float = 0.2
+    mission: dict[str, Any] = field(default_factory=dict)
+    exploration: dict[str, Any] = field(default_factory=dict)
+    agent: dict[str, Any] = field(default_factory=dict)
+    sim: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.robots < 1:
+            raise ValueError("robots must be >= 1")
+        if not 0 < self.dt <= 1.0:
+            raise ValueError("dt must be in (0, 1] simulated seconds")
+
+
+@dataclass
+class LockstepResult:
+    metrics: dict[str, Any]
+    core: MissionCore
+    out_dir: Path | None
+    wall_s: float
+    steps: int
+
+
+def method_params(method: str) -> dict[str, Any]:
+    """Mission-parameter overrides that define a method (the baselines come with their own issue)."""
+    if method == "ours":
+        return {}
+    if method == "noflow":
+        return {"synchronous": True}
+    raise ValueError(f"method {method!r} is not available yet (available: ours, noflow)")
+
+
+def run_lockstep(
+    scene: Scene,
+    config: LockstepConfig,
+    mission_id: str = "lockstep",
+    out_dir: Path | None = None,
+    progress: Progress | None = None,
+    max_sim_s: float = 7200.0,
+) -> LockstepResult:
+    """Run one mission to its end; write the report into ``out_dir`` if given."""
+    if len(scene.start_poses) < config.robots:
+        raise ValueError(f"scene {scene.name} has {len(scene.start_poses)} start poses, {config.robots} robots asked")
+    params = MissionParams.from_dict({
+        "mission_id": mission_id, "method": config.method, "expected_robots": config.robots,
+        "max_mission_s": max_sim_s, **method_params(config.method), **config.mission,
+    })
+    sim_params = SimParams.from_dict(config.sim) if config.sim else SimParams()
+    agent_params = AgentParams.from_dict(config.agent) if config.agent else AgentParams()
+    close_sink = None
+    events = EventLog()
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "events.jsonl").unlink(missing_ok=True)
+        events.sink, close_sink = jsonl_sink(str(out_dir / "events.jsonl"))
+    core = MissionCore(params, planner=ExplorationPlanner(params, config.exploration), events=events)
+    core.evaluator = reachable_free_area(scene, robot_radius=sim_params.body.radius).fraction
+    bus = InMemoryBus()
+    clock = VirtualClock()
+    service = CenterService(core, bus.endpoint(), clock.now)
+    service.start()
+
+    drivers: list[SimDriver] = []
+
+    def others(i: int) -> Callable[[], np.ndarray]:
+        def bodies() -> np.ndarray:
+            return np.array([(*d.pose()[:2], d.robot_radius) for j, d in enumerate(drivers) if j != i])
+
+        return bodies
+
+    nodes = []
+    for i in range(config.robots):
+        pose = tuple(float(v) for v in scene.start_poses[i])
+        driver = SimDriver(scene, pose, sim_params, seed=config.seed * 1000 + i, other_bodies=others(i))
+        drivers.append(driver)
+        node = AgentNode(mission_id, f"r{i}", driver, bus.endpoint(), agent_params)
+        node.start()
+        nodes.append(node)
+
+    t0 = time.perf_counter()
+    t = 0.0
+    steps = 0
+    hard_stop = max_sim_s + 60.0
+    while not core.done and t < hard_stop:
+        steps += 1
+        t = steps * config.dt
+        clock.advance(config.dt)
+        for node in nodes:
+            node.step(t, config.dt)
+        service.pump()
+        service.tick()
+        if progress is not None and steps % 25 == 0:
+            progress(core)
+    if not core.done:
+        core.abort("lockstep time limit")
+    if progress is not None:
+        progress(core)
+    wall = time.perf_counter() - t0
+    extra = {"seed": config.seed, "scene": scene.name, "robots_count": config.robots, "method": config.method,
+             "wall_s": wall, "mode": "lockstep", "scene_floor_area_m2": scene.floor_area_m2()}
+    metrics = mission_metrics(core, extra)
+    if out_dir is not None:
+        write_report(core, out_dir, metrics)
+    if close_sink is not None:
+        close_sink()
+    for node in nodes:
+        node.close()
+    service.close()
+    return LockstepResult(metrics, core, out_dir, wall, steps)

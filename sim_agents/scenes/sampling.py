@@ -1,0 +1,55 @@
+"""Area-uniform surface sampling of triangle sets (ground-truth point clouds for coverage metrics)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+DEFAULT_SAMPLES_PER_OBJECT = 10_000
+
+
+def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Per-triangle area in m^2 (float64)."""
+    tri = vertices[triangles].astype(np.float64)
+    return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+
+
+def sample_surface(
+    vertices: np.ndarray, triangles: np.ndarray, count: int, rng: np.random.Generator
+) -> np.ndarray:
+    """Draw `count` points uniformly by area on the given triangles; (count,3) float32.
+
+    Uniform-by-area (not per triangle) so that completeness/accuracy metrics weight every
+    square centimetre of an object equally regardless of how it was tessellated.
+    """
+    if count <= 0 or len(triangles) == 0:
+        return np.zeros((0, 3), dtype=np.float32)
+    areas = triangle_areas(vertices, triangles)
+    total = areas.sum()
+    if total <= 0.0:
+        raise ValueError("cannot sample a surface with zero area")
+    cdf = np.cumsum(areas) / total
+    picks = np.searchsorted(cdf, rng.random(count) * cdf[-1], side="right")
+    picks = np.minimum(picks, len(triangles) - 1)
+    tri = vertices[triangles[picks]].astype(np.float64)
+    r1 = np.sqrt(rng.random(count))
+    r2 = rng.random(count)
+    points = (1.0 - r1)[:, None] * tri[:, 0] + (r1 * (1.0 - r2))[:, None] * tri[:, 1] + (r1 * r2)[:, None] * tri[:, 2]
+    return points.astype(np.float32)
+
+
+def sample_instances(
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    triangle_instance: np.ndarray,
+    instance_ids: list[int],
+    rng: np.random.Generator,
+    samples_per_object: int = DEFAULT_SAMPLES_PER_OBJECT,
+) -> dict[int, np.ndarray]:
+    """Ground-truth surface samples for each listed instance (same count per object)."""
+    order = np.argsort(triangle_instance, kind="stable")
+    sorted_ids = triangle_instance[order]
+    out: dict[int, np.ndarray] = {}
+    for inst in instance_ids:
+        lo, hi = np.searchsorted(sorted_ids, [inst, inst + 1])
+        out[int(inst)] = sample_surface(vertices, triangles[order[lo:hi]], samples_per_object, rng)
+    return out

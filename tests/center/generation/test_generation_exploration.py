@@ -1,0 +1,205 @@
+"""Frontiers, farthest-point sampling and exploration task generation (paper 4.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from center.generation import (
+    ExplorationParams,
+    extract_frontier_cells,
+    farthest_point_sampling,
+    generate_exploration_tasks,
+)
+from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from center.planning import PlanningGrid
+
+RES = 0.05
+
+
+def make_grid(width: float, height: float, free_rects, wall_rects, unknown_rects=()) -> OccupancyGrid:
+    """World [0,width]x[0,height]; rects (x0, y0, x1, y1) painted free, then walls, then unknown."""
+    g = OccupancyGrid(resolution=RES, extent_m=max(width, height) + 8.0, center_xy=(width / 2, height / 2))
+    h, w = g.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    c = g.cell_to_world(yy, xx)
+    st = np.full((h, w), UNKNOWN, dtype=np.int8)
+    for rects, val in ((free_rects, FREE), (wall_rects, OCCUPIED), (unknown_rects, UNKNOWN)):
+        for x0, y0, x1, y1 in rects:
+            st[(c[..., 0] >= x0) & (c[..., 0] < x1) & (c[..., 1] >= y0) & (c[..., 1] < y1)] = val
+    g.set_states(st)
+    return g
+
+
+def half_known_room() -> OccupancyGrid:
+    """Room [0,8]x[0,4]; only x < 4 is known (free + the walls there); x >= 4 unknown."""
+    t = 0.1
+    walls = [(-t, -t, 4, 0), (-t, 4, 4, 4 + t), (-t, 0, 0, 4)]
+    return make_grid(8, 4, [(0, 0, 4, 4)], walls)
+
+
+def closed_room() -> OccupancyGrid:
+    t = 0.1
+    walls = [(-t, -t, 6 + t, 0), (-t, 4, 6 + t, 4 + t), (-t, 0, 0, 4), (6, 0, 6 + t, 4)]
+    return make_grid(6, 4, [(0, 0, 6, 4)], walls)
+
+
+def run(grid, robots, params=None, blocked=None):
+    p = params or ExplorationParams()
+    pg = PlanningGrid.from_occupancy(grid, robot_radius=p.robot_radius_m, coarse_resolution=p.coarse_resolution_m)
+    return generate_exploration_tasks(grid, pg, np.asarray(robots, dtype=float), p, blocked=blocked), pg
+
+
+# ---------------------------------------------------------------- frontiers
+def test_frontier_cells_on_half_known_room() -> None:
+    cells = extract_frontier_cells(half_known_room(), 0.3)
+    assert cells.shape[0] > 0
+    # the boundary column: the last free column before x=4
+    assert np.allclose(cells[:, 0], 4.0 - RES / 2)
+    assert cells[:, 1].min() < 0.1 and cells[:, 1].max() > 3.9
+    assert cells.shape[0] == pytest.approx(4.0 / RES, abs=2)
+
+
+def test_walls_and_speckles_are_not_frontiers() -> None:
+    g = closed_room()
+    assert extract_frontier_cells(g, 0.3).shape[0] == 0
+    # a single unobserved cell inside free space: ring of 8 frontier cells, dropped as too short
+    iy, ix = g.world_to_cell(np.array([3.0, 2.0]))
+    g.logodds[iy, ix] = 0.0
+    assert extract_frontier_cells(g, 0.3).shape[0] == 0
+    assert extract_frontier_cells(g, 0.0).shape[0] == 8
+
+
+def test_fps_spacing_and_coverage() -> None:
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0, 10, size=(2000, 2))
+    idx = farthest_point_sampling(pts, 0.8, start_xy=np.array([5.0, 5.0]))
+    sel = pts[idx]
+    d = np.linalg.norm(sel[:, None] - sel[None], axis=-1)
+    assert np.all(d[np.triu_indices(len(sel), 1)] >= 0.8)
+    cover = np.linalg.norm(pts[:, None] - sel[None], axis=-1).min(axis=1)
+    assert cover.max() < 0.8
+    assert np.argmin(np.linalg.norm(pts - 5.0, axis=1)) == idx[0]
+    assert np.array_equal(idx, farthest_point_sampling(pts, 0.8, start_xy=np.array([5.0, 5.0])))
+
+
+# ---------------------------------------------------------------- generation
+def test_half_known_room_tasks_face_frontier() -> None:
+    res, _ = run(half_known_room(), [[1.0, 2.0]])
+    assert len(res.tasks) >= 1
+    # frontier points are spaced along x = 4 with the configured spacing
+    fp = res.frontier_points
+    assert np.allclose(fp[:, 0], 4.0 - RES / 2)
+    assert np.all(np.diff(np.sort(fp[:, 1])) >= 0.8 - 1e-9)
+    for t in res.tasks:
+        assert abs(t.theta) < np.deg2rad(60)  # looking toward +x, at the unknown half
+        assert t.covered.shape[1] == 2 and t.covered.shape[0] >= 1
+
+
+@pytest.mark.parametrize("strict", [False, True])
+def test_greedy_covers_each_frontier_once_within_fov_and_range(strict: bool) -> None:
+    p = ExplorationParams(max_tasks=20, strict_suppression=strict)
+    res, _ = run(half_known_room(), [[1.0, 2.0]], p)
+    if not strict:
+        assert res.frontier_covered.all()  # a whole room edge is covered in one round
+    seen = np.concatenate([t.covered_index for t in res.tasks])
+    assert seen.size == np.unique(seen).size  # each frontier covered once
+    assert np.array_equal(np.sort(seen), np.flatnonzero(res.frontier_covered))
+    half = np.deg2rad(p.fov_deg) / 2
+    for t in res.tasks:
+        v = t.covered - np.array([t.x, t.y])
+        d = np.linalg.norm(v, axis=1)
+        assert np.all((d >= p.min_view_dist_m) & (d <= p.max_view_dist_m))
+        rel = (np.arctan2(v[:, 1], v[:, 0]) - t.theta + np.pi) % (2 * np.pi) - np.pi
+        assert np.all(np.abs(rel) <= half + 1e-6)
+        assert np.array_equal(res.frontier_points[t.covered_index], t.covered)
+    # scores are non-increasing in selection order (greedy best-first)
+    s = [t.score for t in res.tasks]
+    assert all(a >= b - 1e-12 for a, b in zip(s, s[1:], strict=False))
+
+
+def test_max_tasks_respected() -> None:
+    res, _ = run(half_known_room(), [[1.0, 2.0]], ExplorationParams(max_tasks=1))
+    assert len(res.tasks) == 1
+
+
+def test_score_prefers_near_robot_far_from_walls() -> None:
+    """The maximised score is d_f - d_r (paper's intent), not the literal d_r - d_f."""
+    robot = np.array([2.5, 2.0])
+    res, pg = run(half_known_room(), [robot])
+    best = res.tasks[0]
+    assert best.score == pytest.approx(res.scores.max())
+    assert np.hypot(best.x - robot[0], best.y - robot[1]) < 0.3  # the robot's own spot sees the frontier
+    # the literal paper formula, maximised, would send the robot far away to hug a wall
+    d_r = pg.distances(robot[None], res.candidates)[0]
+    cells = pg.world_to_cell(res.candidates)
+    d_f = pg.unfree_distance[cells]
+    literal = d_r - d_f
+    far = res.candidates[np.argmax(literal)]
+    assert np.hypot(*(far - robot)) > 1.5
+    # and among candidates, high score correlates with low travel distance
+    assert np.corrcoef(res.scores, d_r)[0, 1] < -0.5
+
+
+def test_viewpoint_behind_wall_is_never_a_candidate() -> None:
+    """Room A [0,4]x[0,3] opens to unknown at x=4; room C [0,4]x[3.1,6] is reachable via a
+    door at x in [0,1] but its closed wall hides A's frontier."""
+    t = 0.1
+    walls = [
+        (-t, -t, 4, 0),
+        (1.0, 3.0, 4 + t, 3.1),  # wall between A and C with a door at x in [0, 1]
+        (-t, 0, 0, 6),
+        (-t, 6, 4 + t, 6 + t),
+        (4, 3.0, 4 + t, 6),  # C's right wall is closed
+    ]
+    g = make_grid(8, 6, [(0, 0, 4, 6)], walls)
+    res, _ = run(g, [[0.5, 4.5]], ExplorationParams(max_tasks=20))
+    assert len(res.tasks) >= 1
+    assert res.candidates.shape[0] > 0
+    assert np.all(res.candidates[:, 1] < 3.0)  # nothing in room C
+    for tk in res.tasks:
+        assert tk.y < 3.0
+
+
+def test_no_tasks_when_fully_explored() -> None:
+    res, _ = run(closed_room(), [[2.0, 2.0]])
+    assert res.tasks == []
+    assert res.frontier_points.shape == (0, 2)
+
+
+def test_blocked_regions_remove_frontiers() -> None:
+    g = half_known_room()
+    res, _ = run(g, [[1.0, 2.0]], blocked=[(4.0, 2.0, 2.5)])
+    assert res.tasks == [] and res.frontier_points.shape[0] == 0
+    part, _ = run(g, [[1.0, 2.0]], blocked=[(4.0, 0.0, 2.0)])
+    assert part.frontier_points.shape[0] > 0
+    assert np.all(np.hypot(part.frontier_points[:, 0] - 4.0, part.frontier_points[:, 1]) > 2.0)
+
+
+def test_unreachable_frontier_gives_no_tasks() -> None:
+    # known free pocket with a frontier, sealed off from the robot's room
+    t = 0.1
+    walls = [(-t, -t, 8, 0), (-t, 4, 8, 4 + t), (-t, 0, 0, 4), (3.9, 0, 4.1, 4), (8, 0, 8 + t, 1.5), (8, 2.5, 8 + t, 4)]
+    g = make_grid(8, 4, [(0, 0, 8, 4)], walls)  # gap in the right wall at y in [1.5, 2.5] -> frontier
+    reachable, _ = run(g, [[6.0, 2.0]])
+    assert len(reachable.tasks) >= 1
+    res, _ = run(g, [[1.0, 2.0]])
+    assert res.frontier_points.shape[0] > 0 and res.tasks == []
+
+
+def test_deterministic() -> None:
+    g = half_known_room()
+    a, _ = run(g, [[1.0, 2.0], [2.0, 1.0]])
+    b, _ = run(g.copy(), [[1.0, 2.0], [2.0, 1.0]])
+    assert np.array_equal(a.frontier_points, b.frontier_points)
+    assert np.array_equal(a.candidates, b.candidates) and np.array_equal(a.scores, b.scores)
+    assert [(t.x, t.y, t.theta, t.score) for t in a.tasks] == [(t.x, t.y, t.theta, t.score) for t in b.tasks]
+
+
+def test_params_validate() -> None:
+    with pytest.raises(ValueError, match="min_view_dist_m"):
+        ExplorationParams(min_view_dist_m=4.0, max_view_dist_m=3.0)
+    with pytest.raises(ValueError, match="frontier_spacing_m"):
+        ExplorationParams(frontier_spacing_m=0.0)
+    with pytest.raises(ValueError):
+        ExplorationParams(w_r=-1.0)

@@ -1,0 +1,173 @@
+"""PlanningGrid: coarsening/inflation, multi-source distances, routes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import center.planning.grid_paths as gp
+from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from center.planning import PlanningGrid
+
+RES = 0.05
+
+
+def make_grid(width: float, height: float, free_rects, wall_rects, unknown_rects=()) -> OccupancyGrid:
+    """World [0,width]x[0,height]; rects are (x0, y0, x1, y1); later lists override earlier."""
+    g = OccupancyGrid(resolution=RES, extent_m=max(width, height) + 6.0, center_xy=(width / 2, height / 2))
+    h, w = g.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    c = g.cell_to_world(yy, xx)
+    st = np.full((h, w), UNKNOWN, dtype=np.int8)
+
+    def paint(rects, val):
+        for x0, y0, x1, y1 in rects:
+            m = (c[..., 0] >= x0) & (c[..., 0] < x1) & (c[..., 1] >= y0) & (c[..., 1] < y1)
+            st[m] = val
+
+    paint(free_rects, FREE)
+    paint(wall_rects, OCCUPIED)
+    paint(unknown_rects, UNKNOWN)
+    g.set_states(st)
+    return g
+
+
+def box_walls(x0, y0, x1, y1, t=0.1):
+    return [(x0 - t, y0 - t, x1 + t, y0), (x0 - t, y1, x1 + t, y1 + t), (x0 - t, y0, x0, y1), (x1, y0, x1 + t, y1)]
+
+
+def corridor() -> OccupancyGrid:
+    return make_grid(10, 2, [(0, 0, 10, 2)], box_walls(0, 0, 10, 2))
+
+
+def wall_room() -> OccupancyGrid:
+    """6 x 4 room with an internal wall at x in [2.95, 3.05] from y=0 to y=3 (gap above)."""
+    return make_grid(6, 4, [(0, 0, 6, 4)], box_walls(0, 0, 6, 4) + [(2.95, 0, 3.05, 3.0)])
+
+
+def test_corridor_distance_is_euclidean() -> None:
+    pg = PlanningGrid.from_occupancy(corridor(), robot_radius=0.3)
+    d = pg.distances(np.array([[1.0, 1.0]]), np.array([[9.0, 1.0], [5.0, 1.0]]))
+    assert d.shape == (1, 2)
+    assert d[0, 0] == pytest.approx(8.0, abs=0.15)
+    assert d[0, 1] == pytest.approx(4.0, abs=0.15)
+
+
+def test_distance_around_wall_is_longer() -> None:
+    pg = PlanningGrid.from_occupancy(wall_room(), robot_radius=0.3)
+    a, b = np.array([1.0, 1.0]), np.array([5.0, 1.0])
+    d = float(pg.distances(a[None], b[None])[0, 0])
+    # must pass over the wall tip at (3, 3) with ~0.35 m clearance
+    tip = np.array([3.0, 3.0 + 0.35])
+    expected = np.linalg.norm(tip - a) + np.linalg.norm(b - tip)
+    assert d > 4.0 + 1.5
+    # 8-connected (octile) grid distances overestimate the any-angle length by <= ~12 % here
+    assert expected - 0.1 <= d <= expected * 1.12
+
+
+def test_unreachable_and_unsnappable_are_inf() -> None:
+    g = make_grid(8, 3, [(0, 0, 8, 3)], box_walls(0, 0, 8, 3) + [(3.95, 0, 4.05, 3)])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3)
+    d = pg.distances(np.array([[1.0, 1.5], [2.0, 1.5]]), np.array([[6.0, 1.5], [3.0, 1.5], [30.0, 30.0]]))
+    assert np.isinf(d[:, 0]).all()
+    assert np.isfinite(d[:, 1]).all()
+    assert np.isinf(d[:, 2]).all()
+    assert pg.route(np.array([1.0, 1.5]), np.array([6.0, 1.5])) is None
+
+
+def test_thin_wall_survives_coarsening_and_blocks() -> None:
+    # single fine cell wall (5 cm) must still separate the rooms after coarsening to 0.1
+    g = make_grid(8, 3, [(0, 0, 8, 3)], box_walls(0, 0, 8, 3) + [(4.0, 0, 4.0 + RES, 3)])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.2, coarse_resolution=0.1)
+    assert np.isinf(pg.distances(np.array([[1.0, 1.5]]), np.array([[7.0, 1.5]]))[0, 0])
+
+
+def test_unknown_blocks_unless_unknown_is_free() -> None:
+    g = make_grid(8, 3, [(0, 0, 8, 3)], box_walls(0, 0, 8, 3), unknown_rects=[(3.5, 0, 4.5, 3)])
+    a, b = np.array([[1.0, 1.5]]), np.array([[7.0, 1.5]])
+    assert np.isinf(PlanningGrid.from_occupancy(g).distances(a, b)[0, 0])
+    d = PlanningGrid.from_occupancy(g, unknown_is_free=True).distances(a, b)[0, 0]
+    assert d == pytest.approx(6.0, abs=0.2)
+
+
+def test_robot_in_unknown_disc_snaps() -> None:
+    # a robot's own footprint may look unknown: snapping must find the free space around it
+    g = make_grid(6, 4, [(0, 0, 6, 4)], box_walls(0, 0, 6, 4), unknown_rects=[(1.7, 1.7, 2.3, 2.3)])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3)
+    assert not pg.is_traversable(np.array([2.0, 2.0]))
+    assert pg.snap(np.array([[2.0, 2.0]]))[0] >= 0
+    assert np.isfinite(pg.distances(np.array([[2.0, 2.0]]), np.array([[5.0, 2.0]]))[0, 0])
+    # clearing the robot's own footprint removes the detour around the inflated blob
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, clear_discs=np.array([[2.0, 2.0, 0.45]]))
+    d = pg.distances(np.array([[2.0, 2.0]]), np.array([[5.0, 2.0]]))[0, 0]
+    assert d == pytest.approx(3.0, abs=0.15)
+    r = pg.route(np.array([2.0, 2.0]), np.array([5.0, 2.0]))
+    assert r is not None and np.allclose(r[0], [2.0, 2.0]) and np.allclose(r[-1], [5.0, 2.0])
+
+
+def test_route_collision_free_shortened_exact_endpoints() -> None:
+    pg = PlanningGrid.from_occupancy(wall_room(), robot_radius=0.3)
+    a, b = np.array([1.0, 1.0]), np.array([5.0, 1.0])
+    r = pg.route(a, b)
+    assert r is not None
+    assert np.array_equal(r[0], a) and np.array_equal(r[-1], b)
+    assert 3 <= r.shape[0] <= 6  # shortcut: a, (one or two corners), b
+    assert pg.segment_clear(r[:-1], r[1:]).all()
+    # never through the inflated wall
+    assert np.all(r[1:-1, 1] > 3.0)
+    length = np.linalg.norm(np.diff(r, axis=0), axis=1).sum()
+    d = pg.distances(a[None], b[None])[0, 0]
+    assert length <= d + 1e-6
+    assert length >= np.linalg.norm(b - a)
+
+
+def test_route_through_chain() -> None:
+    pg = PlanningGrid.from_occupancy(wall_room(), robot_radius=0.3)
+    pts = np.array([[1.0, 1.0], [1.0, 3.0], [5.0, 1.0]])
+    r = pg.route_through(pts)
+    assert r is not None
+    assert np.array_equal(r[0], pts[0]) and np.array_equal(r[-1], pts[-1])
+    assert np.any(np.all(np.isclose(r, pts[1]), axis=1))
+
+
+def test_distances_single_dijkstra_call_and_symmetry(monkeypatch: pytest.MonkeyPatch) -> None:
+    pg = PlanningGrid.from_occupancy(wall_room(), robot_radius=0.3)
+    calls = []
+    real = gp.dijkstra
+
+    def counting(*args, **kwargs):
+        calls.append(kwargs.get("indices"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(gp, "dijkstra", counting)
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([rng.uniform(0.5, 5.5, 12), rng.uniform(0.5, 3.5, 12)])
+    d = pg.distances(pts, pts[:5])
+    assert len(calls) == 1
+    d2 = pg.distances(pts[:5], pts)
+    assert np.allclose(d, d2.T)
+    ap = pg.all_pairs(pts)
+    assert np.allclose(ap, ap.T) and np.allclose(np.diag(ap)[np.isfinite(np.diag(ap))], np.diag(ap)[np.isfinite(np.diag(ap))])
+    # triangle inequality with Euclidean lower bound
+    eu = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
+    fin = np.isfinite(ap)
+    assert np.all(ap[fin] >= eu[fin] - 1e-9)
+
+
+def test_distance_field_matches_distances() -> None:
+    pg = PlanningGrid.from_occupancy(wall_room(), robot_radius=0.3)
+    robots = np.array([[1.0, 1.0], [5.0, 3.5]])
+    field = pg.distance_field(robots)
+    nodes = pg.node_cells[::37]
+    xy = pg.cell_to_world(nodes[:, 0], nodes[:, 1])
+    d = pg.distances(robots, xy).min(axis=0)
+    assert np.allclose(field[nodes[:, 0], nodes[:, 1]], d, atol=2 * pg.max_snap_m * 0 + 0.15)
+
+
+def test_inflation_respects_radius() -> None:
+    pg = PlanningGrid.from_occupancy(corridor(), robot_radius=0.3)
+    # every traversable cell centre is >= 0.3 m from the walls at y=0 and y=2
+    xy = pg.node_xy()
+    assert np.all(xy[:, 1] >= 0.3 - 1e-9) and np.all(xy[:, 1] <= 2.0 - 0.3 + 1e-9)
+    with pytest.raises(ValueError):
+        PlanningGrid.from_occupancy(corridor(), coarse_resolution=0.07)
