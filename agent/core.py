@@ -178,11 +178,11 @@ class AgentCore:
                 self._finish_task(task, ok=True, now=now)
                 continue
             if prog.phase is Phase.SWEEPING:
-                if now < prog.until:
-                    return
-                if prog.tilts:
+                # catch up on every frame whose time has come (steps may be longer than a frame)
+                while prog.tilts and now >= prog.until:
                     self._emit_depth(now, "head", prog.tilts.pop(0), task.id)
-                    prog.until = now + self.params.frame_time_s
+                    prog.until += self.params.frame_time_s
+                if prog.tilts or now < prog.until:
                     return
                 self._finish_task(task, ok=True, now=now)
                 continue

@@ -41,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from center.generation.exploration_params import ExplorationParams
 from center.generation.frontiers import extract_frontier_cells, farthest_point_sampling
@@ -100,34 +101,36 @@ def frontier_visibility(
 
     A point at distance d and bearing (from the frontier) nearest to sweep angle j is
     visible iff ``d < vis[f, j]``.  Rays are sampled every half fine cell; cells
-    outside the known window count as unknown.
+    outside the known window count as unknown.  Frontier points are fine-cell centres,
+    so the sampled cell offsets of the ray fan are the same for every frontier point:
+    they are computed once and each frontier costs one integer gather.
     """
     f = np.asarray(frontier_xy, dtype=np.float64).reshape(-1, 2)
     n_ang = max(4, int(round(360.0 / angular_res_deg)))
     angles = -np.pi + np.arange(n_ang) * (2.0 * np.pi / n_ang)
-    step = grid.resolution / 2.0
+    res = grid.resolution
+    step = res / 2.0
     radii = np.arange(0.0, max_dist + step, step)
     vis = np.full((f.shape[0], n_ang), max_dist + step)
     bbox = grid.known_bbox()
     if bbox is None or f.shape[0] == 0:
         return vis, angles
     st = grid.state(bbox)
-    blocking_occ = st == OCCUPIED
-    unknown = st == UNKNOWN
-    h, w = st.shape
-    ca, sa = np.cos(angles), np.sin(angles)
-    beyond_grace = radii > unknown_grace
+    # codes: 0 clear, 1 unknown, 2 occupied; padded with unknown so no bounds checks
+    m = int(np.ceil(max_dist / res)) + 2
+    code = np.pad(np.where(st == OCCUPIED, 2, np.where(st == UNKNOWN, 1, 0)).astype(np.uint8), m, constant_values=1)
+    wp = code.shape[1]
+    flat_code = code.ravel()
+    # cell offsets of the ray fan from a cell centre
+    ox = np.floor(0.5 + np.cos(angles)[:, None] * radii[None, :] / res).astype(np.int64)
+    oy = np.floor(0.5 + np.sin(angles)[:, None] * radii[None, :] / res).astype(np.int64)
+    offs = oy * wp + ox  # (A, K)
+    thr = np.where(radii > unknown_grace, 1, 2).astype(np.uint8)  # unknown blocks beyond grace
+    fiy, fix = grid.world_to_cell(f)
+    base = (fiy - bbox[0] + m) * wp + (fix - bbox[2] + m)
     for c0 in range(0, f.shape[0], _CHUNK):  # chunks of frontier points bound memory
-        fc = f[c0 : c0 + _CHUNK]
-        xs = fc[:, 0, None, None] + ca[None, :, None] * radii[None, None, :]
-        ys = fc[:, 1, None, None] + sa[None, :, None] * radii[None, None, :]
-        ix = np.floor((xs - grid.origin_x) / grid.resolution).astype(np.int64) - bbox[2]
-        iy = np.floor((ys - grid.origin_y) / grid.resolution).astype(np.int64) - bbox[0]
-        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
-        iyc, ixc = np.clip(iy, 0, h - 1), np.clip(ix, 0, w - 1)
-        occ = blocking_occ[iyc, ixc] & inside
-        unk = np.where(inside, unknown[iyc, ixc], True)
-        blocked = occ | (unk & beyond_grace[None, None, :])
+        idx = base[c0 : c0 + _CHUNK, None, None] + offs[None]
+        blocked = flat_code[idx] >= thr
         first = np.argmax(blocked, axis=2)
         any_b = blocked.any(axis=2)
         vis[c0 : c0 + _CHUNK] = np.where(any_b, radii[first], max_dist + step)
@@ -141,18 +144,23 @@ def _visible_matrix(
     angles: np.ndarray,
     params: ExplorationParams,
 ) -> np.ndarray:
-    """(N, F) bool: candidate n is within view range of frontier f and sees it."""
-    n_ang = angles.size
-    dang = 2.0 * np.pi / n_ang
+    """(N, F) bool: candidate n is within view range of frontier f and sees it.
+
+    Only pairs within ``max_view_dist_m`` are evaluated (KD-tree pair query).
+    """
     out = np.zeros((cand_xy.shape[0], frontier_xy.shape[0]), dtype=bool)
-    for c0 in range(0, frontier_xy.shape[0], _CHUNK):
-        fc = frontier_xy[c0 : c0 + _CHUNK]
-        dx = cand_xy[:, 0, None] - fc[None, :, 0]
-        dy = cand_xy[:, 1, None] - fc[None, :, 1]
-        d = np.hypot(dx, dy)
-        j = np.rint((np.arctan2(dy, dx) + np.pi) / dang).astype(np.int64) % n_ang
-        vr = vis[c0 : c0 + _CHUNK][np.arange(fc.shape[0])[None, :], j]
-        out[:, c0 : c0 + _CHUNK] = (d >= params.min_view_dist_m) & (d <= params.max_view_dist_m) & (d < vr)
+    if cand_xy.shape[0] == 0 or frontier_xy.shape[0] == 0:
+        return out
+    pairs = cKDTree(cand_xy).sparse_distance_matrix(
+        cKDTree(frontier_xy), params.max_view_dist_m, output_type="ndarray"
+    )
+    ci, fi, d = pairs["i"], pairs["j"], pairs["v"]
+    n_ang = angles.size
+    dx = cand_xy[ci, 0] - frontier_xy[fi, 0]
+    dy = cand_xy[ci, 1] - frontier_xy[fi, 1]
+    j = np.rint((np.arctan2(dy, dx) + np.pi) / (2.0 * np.pi / n_ang)).astype(np.int64) % n_ang
+    ok = (d >= params.min_view_dist_m) & (d < vis[fi, j])
+    out[ci[ok], fi[ok]] = True
     return out
 
 

@@ -67,7 +67,7 @@ class WallSegment:
         if self.exterior not in (-1, 0, 1):
             raise ValueError("exterior must be -1, 0 or +1")
         spans = sorted((o.lo, o.hi) for o in self.openings)
-        for (a0, a1), (b0, _) in zip(spans, spans[1:], strict=False):
+        for (_, a1), (b0, _) in zip(spans, spans[1:], strict=False):
             if b0 < a1:
                 raise ValueError("wall openings overlap")
         if spans and (spans[0][0] < self.lo or spans[-1][1] > self.hi):

@@ -44,10 +44,9 @@ def classify_structure(vertices: np.ndarray, triangles: np.ndarray, triangle_ins
     nz = n[:, 2] / np.maximum(np.linalg.norm(n, axis=1), 1e-12)
     cz = tri[:, :, 2].mean(axis=1)
     zmin, zmax = float(vertices[:, 2].min()), float(vertices[:, 2].max())
-    top = zmax if (triangle_instance == 0).any() else zmax
     cls = np.full(len(triangles), CLASS_WALL, dtype=np.uint8)
     cls[(nz > 0.9) & (cz < zmin + STRUCTURE_BAND)] = CLASS_FLOOR
-    cls[(nz < -0.9) & (cz > top - 2 * STRUCTURE_BAND)] = CLASS_CEILING
+    cls[(nz < -0.9) & (cz > zmax - 2 * STRUCTURE_BAND)] = CLASS_CEILING
     cls[triangle_instance > 0] = CLASS_OBJECT
     return cls
 

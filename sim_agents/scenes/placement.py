@@ -17,7 +17,7 @@ from scipy import ndimage
 from .architecture import Rect
 from .furniture import FURNITURE_DIMENSIONS, build_furniture
 from .ground_truth import robot_clearance
-from .primitives import Part, rotation_z
+from .primitives import Part, rotation_z, transform_part
 
 # room kind -> list of (furniture kind, mode, min count, max count); modes documented in `place_room`
 RECIPES: dict[str, list[tuple[str, str, int, int]]] = {
@@ -202,8 +202,6 @@ class FurniturePlacer:
                 yield (float(c[0]), float(c[1])), float(yaw), None
         elif mode == "front" and anchor is not None:
             fwd = rotation_z(anchor.yaw) @ np.array([0.0, 1.0])
-            a_ext = _rotated_extent(_local_extent_from_rect(anchor), 0.0)
-            del a_ext
             facing = anchor.yaw + (np.pi if anchor.kind in ("desk",) else 0.0)
             e = _rotated_extent(ext, facing)
             depth_anchor = _half_depth(anchor.rect, fwd)
@@ -272,8 +270,6 @@ class FurniturePlacer:
                 continue
             checks += 1
             if self.raster.room_connected(room.interior, room.portals, self.robot_radius, extra=rect):
-                from .primitives import transform_part
-
                 parts = [transform_part(p, yaw, (center[0], center[1], 0.002)) for p in local]
                 placed = Placed(kind, room.index, (float(center[0]), float(center[1])), float(yaw), side, parts, rect)
                 self.placed.append(placed)
@@ -321,7 +317,3 @@ def _extent_along(rect: Rect, direction: np.ndarray) -> float:
     xs, ys = (rect[0], rect[2]), (rect[1], rect[3])
     return max(direction[0] * x + direction[1] * y for x in xs for y in ys)
 
-
-def _local_extent_from_rect(placed: Placed) -> np.ndarray:
-    cx, cy = placed.center
-    return np.array([placed.rect[0] - cx, placed.rect[1] - cy, placed.rect[2] - cx, placed.rect[3] - cy])

@@ -153,7 +153,11 @@ def test_viewpoint_behind_wall_is_never_a_candidate() -> None:
         (4, 3.0, 4 + t, 6),  # C's right wall is closed
     ]
     g = make_grid(8, 6, [(0, 0, 4, 6)], walls)
-    res, _ = run(g, [[0.5, 4.5]], ExplorationParams(max_tasks=20))
+    res, pg = run(g, [[0.5, 4.5]], ExplorationParams(max_tasks=20))
+    # room C is reachable and within viewing range of A's frontier: only the wall excludes it
+    c_pt = np.array([[3.4, 3.6]])
+    assert np.isfinite(pg.distances(np.array([[0.5, 4.5]]), c_pt)[0, 0])
+    assert np.linalg.norm(res.frontier_points - c_pt, axis=1).min() < 3.0
     assert len(res.tasks) >= 1
     assert res.candidates.shape[0] > 0
     assert np.all(res.candidates[:, 1] < 3.0)  # nothing in room C

@@ -1,0 +1,110 @@
+"""The agent's task state machine on the simulated body in the two-room scene."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from protocol import DepthFrame, LidarScan, Mode, RobotState, Task, TaskKind, TaskPath
+
+from .conftest import run_for
+
+
+def _path(revision: int, *tasks: Task, robot: str = "r0", mission: str = "m") -> TaskPath:
+    return TaskPath(mission_id=mission, robot_id=robot, revision=revision, tasks=list(tasks))
+
+
+def test_turnaround_scans_all_round_and_reports(make_agent) -> None:
+    agent, driver, out = make_agent(turnaround_frames=8)
+    x, y, th = driver.pose()
+    assert agent.on_path(_path(0, Task(id="t1", kind=TaskKind.TURNAROUND, x=x, y=y, theta=th)))
+    run_for(agent, driver, 9.0)
+    assert agent.index == 1 and agent.stats.tasks_done == 1
+    depth = [m for m in out.of("depth") if isinstance(m, DepthFrame)]
+    assert len(depth) == 8
+    yaws = sorted({round(math.atan2(np.asarray(f.camera_pose)[1][2], np.asarray(f.camera_pose)[0][2]), 1) for f in depth})
+    assert len(yaws) >= 7  # frames spread all round, not all one way
+    assert len(out.of("lidar")) >= 4
+    assert abs(((driver.pose()[2] - th + math.pi) % (2 * math.pi)) - math.pi) < 0.05
+    status = out.of("status")[-1]
+    assert status.task_index == 1 and status.state is RobotState.IDLE and status.path_revision == 0
+
+
+def test_exploration_task_moves_along_route_and_sweeps(make_agent) -> None:
+    agent, driver, out = make_agent(sweep_frames=5, frame_time_s=0.5)
+    task = Task(id="t2", kind=TaskKind.EXPLORATION, x=3.3, y=3.0, theta=-math.pi / 2,
+                route=[(2.0, 3.8), (3.3, 3.8), (3.3, 3.0)])
+    agent.on_path(_path(0, task))
+    run_for(agent, driver, 20.0)
+    x, y, th = driver.pose()
+    assert math.hypot(x - 3.3, y - 3.0) < 0.05
+    assert abs(th + math.pi / 2) < 0.1
+    sweep = [f for f in out.of("depth") if f.task_id == "t2"]
+    tilts = {round(float(np.asarray(f.camera_pose)[2][2]), 2) for f in sweep}
+    assert len(tilts) >= 5  # the head tilts through the sweep
+    expected = math.hypot(1.2, 0.4) + 1.3 + 0.8
+    assert abs(driver.distance_travelled() - expected) < 0.1
+    assert agent.index == 1 and agent.stats.busy_s > 0
+
+
+def test_blocked_route_fails_the_task_and_moves_on(make_agent) -> None:
+    agent, driver, out = make_agent()
+    through_wall = Task(id="bad", kind=TaskKind.EXPLORATION, x=6.0, y=4.2, theta=0.0, route=[(6.0, 4.2)])
+    ok = Task(id="ok", kind=TaskKind.TURNAROUND, x=driver.pose()[0], y=driver.pose()[1], theta=0.0)
+    agent.on_path(_path(0, through_wall, ok))
+    run_for(agent, driver, 30.0)
+    assert "bad" in agent.failed_ids and agent.index == 2
+    assert out.of("status")[-1].failed_task_ids == ["bad"]
+    assert driver.pose()[0] < 3.94  # never went through the middle wall
+
+
+def test_reconstruction_task_switches_mode(make_agent) -> None:
+    agent, driver, out = make_agent()
+    x, y, _ = driver.pose()
+    task = Task(id="r", kind=TaskKind.RECONSTRUCTION, x=x + 0.5, y=y, theta=0.0, z=0.8, phi=0.0)
+    agent.on_path(_path(0, task))
+    run_for(agent, driver, 2.0)
+    assert agent.mode is Mode.RECONSTRUCTOR and agent.robot_state() is RobotState.SWITCHING
+    run_for(agent, driver, 15.0, t0=2.0)
+    assert agent.stats.mode_switches == 1 and agent.index == 1
+    assert out.of("status")[-1].mode is Mode.RECONSTRUCTOR
+
+
+def test_paths_are_idempotent_and_filtered(make_agent) -> None:
+    agent, driver, _ = make_agent()
+    t = Task(id="a", kind=TaskKind.EXPLORATION, x=2.0, y=4.0, theta=0.0)
+    assert agent.on_path(_path(3, t))
+    assert not agent.on_path(_path(3, t))  # duplicate
+    assert not agent.on_path(_path(2, t))  # out of order
+    assert not agent.on_path(_path(9, t, robot="r1"))  # someone else's
+    assert not agent.on_path(_path(9, t, mission="other"))
+    assert agent.revision == 3 and agent.stats.paths_rejected == 2
+
+
+def test_withdrawn_task_is_abandoned(make_agent) -> None:
+    agent, driver, _ = make_agent()
+    far = Task(id="far", kind=TaskKind.EXPLORATION, x=3.2, y=1.0, theta=0.0, route=[(3.2, 4.2), (3.2, 1.0)])
+    near = Task(id="near", kind=TaskKind.EXPLORATION, x=1.5, y=4.2, theta=0.0)
+    agent.on_path(_path(0, far))
+    run_for(agent, driver, 2.0)
+    assert agent.robot_state() is RobotState.MOVING
+    agent.on_path(_path(1, near))
+    assert agent.current_task().id == "near"
+    run_for(agent, driver, 15.0, t0=2.0)
+    x, y, _ = driver.pose()
+    assert math.hypot(x - 1.5, y - 4.2) < 0.05 and agent.index == 1
+
+
+def test_status_is_periodic_and_lidar_streams_while_moving(make_agent) -> None:
+    agent, driver, out = make_agent(status_period_s=1.0, lidar_period_s=0.5)
+    run_for(agent, driver, 5.0)
+    assert 5 <= len(out.of("status")) <= 6
+    assert not out.of("lidar")  # idle: nothing to scan for
+    agent.on_path(_path(0, Task(id="m", kind=TaskKind.EXPLORATION, x=3.0, y=4.2, theta=0.0)))
+    run_for(agent, driver, 3.0, t0=5.0)
+    lidar = [m for m in out.of("lidar") if isinstance(m, LidarScan)]
+    assert len(lidar) >= 4
+    assert all(m.robot_id == "r0" for m in lidar)
+    seqs = [m.seq for _, m in out.sent if hasattr(m, "seq") and m.type != "status"]
+    assert seqs == sorted(set(seqs))

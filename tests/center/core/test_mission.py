@@ -1,0 +1,108 @@
+"""The mission core: start, task-flow triggering, appended paths, end detection, robot loss."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from center.core.mission import MissionCore, MissionState
+from center.core.params import MissionParams
+from protocol import Mode, Pose2D, RobotState, RobotStatus, TaskKind
+
+
+def _status(robot: str, seq: int, t: float, x: float = 1.0, y: float = 1.0, **kw) -> RobotStatus:
+    return RobotStatus(mission_id="m", robot_id=robot, seq=seq, sim_time=t, pose=Pose2D(x=x, y=y, theta=0.0),
+                       mode=Mode.EXPLORER, state=kw.pop("state", RobotState.IDLE), **kw)
+
+
+def test_a_joining_robot_first_turns_around() -> None:
+    core = MissionCore(MissionParams(mission_id="m"))
+    core.handle_status(_status("r0", 1, 0.0, x=2.0, y=3.0))
+    paths = core.tick(0.0)
+    assert core.state is MissionState.RUNNING
+    assert len(paths) == 1 and paths[0].robot_id == "r0" and paths[0].revision == 0
+    (turn,) = paths[0].tasks
+    assert turn.kind is TaskKind.TURNAROUND and (turn.x, turn.y) == (2.0, 3.0)
+
+
+def test_stale_and_duplicate_statuses_are_ignored() -> None:
+    core = MissionCore(MissionParams(mission_id="m"))
+    core.handle_status(_status("r0", 5, 10.0, x=2.0))
+    core.handle_status(_status("r0", 5, 10.0, x=9.0))
+    core.handle_status(_status("r0", 4, 9.0, x=9.0))
+    assert core.robots["r0"].x == 2.0 and core.counters.stale == 2
+
+
+def test_status_for_another_mission_is_rejected() -> None:
+    core = MissionCore(MissionParams(mission_id="m"))
+    other = RobotStatus(mission_id="x", robot_id="r0", seq=1, sim_time=0.0, pose=Pose2D(x=0, y=0, theta=0),
+                        mode=Mode.EXPLORER, state=RobotState.IDLE)
+    core.handle_status(other)
+    assert not core.robots and core.counters.rejected_by_reason["mission"] == 1
+
+
+def test_silent_robot_is_marked_lost_and_its_tasks_released(mini_mission) -> None:
+    mm = mini_mission(robots=2, lost_timeout_s=5.0)
+    mm.step(150)  # turn-arounds done, exploration tasks handed out
+    r1 = mm.core.robots["r1"]
+    assert len(r1.path) > 1
+    mm.nodes.pop(1)  # r1 goes silent
+    mm.step(50)
+    assert r1.lost
+    assert r1.remaining <= 1  # only the task it was on, if any, stays on its path
+    lost = [e for e in mm.core.events.recent if e["type"] == "robot_lost"]
+    assert lost and lost[0]["robot"] == "r1"
+    mm.run_until_done(900)
+    assert mm.core.state is MissionState.FINISHED
+
+
+def test_two_robot_mission_explores_and_ends_by_itself(mini_mission) -> None:
+    mm = mini_mission(robots=2)
+    mm.run_until_done(900)
+    core = mm.core
+    assert core.state is MissionState.FINISHED, core.end_reason
+    # every path began with the turn-around and revisions only grew
+    for rid in ("r0", "r1"):
+        revs = [p.revision for p in mm.paths if p.robot_id == rid]
+        assert revs == sorted(revs) and revs[0] == 0
+        first = [p for p in mm.paths if p.robot_id == rid][0]
+        assert first.tasks[0].kind is TaskKind.TURNAROUND
+    # task-flow: new tasks were appended while the other robot was still busy
+    rounds = [e for e in core.events.recent if e["type"] == "planning_round"]
+    assert len(rounds) >= 3
+    done = [e for e in core.events.recent if e["type"] == "task_done"]
+    ids = [e["task"] for e in done]
+    assert len(ids) == len(set(ids))  # no task done twice
+    # the map covers both rooms: west (x<4) and east (x>4) interiors are known
+    state, win = core.map.state()
+    assert core.map.known_at(np.array([[2.0, 4.0], [6.0, 3.5], [7.5, 4.5], [0.5, 0.5]])).all()
+    assert core.map.known_free_area_m2() > 25.0
+
+
+def test_other_robots_are_not_mapped_as_obstacles(mini_mission) -> None:
+    mm = mini_mission(robots=2)
+    mm.step(40)  # both robots turned around near each other; each sees the other's body in its lidar
+    grid = mm.core.map.combined()
+    for robot in mm.core.robots.values():
+        iy, ix = grid.world_to_cell(np.array([[robot.x, robot.y]]))
+        window = grid.state((int(iy[0]) - 4, int(iy[0]) + 5, int(ix[0]) - 4, int(ix[0]) + 5))
+        assert not (window == 2).any(), f"robot {robot.id} was mapped as an obstacle"
+
+
+def test_synchronous_variant_waits_for_all_robots(mini_mission) -> None:
+    mm = mini_mission(robots=2, synchronous=True)
+    mm.run_until_done(1200)
+    assert mm.core.state is MissionState.FINISHED
+    for e in (e for e in mm.core.events.recent if e["type"] == "planning_round" and e["assigned"]):
+        assert sorted(e["robots"]) == ["r0", "r1"]  # everyone was out of work when it planned
+
+
+def test_pause_resume_abort() -> None:
+    core = MissionCore(MissionParams(mission_id="m"))
+    core.handle_status(_status("r0", 1, 0.0))
+    core.tick(0.0)
+    core.pause()
+    assert core.state is MissionState.PAUSED and core.tick(1.0) == []
+    core.resume()
+    assert core.state is MissionState.RUNNING
+    core.abort("test")
+    assert core.done and core.state is MissionState.ABORTED and core.end_reason == "test"
