@@ -76,8 +76,11 @@ def agent_command(args: argparse.Namespace) -> int:
 
     try:
         agent_params = AgentParams.from_dict(config.get("agent", {}))
-        options = ZenohOptions(mode=args.mode, listen=tuple(args.listen or args._listen_default),
-                               connect=tuple(args.connect or args._connect_default), config_file=args.zenoh_config)
+        # with a config file only explicit flags override it; without one the defaults apply
+        listen = args.listen or ([] if args.zenoh_config else args._listen_default)
+        connect = args.connect or ([] if args.zenoh_config else args._connect_default)
+        options = ZenohOptions(mode=args.mode, listen=tuple(listen), connect=tuple(connect),
+                               config_file=args.zenoh_config)
         clock = MissionClock(args.epoch, args.time_scale)
     except ValueError as exc:
         raise UsageError(str(exc)) from None

@@ -17,10 +17,12 @@ def settings_from_args(args: argparse.Namespace) -> Any:
 
     overrides: dict[str, Any] = {
         "mission_id": args.mission_id, "zenoh_mode": args.mode if args.mode != "peer" else None,
-        "listen": args.listen, "connect": args.connect, "zenoh_config": args.zenoh_config,
+        "listen": args.listen or ([] if args.zenoh_config else None), "connect": args.connect,
+        "zenoh_config": args.zenoh_config,
         "api_host": args.api_host, "api_port": args.api_port, "data_dir": args.data_dir,
         "method": args.method, "expected_robots": args.expected_robots, "time_scale": args.time_scale,
         "epoch": args.epoch, "ground_truth": args.ground_truth,
+        "robot_ids": [r for r in args.robot_ids.split(",") if r] if args.robot_ids else None,
         "max_mission_s": args.max_sim_minutes * 60.0 if args.max_sim_minutes else None,
     }
     if args.no_api:

@@ -112,6 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
     center.add_argument("--resume", default=None, metavar="ID", help="resume a persisted mission")
     center.add_argument("--method", choices=METHODS, default=None)
     center.add_argument("--expected-robots", type=int, default=None)
+    center.add_argument("--robot-ids", default=None, metavar="ID,ID,...",
+                        help="the roster; messages from other robot ids are rejected")
     center.add_argument("--time-scale", type=_positive_float, default=None)
     center.add_argument("--epoch", type=float, default=None, help="unix time of simulated t = 0")
     center.add_argument("--ground-truth", default=None, metavar="NPZ", help="reachable free area, for metrics")
@@ -130,10 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--epoch", type=float, default=None)
     agent.add_argument("--config", default=None, metavar="FILE", help="TOML with [agent] and [sim] tables")
 
-    scene = sub.add_parser("scene", help="generate or inspect scenes")
     from sim_agents.scenes.cli import add_scene_commands
 
-    add_scene_commands(scene.add_subparsers(dest="scene_command", required=True, parser_class=_Parser))
+    add_scene_commands(sub)
     return parser
 
 

@@ -13,7 +13,7 @@ import time
 import tomllib
 import urllib.error
 import urllib.request
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +55,7 @@ def _mission_id(args: argparse.Namespace, scene: Any) -> str:
             return keys.check_id(args.mission_id, "mission id")
         except ProtocolError as exc:
             raise UsageError(exc.detail) from None
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
     name = "".join(c if c.isalnum() or c in "-_" else "-" for c in scene.name)[:24]
     return f"{args.method}-{name}-s{args.seed}-{stamp}"
 
@@ -174,6 +174,7 @@ def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: An
     py = [sys.executable, "-m", "asyncscan"] + (["-v"] if args.verbose else [])
     center_cmd = py + ["center", "--mission-id", mission_id, "--listen", endpoint, "--api-port", str(args.api_port),
                        "--data-dir", str(args.out), "--expected-robots", str(args.robots), "--method", args.method,
+                       "--robot-ids", ",".join(f"r{i}" for i in range(args.robots)),
                        "--ground-truth", str(gt_path), "--max-sim-minutes", str(args.max_sim_minutes),
                        "--config", str(settings_path), *common]
     logs = out_dir / "logs"

@@ -48,7 +48,7 @@ def render_map_png(core: MissionCore, title: str | None = None, dpi: int = 110) 
     ax.set_title(title or (
         f"{core.params.mission_id} — {core.state}, t = {core.mission_time_s() / 60:.1f} min"
         + (f", explored {100 * frac:.1f} %" if frac is not None else "")
-        + f"\n▲ exploration  ● turn-around  ■ reconstruction   (filled = done, × = failed)"
+        + "\n▲ exploration  ● turn-around  ■ reconstruction   (filled = done, × = failed)"
     ), fontsize=9)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -11,8 +11,8 @@ from protocol.clock import MissionClock
 from protocol.transport import Transport, ZenohOptions, ZenohTransport
 
 from .api import ApiServer, create_app
-from .core.events import EventLog, jsonl_sink
 from .core.evaluation import GroundTruthArea
+from .core.events import EventLog, jsonl_sink
 from .core.metrics import mission_metrics
 from .core.mission import MissionCore, MissionState
 from .core.params import MissionParams
@@ -29,6 +29,7 @@ def build_core(settings: CenterSettings, events: EventLog | None = None) -> Miss
     params = MissionParams.from_dict({
         "mission_id": settings.mission_id, "method": settings.method,
         "expected_robots": settings.expected_robots, "max_mission_s": settings.max_mission_s,
+        "robot_ids": tuple(settings.robot_ids),
         **settings.mission_params,
     })
     planner = ExplorationPlanner(params, settings.exploration_params)
@@ -38,26 +39,14 @@ def build_core(settings: CenterSettings, events: EventLog | None = None) -> Miss
     return core
 
 
-class CenterRuntime:
-    """Owns the center's resources; also the backend the REST API reads from."""
+class ServiceBackend:
+    """What the REST API reads: consistent snapshots of the core, taken under the service lock."""
 
-    def __init__(self, settings: CenterSettings, transport: Transport | None = None) -> None:
-        self.settings = settings
-        self.out_dir = Path(settings.data_dir) / settings.mission_id
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        sink, self._close_sink = jsonl_sink(str(self.out_dir / "events.jsonl"))
-        self.core = build_core(settings, EventLog(sink=sink))
-        self.clock = MissionClock(settings.epoch, settings.time_scale)
-        self.transport = transport or ZenohTransport(ZenohOptions(
-            mode=settings.zenoh_mode, listen=tuple(settings.listen), connect=tuple(settings.connect),
-            config_file=str(settings.zenoh_config) if settings.zenoh_config else None,
-        ))
-        self.service = CenterService(self.core, self.transport, self.clock)
-        self.api: ApiServer | None = None
-        self.stop_event = threading.Event()
-        self.extra_metrics: dict[str, Any] = {}
+    def __init__(self, service: CenterService, extra_metrics: dict[str, Any] | None = None) -> None:
+        self.service = service
+        self.core = service.core
+        self.extra_metrics = extra_metrics if extra_metrics is not None else {}
 
-    # ------------------------------------------------------------- backend for the API
     def mission_view(self) -> dict[str, Any]:
         with self.service.lock:
             return mission_view(self.core, self.service.max_inbox_depth)
@@ -78,12 +67,33 @@ class CenterRuntime:
     def command(self, action: str) -> str:
         return self.service.command(action)
 
+
+class CenterRuntime:
+    """Owns the center's resources; also the backend the REST API reads from."""
+
+    def __init__(self, settings: CenterSettings, transport: Transport | None = None) -> None:
+        self.settings = settings
+        self.out_dir = Path(settings.data_dir) / settings.mission_id
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        sink, self._close_sink = jsonl_sink(str(self.out_dir / "events.jsonl"))
+        self.core = build_core(settings, EventLog(sink=sink))
+        self.clock = MissionClock(settings.epoch, settings.time_scale)
+        self.transport = transport or ZenohTransport(ZenohOptions(
+            mode=settings.zenoh_mode, listen=tuple(settings.listen), connect=tuple(settings.connect),
+            config_file=str(settings.zenoh_config) if settings.zenoh_config else None,
+        ))
+        self.service = CenterService(self.core, self.transport, self.clock)
+        self.api: ApiServer | None = None
+        self.stop_event = threading.Event()
+        self.extra_metrics: dict[str, Any] = {}
+        self.backend = ServiceBackend(self.service, self.extra_metrics)
+
     # ------------------------------------------------------------- lifecycle
     def run(self) -> int:
         """Serve the mission until it ends (or ``stop_event``); write the report; 0 if it finished."""
         self.service.start()
         if self.settings.api_enabled:
-            self.api = ApiServer(create_app(self, self.settings.api_token), self.settings.api_host,
+            self.api = ApiServer(create_app(self.backend, self.settings.api_token), self.settings.api_host,
                                  self.settings.api_port)
             self.api.start()
         try:

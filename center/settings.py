@@ -33,6 +33,8 @@ class CenterSettings(BaseSettings):
     api_enabled: bool = True
     data_dir: Path = Path("out")
     expected_robots: int = Field(default=0, ge=0)
+    robot_ids: list[str] = Field(default_factory=list)
+    """The roster: when given, messages from any other robot id are rejected (and counted)."""
     time_scale: float = Field(default=1.0, gt=0.0, le=1000.0)
     epoch: float | None = None
     """Wall-clock time (unix seconds) that is simulated time 0, shared by every process of a run."""

@@ -86,6 +86,7 @@ def run_lockstep(
         raise ValueError(f"scene {scene.name} has {len(scene.start_poses)} start poses, {config.robots} robots asked")
     params = MissionParams.from_dict({
         "mission_id": mission_id, "method": config.method, "expected_robots": config.robots,
+        "robot_ids": tuple(f"r{i}" for i in range(config.robots)),
         "max_mission_s": max_sim_s, **method_params(config.method), **config.mission,
     })
     sim_params = SimParams.from_dict(config.sim) if config.sim else SimParams()

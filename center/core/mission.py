@@ -15,9 +15,9 @@ import logging
 import math
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -142,6 +142,9 @@ class MissionCore:
         if status.mission_id != self.params.mission_id:
             self.reject("mission", f"status for mission {status.mission_id}")
             return
+        if self.params.robot_ids and status.robot_id not in self.params.robot_ids:
+            self.reject("unknown_robot", f"status from {status.robot_id}, not on the roster")
+            return
         self._count(status.robot_id, nbytes)
         self.counters.statuses += 1
         robot = self.robots.get(status.robot_id)
@@ -204,6 +207,8 @@ class MissionCore:
     def handle_liveliness(self, robot_id: str, alive: bool) -> None:
         robot = self.robots.get(robot_id)
         if robot is None:
+            if self.params.robot_ids and robot_id not in self.params.robot_ids:
+                self.reject("unknown_robot", f"liveliness token of {robot_id}, not on the roster")
             return
         self.events.emit(self.now, "liveliness", robot=robot_id, alive=alive)
         if not alive:

@@ -14,6 +14,8 @@ class MissionParams:
     mission_id: str = "mission"
     method: str = "ours"
     assigner: str = "nearest"
+    robot_ids: tuple[str, ...] = ()
+    """The mission's roster. When given, anything from another robot id is rejected as unknown."""
     expected_robots: int = 0
     """The mission may not end before this many robots joined (0: no minimum)."""
     join_timeout_s: float = 60.0
@@ -44,9 +46,12 @@ class MissionParams:
 
     def __post_init__(self) -> None:
         keys.check_id(self.mission_id, "mission id")
+        object.__setattr__(self, "robot_ids", tuple(self.robot_ids))
+        for rid in self.robot_ids:
+            keys.check_id(rid, "robot id")
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or isinstance(value, str):
+            if isinstance(value, bool | str | tuple):
                 continue
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"MissionParams.{f.name} must be finite and >= 0, got {value!r}")

@@ -14,6 +14,7 @@ from center.core.params import MissionParams
 from center.service import CenterService
 from protocol.transport import InMemoryBus
 from sim_agents.clock import VirtualClock
+from sim_agents.evaluation import reachable_free_area
 from sim_agents.scenes import Scene, two_room_scene
 
 
@@ -54,14 +55,22 @@ class MiniMission:
 def mini_mission(two_rooms: Scene):
     def build(robots: int = 2, **params) -> MiniMission:
         core = MissionCore(MissionParams(mission_id="m", expected_robots=robots, **params))
+        core.evaluator = reachable_free_area(two_rooms).fraction
         bus = InMemoryBus()
         clock = VirtualClock()
         service = CenterService(core, bus.endpoint(), clock.now)
         service.start()
         mm = MiniMission(core, service, [], bus, clock)
         service.path_listeners.append(mm.paths.append)
+        drivers: list[SimDriver] = []
+
+        def others(i: int):
+            return lambda: np.array([(*d.pose()[:2], d.robot_radius) for j, d in enumerate(drivers) if j != i])
+
         for i in range(robots):
-            driver = SimDriver(two_rooms, tuple(float(v) for v in two_rooms.start_poses[i]), seed=i)
+            pose = tuple(float(v) for v in two_rooms.start_poses[i])
+            driver = SimDriver(two_rooms, pose, seed=i, other_bodies=others(i))
+            drivers.append(driver)
             node = AgentNode("m", f"r{i}", driver, bus.endpoint())
             node.start()
             mm.nodes.append(node)

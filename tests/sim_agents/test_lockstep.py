@@ -1,0 +1,62 @@
+"""Lockstep missions: they end by themselves, explore the scene, and are deterministic by seed."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from sim_agents.lockstep import LockstepConfig, run_lockstep
+from sim_agents.scenes import generate_scene, two_room_scene
+
+CONTRACT_KEYS = {"terminated", "explored_fraction", "t_c_min", "d_c_m", "d_lb", "t_lb", "o_comp", "o_rms",
+                 "objects", "robots", "planning", "messages", "method", "seed", "scene", "robots_count"}
+
+
+def _comparable(metrics: dict[str, Any]) -> dict[str, Any]:
+    """Everything but wall-clock figures (planning latency, wall time)."""
+    m = json.loads(json.dumps(metrics))
+    m.pop("wall_s")
+    m.pop("mission_id")
+    for k in ("latency_ms_median", "latency_ms_p95", "latency_ms_max"):
+        m["planning"].pop(k)
+    return m
+
+
+def test_same_seed_same_mission(tmp_path: Path) -> None:
+    scene = two_room_scene(samples_per_object=200)
+    a = run_lockstep(scene, LockstepConfig(robots=2, seed=5), "a", tmp_path / "a")
+    b = run_lockstep(scene, LockstepConfig(robots=2, seed=5), "b", tmp_path / "b")
+    assert a.metrics["terminated"]
+    assert _comparable(a.metrics) == _comparable(b.metrics)
+    paths_a = {r.id: [(t.kind, t.x, t.y, t.theta) for t in r.path] for r in a.core.robots.values()}
+    paths_b = {r.id: [(t.kind, t.x, t.y, t.theta) for t in r.path] for r in b.core.robots.values()}
+    assert paths_a == paths_b
+    c = run_lockstep(scene, LockstepConfig(robots=2, seed=6), "c", None)
+    assert _comparable(c.metrics) != _comparable(a.metrics)  # the seed matters (sensor noise)
+
+
+def test_outputs_on_disk(tmp_path: Path) -> None:
+    scene = two_room_scene(samples_per_object=200)
+    result = run_lockstep(scene, LockstepConfig(robots=3, seed=0), "disk", tmp_path)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert CONTRACT_KEYS <= set(metrics)
+    assert metrics["robots_count"] == 3 and len(metrics["robots"]) == 3
+    assert metrics["o_comp"] is None and metrics["o_rms"] is None  # no reconstruction yet
+    assert (tmp_path / "map.png").read_bytes()[:4] == b"\x89PNG"
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    kinds = {e["type"] for e in events}
+    assert {"mission_started", "robot_joined", "planning_round", "task_done", "mission_finished"} <= kinds
+    assert result.metrics["explored_fraction"] >= 0.95
+
+
+@pytest.mark.slow
+def test_medium_apartment_is_explored_by_four_robots() -> None:
+    scene = generate_scene("medium", 2)
+    result = run_lockstep(scene, LockstepConfig(robots=4, seed=2), "medium", None, max_sim_s=3600)
+    m = result.metrics
+    assert m["terminated"], m["end_reason"]
+    assert m["explored_fraction"] >= 0.95
+    assert m["t_lb"] < 0.5 and all(r["tasks_done"] > 0 for r in m["robots"])
