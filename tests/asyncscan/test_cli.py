@@ -1,0 +1,90 @@
+"""The command-line contract: defaults, one-line errors with exit code 2, a lockstep run end to end."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from asyncscan.cli import build_parser, main
+from sim_agents.scenes import two_room_scene
+
+
+def _run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "asyncscan", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_every_option_has_a_default() -> None:
+    args = build_parser().parse_args(["run"])
+    assert (args.lockstep, args.scene_size, args.seed, args.robots, args.method) == (False, "medium", 0, 4, "ours")
+    assert (args.out, args.api_port, args.no_progress) == ("out", 8000, False)
+    center = build_parser().parse_args(["center"])
+    assert center.mission_id is None and center._listen_default == ["tcp/127.0.0.1:7447"]
+    agent = build_parser().parse_args(["agent", "--robot-id", "r0"])
+    assert agent.driver == "sim" and agent._connect_default == ["tcp/127.0.0.1:7447"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "--robots", "0"],
+    ["run", "--scene-size", "huge"],
+    ["run", "--seed", "minus-one"],
+    ["run", "--time-scale", "nan"],
+    ["run", "--method", "magic"],
+    ["run", "--method", "dong"],  # a known method that has not landed yet
+    ["run", "--scene", "/nonexistent/scene"],
+    ["run", "--config", "/nonexistent.toml"],
+    ["center", "--api-host", "0.0.0.0"],  # public bind without a token
+    ["center", "--api-port", "70000"],
+    ["center", "--listen", "carrier-pigeon"],
+    ["agent", "--robot-id", "r/*"],
+    ["agent", "--robot-id", "r0", "--scene", "/nonexistent"],
+    ["agent"],
+    ["scene", "generate", "--size", "huge", "-o", "/tmp/never"],
+    ["frobnicate"],
+])
+def test_bad_arguments_exit_2_with_one_line(argv: list[str]) -> None:
+    result = _run(*argv)
+    assert result.returncode == 2, (argv, result.stdout, result.stderr)
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "error" in lines[0], result.stderr
+
+
+def test_bad_toml_config_is_a_usage_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[mission\nnope")
+    assert main(["run", "--lockstep", "--config", str(bad)]) == 2
+    unknown = tmp_path / "unknown.toml"
+    unknown.write_text("[mission]\nwarp_speed = 9\n")
+    assert main(["run", "--lockstep", "--config", str(unknown), "--scene", str(_saved_scene(tmp_path))]) == 2
+
+
+def _saved_scene(tmp_path: Path) -> Path:
+    folder = tmp_path / "two_rooms"
+    if not folder.exists():
+        two_room_scene(samples_per_object=200).save(folder)
+    return folder
+
+
+def test_lockstep_run_writes_the_report(tmp_path: Path) -> None:
+    scene = _saved_scene(tmp_path)
+    cfg = tmp_path / "fast.toml"
+    cfg.write_text("[mission]\ntasks_per_robot = 3\n[agent]\nsweep_frames = 4\n")
+    result = _run("run", "--lockstep", "--scene", str(scene), "--robots", "2", "--seed", "4", "--out",
+                  str(tmp_path / "out"), "--mission-id", "cli", "--no-progress", "--config", str(cfg))
+    assert result.returncode == 0, result.stderr
+    assert "mission cli: finished" in result.stdout
+    metrics = json.loads((tmp_path / "out" / "cli" / "metrics.json").read_text())
+    assert metrics["terminated"] and metrics["robots_count"] == 2 and metrics["seed"] == 4
+    assert metrics["scene"] == "two_room"
+    assert (tmp_path / "out" / "cli" / "map.png").is_file()
+
+
+def test_progress_bar_is_shown(tmp_path: Path) -> None:
+    scene = _saved_scene(tmp_path)
+    result = _run("run", "--lockstep", "--scene", str(scene), "--robots", "2", "--out", str(tmp_path / "o"),
+                  "--mission-id", "bar")
+    assert result.returncode == 0
+    assert "explored" in result.stderr and "tasks" in result.stderr and "%" in result.stderr

@@ -1,0 +1,112 @@
+"""``asyncscan run``: a center and four agents as separate processes over real Zenoh on loopback.
+
+While it runs the test reads ``/mission`` over HTTP and throws bad messages at every key from its own
+Zenoh session; the mission must still finish, with the bad messages counted. A lockstep run of the same
+scene and seed must give the same order of magnitude of every figure.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import msgpack
+import pytest
+
+from protocol import PROTOCOL_VERSION, Mode, Pose2D, RobotState, RobotStatus, encode, keys
+from protocol.transport import ZenohOptions, ZenohTransport
+
+pytestmark = pytest.mark.slow
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _bad_messages(mission: str) -> list[tuple[str, bytes]]:
+    good = RobotStatus(mission_id=mission, robot_id="r0", seq=1, sim_time=0.0, pose=Pose2D(x=0, y=0, theta=0),
+                       mode=Mode.EXPLORER, state=RobotState.IDLE)
+    raw = msgpack.unpackb(encode(good))
+    wrong_version = msgpack.packb({**raw, "v": PROTOCOL_VERSION + 1})
+    nan_pose = msgpack.packb({**raw, "pose": {"x": float("nan"), "y": 0.0, "theta": 0.0}})
+    ghost = encode(good.model_copy(update={"robot_id": "ghost"}))
+    out = []
+    for robot in ("r0", "r1", "ghost"):
+        for leaf in ("status", "scan", "path"):
+            key = f"asyncscan/{mission}/robot/{robot}/{leaf}"
+            out += [(key, b"\xc1garbage"), (key, wrong_version), (key, nan_pose), (key, b"")]
+    out.append((keys.robot_status(mission, "ghost"), ghost))  # a robot not on the roster
+    out.append((keys.robot_status(mission, "r1"), encode(good)))  # r0's status under r1's key
+    return out
+
+
+def test_distributed_mission_with_bad_input(tmp_path: Path) -> None:
+    zport, aport = _free_port(), _free_port()
+    mission = "itest"
+    cmd = [sys.executable, "-m", "asyncscan", "run", "--scene-size", "small", "--seed", "1", "--robots", "4",
+           "--time-scale", "8", "--out", str(tmp_path), "--mission-id", mission, "--zenoh-port", str(zport),
+           "--api-port", str(aport), "--no-progress", "--max-sim-minutes", "40"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{aport}/mission"
+    views = []
+    bad_sent = 0
+    attacker = None
+    try:
+        deadline = time.monotonic() + 420
+        while proc.poll() is None and time.monotonic() < deadline:
+            try:
+                view = httpx.get(url, timeout=2.0).json()
+            except httpx.HTTPError:
+                time.sleep(0.5)
+                continue
+            views.append(view)
+            if attacker is None and len(view["robots"]) == 4:
+                attacker = ZenohTransport(ZenohOptions(connect=(f"tcp/127.0.0.1:{zport}",)))
+                time.sleep(1.0)
+                for key, payload in _bad_messages(mission):
+                    attacker.publish(key, payload)
+                    bad_sent += 1
+                token = attacker.declare_liveliness(keys.robot_alive(mission, "ghost"))
+            time.sleep(1.0)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        if attacker is not None:
+            token.close()
+            attacker.close()
+    text = out.decode(errors="replace")
+    assert proc.returncode == 0, text[-3000:]
+    running = [v for v in views if v["state"] == "running"]
+    assert len(running) >= 3, "the API was not readable while the mission ran"
+    assert running[-1]["sim_time_s"] > running[0]["sim_time_s"]
+    assert {r["id"] for r in running[-1]["robots"]} == {"r0", "r1", "r2", "r3"}
+    metrics = json.loads((tmp_path / mission / "metrics.json").read_text())
+    assert metrics["terminated"] and metrics["mode"] == "distributed"
+    assert metrics["explored_fraction"] >= 0.9
+    rejected = metrics["messages"]["rejected_by_reason"]
+    for reason in ("msgpack", "version", "schema", "unknown_robot", "key"):
+        assert rejected.get(reason, 0) > 0, (reason, rejected)
+    center_bad = bad_sent - 3 * 4  # the path keys go to the agents, not to the center
+    assert metrics["messages"]["rejected"] >= center_bad
+    assert (tmp_path / mission / "map.png").is_file() and (tmp_path / mission / "events.jsonl").is_file()
+    for agent_log in ("agent-r0.log", "agent-r1.log"):
+        log = (tmp_path / mission / "logs" / agent_log).read_text()
+        assert "dropped bad path message" in log and "Traceback" not in log
+
+    # the same scene and seed in lockstep: the same order of magnitude of every figure
+    from sim_agents.lockstep import LockstepConfig, run_lockstep
+    from sim_agents.scenes import Scene
+
+    lock = run_lockstep(Scene.load(tmp_path / mission / "scene"), LockstepConfig(robots=4, seed=1), "ls").metrics
+    for key in ("t_c_min", "d_c_m"):
+        ratio = metrics[key] / lock[key]
+        assert 0.2 < ratio < 5.0, (key, metrics[key], lock[key])
+    assert lock["explored_fraction"] >= 0.95
