@@ -286,7 +286,9 @@ class AgentCore:
                 camera_pose=np.asarray(r.world_from_camera, dtype=np.float64).tolist(),
                 intrinsics=Intrinsics(fx=r.fx, fy=r.fy, cx=r.cx, cy=r.cy, width=w, height=h),
                 depth=r.depth_mm, min_range=r.min_range, max_range=r.max_range,
-                instance=r.instance if self.params.send_instance_masks else None, task_id=task_id,
+                instance=r.instance if self.params.send_instance_masks else None,
+                instance_categories=r.instance_categories if self.params.send_instance_masks else None,
+                task_id=task_id,
             ),
         )
 

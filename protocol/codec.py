@@ -88,7 +88,7 @@ def _unpack(data: bytes, key: str | None) -> dict[str, Any]:
         raise ProtocolError("size", f"{len(data)} bytes exceeds {MAX_MESSAGE_BYTES}", key)
     try:
         obj = msgpack.unpackb(
-            bytes(data), raw=False, ext_hook=_ext_hook, strict_map_key=True, max_bin_len=MAX_MESSAGE_BYTES
+            bytes(data), raw=False, ext_hook=_ext_hook, strict_map_key=False, max_bin_len=MAX_MESSAGE_BYTES
         )
     except ProtocolError as exc:
         exc.key = key

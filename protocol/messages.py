@@ -73,7 +73,12 @@ class Pose2D(WireModel):
 
 
 class Task(WireModel):
-    """One viewpoint to visit and scan. ``route`` leads from the previous task (or the robot) to it."""
+    """One viewpoint to visit and scan. ``route`` leads from the previous task (or the robot) to it.
+
+    (x, y, theta) is where the robot base goes. A reconstruction task also names the 5-DOF camera
+    ``viewpoint`` (x, y, z, theta, phi) the arm holds the hand camera at, and the surface point
+    ``target`` (x, y, z) it looks at.
+    """
 
     id: Annotated[str, Field(min_length=1, max_length=64)]
     kind: TaskKind
@@ -83,6 +88,8 @@ class Task(WireModel):
     z: FiniteFloat | None = None
     phi: FiniteFloat | None = None
     target_instance: int | None = None
+    viewpoint: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] | None = None
+    target: tuple[FiniteFloat, FiniteFloat, FiniteFloat] | None = None
     route: list[tuple[FiniteFloat, FiniteFloat]] = Field(default_factory=list, max_length=20_000)
 
 
@@ -166,6 +173,9 @@ class DepthFrame(Message):
     min_range: NonNegFloat = 0.0
     max_range: Annotated[float, Field(gt=0.0, le=100.0)] = 5.0
     instance: ArrayField("int32", 2) | None = None
+    """Per-pixel instance ids from the robot's segmenter (-1 none, 0 structure, >= 1 objects)."""
+    instance_categories: dict[int, Annotated[str, Field(max_length=64)]] | None = Field(default=None, max_length=1024)
+    """Category of each instance id present in ``instance`` (what Mask R-CNN's class head gives)."""
     task_id: str | None = None
 
     @model_validator(mode="after")

@@ -49,6 +49,7 @@ class DepthReading:
     min_range: float
     max_range: float
     instance: np.ndarray | None = None  # (H,W) int32 segmentation, if the robot has one
+    instance_categories: dict[int, str] | None = None  # category of each instance id in ``instance``
 
 
 class Driver(Protocol):

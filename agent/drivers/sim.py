@@ -52,6 +52,7 @@ class SimDriver:
         self.body = DiffDriveBody(self.params.body, grid.is_collision_free, pose=(x, y, theta))
         self.rng = np.random.default_rng(seed)
         self.other_bodies = other_bodies
+        self._categories = {int(o.instance_id): o.category for o in scene.objects}
 
     # ---------------------------------------------------------------- motion
     def pose(self) -> tuple[float, float, float]:
@@ -121,10 +122,13 @@ class SimDriver:
         noise = self.params.noise if self.params.noise.enabled else None
         render = render_depth(self._rc, self._tri_instance, spec, pose, rng=self.rng, noise=noise)
         fx, fy, cx, cy = spec.intrinsics()
+        ids = np.unique(render.instance)
+        categories = {int(i): self._categories[int(i)] for i in ids if int(i) in self._categories}
         return DepthReading(
             sensor=sensor, x=x, y=y, theta=theta, world_from_camera=render.world_from_camera,
             fx=fx, fy=fy, cx=cx, cy=cy, depth_mm=depth_to_uint16_mm(render.depth_m, spec.depth_unit_m),
             min_range=spec.min_range_m, max_range=spec.max_range_m, instance=render.instance,
+            instance_categories=categories,
         )
 
 

@@ -26,7 +26,7 @@ def _messages() -> list[p.Message]:
             p.Task(id="t1", kind=p.TaskKind.TURNAROUND, x=0, y=0, theta=0),
             p.Task(id="t2", kind=p.TaskKind.EXPLORATION, x=1, y=2, theta=1.0, route=[(0.0, 0.0), (1.0, 2.0)]),
             p.Task(id="t3", kind=p.TaskKind.RECONSTRUCTION, x=1, y=2, theta=1.0, z=0.8, phi=-0.4,
-                   target_instance=5),
+                   target_instance=5, viewpoint=(1.5, 2.2, 0.8, 1.0, -0.4), target=(2.0, 2.5, 0.5)),
         ]),
         p.LidarScan(mission_id="m", robot_id="r1", seq=9, sim_time=1.0, pose=POSE,
                     angles=np.linspace(-math.pi, math.pi, 360, dtype=np.float32),
@@ -35,7 +35,8 @@ def _messages() -> list[p.Message]:
         p.DepthFrame(mission_id="m", robot_id="r1", seq=10, sim_time=1.1, sensor="head", pose=POSE,
                      camera_pose=np.eye(4).tolist(), intrinsics=INTR,
                      depth=rng.integers(0, 5000, (120, 160)).astype(np.uint16),
-                     instance=rng.integers(-1, 20, (120, 160)).astype(np.int32), task_id="t2"),
+                     instance=rng.integers(-1, 20, (120, 160)).astype(np.int32), task_id="t2",
+                     instance_categories={3: "chair", 7: "table"}),
         p.MissionSummary(mission_id="m", state="running", sim_time=5.0,
                          robots=[p.RobotSummary(id="r0", path_revision=1, tasks_total=4, tasks_done=2)]),
     ]
