@@ -68,7 +68,33 @@ class _Progress:
     until: float = 0.0  # end of a timed phase (switching, one sweep frame)
     frames_left: int = 0
     tilts: list[float] = field(default_factory=list)
+    views: list[tuple[float, float, float, float, float]] = field(default_factory=list)
     next_turn_frame_angle: float = 0.0
+
+
+def reconstruction_views(
+    viewpoint: tuple[float, float, float, float, float],
+    target: tuple[float, float, float] | None,
+    count: int,
+    spread: float,
+) -> list[tuple[float, float, float, float, float]]:
+    """The viewpoint and neighbours rotated about the target's vertical axis, all looking at it.
+
+    Neighbouring frames overlap (the paper's reconstructor scans "with sufficient overlap between
+    adjacent scanning frames"); without a target the neighbours only turn the camera's yaw.
+    """
+    x, y, z, theta, phi = viewpoint
+    offsets = [0.0] + [s * k * spread for k in range(1, count) for s in (1, -1)][: count - 1]
+    views = []
+    for a in offsets:
+        if target is None:
+            views.append((x, y, z, theta + a, phi))
+            continue
+        tx, ty, _ = target
+        c, s_ = math.cos(a), math.sin(a)
+        vx, vy = x - tx, y - ty
+        views.append((tx + c * vx - s_ * vy, ty + s_ * vx + c * vy, z, theta + a, phi))
+    return views
 
 
 class AgentCore:
@@ -101,6 +127,7 @@ class AgentCore:
         self._next_status = 0.0
         self._next_lidar = 0.0
         self._next_depth = 0.0
+        self._next_hand = 0.0
         self._turn_start_theta = 0.0
         self._turn_accum = 0.0
         self._last_theta = 0.0
@@ -179,10 +206,13 @@ class AgentCore:
                 continue
             if prog.phase is Phase.SWEEPING:
                 # catch up on every frame whose time has come (steps may be longer than a frame)
-                while prog.tilts and now >= prog.until:
-                    self._emit_depth(now, "head", prog.tilts.pop(0), task.id)
+                while (prog.tilts or prog.views) and now >= prog.until:
+                    if prog.views:
+                        self._emit_hand(now, prog.views.pop(0), task.id)
+                    else:
+                        self._emit_depth(now, "head", prog.tilts.pop(0), task.id)
                     prog.until += self.params.frame_time_s
-                if prog.tilts or now < prog.until:
+                if prog.tilts or prog.views or now < prog.until:
                     return
                 self._finish_task(task, ok=True, now=now)
                 continue
@@ -220,8 +250,13 @@ class AgentCore:
             self._emit_lidar(now)
             self._track_turn(now)
             return
-        tilts = self.driver.head_tilts(self.params.sweep_frames)
-        self._progress = _Progress(phase=Phase.SWEEPING, until=now, tilts=list(tilts))
+        if task.kind is TaskKind.RECONSTRUCTION and task.viewpoint is not None:
+            views = reconstruction_views(task.viewpoint, task.target, self.params.recon_frames,
+                                         math.radians(self.params.recon_spread_deg))
+            self._progress = _Progress(phase=Phase.SWEEPING, until=now, views=views)
+        else:
+            tilts = self.driver.head_tilts(self.params.sweep_frames)
+            self._progress = _Progress(phase=Phase.SWEEPING, until=now, tilts=list(tilts))
         self._emit_lidar(now)
 
     def _track_turn(self, now: float) -> None:
@@ -254,8 +289,12 @@ class AgentCore:
         phase = self._progress.phase
         if phase in (Phase.MOVING, Phase.TURNING) and now >= self._next_lidar:
             self._emit_lidar(now)
-        if phase is Phase.MOVING and now >= self._next_depth:
-            task = self.current_task()
+        task = self.current_task()
+        if phase is Phase.MOVING and self.mode is Mode.RECONSTRUCTOR and task is not None and task.target:
+            if now >= self._next_hand:
+                self._next_hand = now + self.params.hand_period_s
+                self._emit_hand(now, self._tracking_view(task.target, task.viewpoint), task.id)
+        elif phase is Phase.MOVING and now >= self._next_depth:
             self._emit_depth(now, "head", 0.0, task.id if task else None)
 
     def _next_seq(self) -> int:
@@ -274,9 +313,29 @@ class AgentCore:
             ),
         )
 
+    def _tracking_view(self, target: tuple[float, float, float],
+                       viewpoint: tuple[float, float, float, float, float] | None) -> tuple[float, ...]:
+        """While moving, the arm holds the hand camera toward the object (continuous scanning)."""
+        bx, by, _ = self.driver.pose()
+        tx, ty, tz = target
+        d = math.hypot(tx - bx, ty - by)
+        reach = min(0.6 * self.driver.arm_reach(), max(d - 0.3, 0.0))
+        ux, uy = ((tx - bx) / d, (ty - by) / d) if d > 1e-6 else (1.0, 0.0)
+        cx, cy = bx + reach * ux, by + reach * uy
+        cz = viewpoint[2] if viewpoint is not None else tz
+        yaw = math.atan2(ty - cy, tx - cx)
+        pitch = math.atan2(tz - cz, max(math.hypot(tx - cx, ty - cy), 1e-6))
+        return (cx, cy, cz, yaw, pitch)
+
+    def _emit_hand(self, now: float, viewpoint: tuple[float, ...], task_id: str | None) -> None:
+        self._send_depth(now, self.driver.scan_hand(tuple(viewpoint)), task_id)  # type: ignore[arg-type]
+
     def _emit_depth(self, now: float, sensor: str, tilt: float, task_id: str | None) -> None:
         r: DepthReading = self.driver.scan_depth(sensor, tilt)
         self._next_depth = now + self.params.depth_period_s
+        self._send_depth(now, r, task_id)
+
+    def _send_depth(self, now: float, r: DepthReading, task_id: str | None) -> None:
         h, w = r.depth_mm.shape
         self.send(
             "scan",

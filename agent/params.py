@@ -21,6 +21,12 @@ class AgentParams:
     """Time to settle the head and take one frame of a sweep."""
     turnaround_frames: int = 8
     """Head frames during the initial 360-degree turn."""
+    hand_period_s: float = 0.5
+    """Hand-camera frames while a reconstructor moves around its object (continuous, overlapping)."""
+    recon_frames: int = 3
+    """Frames at a reconstruction viewpoint: the viewpoint itself and neighbours rotated about the target."""
+    recon_spread_deg: float = 12.0
+    """Rotation about the target's vertical axis between neighbouring reconstruction frames."""
     send_instance_masks: bool = True
 
     def __post_init__(self) -> None:
@@ -30,8 +36,8 @@ class AgentParams:
                 continue
             if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
                 raise ValueError(f"AgentParams.{f.name} must be a positive finite number, got {value!r}")
-        if self.sweep_frames < 1 or self.turnaround_frames < 1:
-            raise ValueError("sweep_frames and turnaround_frames must be >= 1")
+        if self.sweep_frames < 1 or self.turnaround_frames < 1 or self.recon_frames < 1:
+            raise ValueError("sweep_frames, turnaround_frames and recon_frames must be >= 1")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> AgentParams:

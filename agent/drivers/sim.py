@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -109,6 +110,24 @@ class SimDriver:
     def head_tilts(self, count: int) -> list[float]:
         return [float(a) for a in tilt_sweep_angles(self.params.body, count)]
 
+    def arm_reach(self) -> float:
+        return self.params.body.arm_reach_m
+
+    def scan_hand(self, viewpoint: tuple[float, float, float, float, float]) -> DepthReading:
+        """The arm holds the hand camera at ``viewpoint``, clamped to its reach and height range."""
+        bx, by, btheta = self.body.pose
+        x, y, z, theta, phi = (float(v) for v in viewpoint)
+        body = self.params.body
+        d = math.hypot(x - bx, y - by)
+        if d > body.arm_reach_m:
+            x = bx + (x - bx) * body.arm_reach_m / d
+            y = by + (y - by) * body.arm_reach_m / d
+        z = min(max(z, body.arm_min_height), body.arm_max_height)
+        phi = float(np.clip(phi, -math.pi / 2, math.pi / 2))
+        spec = self.params.hand_camera
+        pose = hand_camera_pose(x, y, z, theta, phi)
+        return self._reading("hand", spec, pose, bx, by, btheta)
+
     def scan_depth(self, sensor: str, tilt: float = 0.0) -> DepthReading:
         x, y, theta = self.body.pose
         if sensor == "hand":
@@ -119,6 +138,9 @@ class SimDriver:
         else:
             spec = self.params.head_camera
             pose = head_camera_pose(x, y, theta, tilt, self.params.body)
+        return self._reading(sensor, spec, pose, x, y, theta)
+
+    def _reading(self, sensor: str, spec: Any, pose: np.ndarray, x: float, y: float, theta: float) -> DepthReading:
         noise = self.params.noise if self.params.noise.enabled else None
         render = render_depth(self._rc, self._tri_instance, spec, pose, rng=self.rng, noise=noise)
         fx, fy, cx, cy = spec.intrinsics()

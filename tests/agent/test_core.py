@@ -108,3 +108,24 @@ def test_status_is_periodic_and_lidar_streams_while_moving(make_agent) -> None:
     assert all(m.robot_id == "r0" for m in lidar)
     seqs = [m.seq for _, m in out.sent if hasattr(m, "seq") and m.type != "status"]
     assert seqs == sorted(set(seqs))
+
+
+def test_reconstruction_task_scans_the_object_with_the_hand_camera(make_agent) -> None:
+    agent, driver, out = make_agent(pose=(0.8, 3.4, 0.0), recon_frames=3, hand_period_s=0.5)
+    # look at the table (instance 1, centred at (2.0, 2.5), top at 0.75 m) from its west side
+    task = Task(id="rec", kind=TaskKind.RECONSTRUCTION, x=0.8, y=2.5, theta=0.0,
+                viewpoint=(1.1, 2.5, 1.1, 0.0, -0.6), target=(1.6, 2.5, 0.75), target_instance=1,
+                route=[(0.8, 2.5)])
+    agent.on_path(_path(0, task))
+    run_for(agent, driver, 30.0)
+    assert agent.index == 1 and agent.mode is Mode.RECONSTRUCTOR
+    hand = [f for f in out.of("depth") if f.sensor == "hand"]
+    at_view = [f for f in hand if f.task_id == "rec"]
+    assert len(at_view) >= 3 + 1  # continuous frames on the way, then the viewpoint and its neighbours
+    seen = [f for f in hand if (np.asarray(f.instance) == 1).mean() > 0.05]
+    assert len(seen) >= 3 and all(f.instance_categories.get(1) == "table" for f in seen)
+    depth_m = np.asarray(seen[-1].depth, dtype=float) * seen[-1].depth_unit
+    valid = depth_m[depth_m > 0]
+    assert valid.size and valid.max() <= 1.5 + 1e-6  # the hand camera's short range
+    # the base moved slowly: reconstructor speed (0.2 m/s) for the 0.9 m leg plus a mode switch
+    assert agent.stats.busy_s > 0.9 / 0.2
