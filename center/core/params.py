@@ -42,6 +42,8 @@ class MissionParams:
     synchronous: bool = False
     """NoFlow: plan only when every robot has finished its path (the synchronous baseline)."""
     depth_stride: int = 4
+    hole_max_m2: float = 0.5
+    """Unknown holes up to this size inside free space (e.g. other robots' lidar shadows) count as free."""
     body_mask_margin_m: float = 0.15
 
     def __post_init__(self) -> None:

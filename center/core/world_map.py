@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from scipy import ndimage
 
 from protocol import DepthFrame, LidarScan
 
@@ -52,6 +53,37 @@ class MapSnapshot:
     def planning(self) -> PlanningGrid:
         return PlanningGrid.from_occupancy(self.grid, robot_radius=self.robot_radius,
                                            coarse_resolution=self.planning_resolution)
+
+
+def fill_small_unknown_holes(grid: OccupancyGrid, max_area_m2: float) -> int:
+    """Mark unknown components smaller than ``max_area_m2`` that touch no occupied cell as free.
+
+    Only holes enclosed by free space qualify (a component touching the known window's border or an
+    occupied cell may be real unexplored space or the inside of an obstacle). Returns cells filled.
+    """
+    win = grid.known_bbox()
+    if win is None or max_area_m2 <= 0:
+        return 0
+    st = grid.state(win)
+    unknown = st == UNKNOWN
+    labels, n = ndimage.label(unknown, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return 0
+    sizes = np.bincount(labels.ravel())
+    near_occupied = ndimage.binary_dilation(st == OCCUPIED, structure=np.ones((3, 3), bool))
+    bad = np.zeros(n + 1, dtype=bool)
+    bad[np.unique(labels[near_occupied & unknown])] = True
+    border = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+    bad[np.unique(border)] = True
+    small = sizes * grid.resolution**2 <= max_area_m2
+    fill = small & ~bad
+    fill[0] = False
+    mask = fill[labels]
+    if not mask.any():
+        return 0
+    window = grid.logodds[win[0] : win[1], win[2] : win[3]]
+    window[mask] = grid.params.l_min
+    return int(mask.sum())
 
 
 class WorldMap:
@@ -99,10 +131,16 @@ class WorldMap:
         return self._combined
 
     def snapshot(self, robot_discs: np.ndarray | None = None) -> MapSnapshot:
-        """A copy of the fused map to plan on; robots' own footprints count as free floor."""
+        """A copy of the fused map to plan on; robots' own footprints count as free floor.
+
+        Small unknown holes inside known space (the shadows other robots cast on a lidar, gaps between
+        beams) are filled as free: left unknown, the planner would inflate them by the robot radius and
+        cut the free space into islands, and the frontier detector would send robots to look at them.
+        """
         grid = self.combined().copy()
         if robot_discs is not None and len(robot_discs):
             grid.mark_free_discs(robot_discs)
+        fill_small_unknown_holes(grid, self.params.hole_max_m2)
         return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m)
 
     def state(self) -> tuple[np.ndarray, tuple[int, int, int, int] | None]:

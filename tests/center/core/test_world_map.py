@@ -1,0 +1,46 @@
+"""The fused map: lidar and depth layers combined, small unknown holes filled for planning."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from center.core.params import MissionParams
+from center.core.world_map import WorldMap, fill_small_unknown_holes
+from center.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+
+
+def _grid_with(states: np.ndarray) -> tuple[OccupancyGrid, tuple[int, int, int, int]]:
+    grid = OccupancyGrid(0.05, 8.0)
+    c = grid.shape[0] // 2
+    win = (c - states.shape[0] // 2, c - states.shape[0] // 2 + states.shape[0],
+           c - states.shape[1] // 2, c - states.shape[1] // 2 + states.shape[1])
+    grid.set_states(states, win)
+    return grid, win
+
+
+def test_small_enclosed_holes_are_filled_but_not_open_unknown_or_obstacle_insides() -> None:
+    st = np.full((60, 60), FREE, dtype=np.int8)
+    st[:, 50:] = UNKNOWN  # unexplored space at the edge: stays unknown
+    st[10:14, 10:14] = UNKNOWN  # a robot's shadow: 16 cells = 0.04 m2, enclosed by free space
+    st[30:40, 20:30] = OCCUPIED
+    st[33:37, 23:27] = UNKNOWN  # the inside of an obstacle: stays unknown
+    st[40:58, 32:48] = UNKNOWN  # a big enclosed unknown room (0.72 m2): stays unknown
+    grid, win = _grid_with(st)
+    filled = fill_small_unknown_holes(grid, max_area_m2=0.5)
+    out = grid.state(win)
+    assert filled == 16
+    assert (out[10:14, 10:14] == FREE).all()
+    assert (out[:, 50:] == UNKNOWN).all()
+    assert (out[33:37, 23:27] == UNKNOWN).all()
+    assert (out[40:58, 32:48] == UNKNOWN).all()
+
+
+def test_occupied_in_either_layer_wins() -> None:
+    wm = WorldMap(MissionParams(map_extent_m=8.0))
+    c = wm.lidar.shape[0] // 2
+    win = (c, c + 3, c, c + 3)
+    wm.lidar.set_states(np.array([[FREE, FREE, UNKNOWN]] * 3, dtype=np.int8), win)
+    wm.depth.set_states(np.array([[OCCUPIED, UNKNOWN, FREE]] * 3, dtype=np.int8), win)
+    wm._version += 1
+    out = wm.combined().state(win)
+    assert (out[:, 0] == OCCUPIED).all() and (out[:, 1] == FREE).all() and (out[:, 2] == FREE).all()
