@@ -50,6 +50,8 @@ def center_command(args: argparse.Namespace) -> int:
         raise UsageError(f"method {settings.method!r} is not available yet (available: ours, noflow)")
     if settings.method == "noflow":
         settings.mission_params.setdefault("synchronous", True)
+    if args.assigner:
+        settings.mission_params["assigner"] = args.assigner
     from center.runtime import CenterRuntime
 
     try:

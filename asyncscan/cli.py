@@ -17,6 +17,8 @@ from .errors import UsageError
 
 METHODS = ("ours", "dong", "nbo1", "nbo4", "nosw-3e1r", "nosw-2e2r", "nosw-1e3r", "nore", "noex", "noflow")
 AVAILABLE_METHODS = ("ours", "noflow")
+ASSIGNER_NAMES = ("mdmtsp", "nearest")
+DEFAULT_ASSIGNER = "nearest"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -91,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--robots", type=_count, default=4)
     run.add_argument("--method", choices=METHODS, default="ours")
+    run.add_argument("--assigner", choices=ASSIGNER_NAMES, default=DEFAULT_ASSIGNER,
+                     help=f"task assignment each planning round (default {DEFAULT_ASSIGNER})")
     run.add_argument("--time-scale", type=_positive_float, default=10.0,
                      help="simulated seconds per wall second in distributed runs (default 10)")
     run.add_argument("--out", default="out", metavar="DIR", help="missions are written to DIR/<mission-id>/")
@@ -111,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
     center.add_argument("--data-dir", default=None, metavar="DIR")
     center.add_argument("--resume", default=None, metavar="ID", help="resume a persisted mission")
     center.add_argument("--method", choices=METHODS, default=None)
+    center.add_argument("--assigner", choices=ASSIGNER_NAMES, default=None)
     center.add_argument("--expected-robots", type=int, default=None)
     center.add_argument("--robot-ids", default=None, metavar="ID,ID,...",
                         help="the roster; messages from other robot ids are rejected")
@@ -135,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     from sim_agents.scenes.cli import add_scene_commands
 
     add_scene_commands(sub)
+    from center.assignment.cli import add_solve_commands
+
+    add_solve_commands(sub)
     return parser
 
 
@@ -164,6 +172,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from sim_agents.scenes.cli import run_scene_command
 
             return run_scene_command(args)
+        if args.command == "solve":
+            from center.assignment.cli import run_solve_command
+
+            return run_solve_command(args)
     except UsageError as exc:
         print(f"asyncscan {args.command}: error: {exc}", file=sys.stderr)
         return 2

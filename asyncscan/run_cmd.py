@@ -89,7 +89,7 @@ def _run_lockstep(args: argparse.Namespace, config: dict[str, Any], scene: Any, 
 
     try:
         cfg = LockstepConfig(robots=args.robots, seed=args.seed, method=args.method,
-                             mission=config.get("mission", {}), exploration=config.get("exploration", {}),
+                             mission={"assigner": args.assigner, **config.get("mission", {})}, exploration=config.get("exploration", {}),
                              agent=config.get("agent", {}), sim=config.get("sim", {}))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
@@ -166,6 +166,7 @@ def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: An
     settings = {"mission_params": config.get("mission", {}), "exploration_params": config.get("exploration", {})}
     if args.method == "noflow":
         settings["mission_params"].setdefault("synchronous", True)
+    settings["mission_params"].setdefault("assigner", args.assigner)
     settings_path = out_dir / "center_settings.json"
     settings_path.write_text(json.dumps(settings, indent=2))
     endpoint = f"tcp/127.0.0.1:{args.zenoh_port}"

@@ -1,13 +1,15 @@
 """Task assignment: the ``Assigner`` interface and its implementations."""
 
 from .base import Assigner, Assignment, AssignmentProblem, RobotSlot, TaskSlot
+from .greedy import GreedyModeAssigner
+from .mdmtsp import MDMTSPAssigner, MDMTSPParams
 from .nearest import NearestRobotAssigner
 
-ASSIGNERS = {"nearest": NearestRobotAssigner}
+ASSIGNERS = {"nearest": NearestRobotAssigner, "greedy": GreedyModeAssigner, "mdmtsp": MDMTSPAssigner}
 
 
 def make_assigner(name: str) -> Assigner:
-    """The assigner registered under ``name`` (``nearest``; ``mdmtsp`` once it lands)."""
+    """The assigner registered under ``name`` (``nearest``, ``greedy`` or ``mdmtsp``)."""
     try:
         return ASSIGNERS[name]()
     except KeyError:
@@ -15,6 +17,6 @@ def make_assigner(name: str) -> Assigner:
 
 
 __all__ = [
-    "ASSIGNERS", "Assigner", "Assignment", "AssignmentProblem", "NearestRobotAssigner", "RobotSlot",
-    "TaskSlot", "make_assigner",
+    "ASSIGNERS", "Assigner", "Assignment", "AssignmentProblem", "GreedyModeAssigner", "MDMTSPAssigner",
+    "MDMTSPParams", "NearestRobotAssigner", "RobotSlot", "TaskSlot", "make_assigner",
 ]

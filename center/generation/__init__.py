@@ -1,4 +1,4 @@
-"""Task generation (exploration: paper section 4.1)."""
+"""Task generation (exploration: paper section 4.1; reconstruction: section 4.2)."""
 
 from center.generation.exploration import (
     ExplorationResult,
@@ -13,8 +13,28 @@ from center.generation.frontiers import (
     filter_frontier_segments,
     frontier_mask,
 )
+from center.generation.reconstruction import (
+    CompleterLike,
+    ObjectAssessment,
+    ObjectObservation,
+    ObjectScores,
+    ReconstructionResult,
+    ReconstructionTask,
+    camera_frames,
+    cone_candidates,
+    estimate_normals,
+    generate_reconstruction_tasks,
+    incompleteness_scores,
+    look_at,
+    sample_uniform_surface,
+    score_object,
+    visible_points,
+)
+from center.generation.reconstruction_params import ReconstructionParams
+from center.generation.viewpoint_history import ViewpointHistory, ViewpointRecord, view_directions
 
 __all__ = [
+    "CompleterLike",
     "ExplorationParams",
     "ExplorationResult",
     "ExplorationTask",
@@ -24,4 +44,22 @@ __all__ = [
     "frontier_mask",
     "frontier_visibility",
     "generate_exploration_tasks",
+    "ObjectAssessment",
+    "ObjectObservation",
+    "ObjectScores",
+    "ReconstructionParams",
+    "ReconstructionResult",
+    "ReconstructionTask",
+    "ViewpointHistory",
+    "ViewpointRecord",
+    "camera_frames",
+    "cone_candidates",
+    "estimate_normals",
+    "generate_reconstruction_tasks",
+    "incompleteness_scores",
+    "look_at",
+    "sample_uniform_surface",
+    "score_object",
+    "view_directions",
+    "visible_points",
 ]

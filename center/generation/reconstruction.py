@@ -1,0 +1,563 @@
+"""Reconstruction task generation (paper section 4.2).
+
+Per object (steps mirror the paper):
+
+1. Sample N = 2048 points P uniformly over the observed surface (voxel-density
+   weighted, deterministic seed per instance) and let the completer predict the
+   complete cloud C.
+2. Incompleteness S_c(q) = min_p |q - p| for q in C (cKDTree), minus a small dead band
+   of sampling noise (see :class:`ReconstructionParams` for why), normalised by its
+   max.  The mean score decides completeness (< tau) and ranks incomplete objects,
+   highest first.
+3. Greedy viewpoint selection on the selected object: take the point q with the
+   highest remaining score, its PCA normal n (k neighbours on C, oriented away from the
+   centroid of C), candidate viewpoints on the base of the optic cone with apex q and
+   axis n (rings at a few distances and polar angles, rotated about n), each looking
+   at q.  Keep reachable candidates: camera height within the arm's range, a base cell
+   of the planning grid within arm reach (traversable, away from the predicted object
+   footprint, not in front of the camera, arm segment not through a wall), camera not
+   inside the object, line of sight to q not through an occupied cell.  Coverage =
+   sum of the current scores of the C points inside the candidate's frustum
+   (reconstructor range and FOV), front-facing and not self-occluded (coarse z-buffer).
+   Take the best, zero the scores it covers, repeat until ``max_tasks_per_object``,
+   the best coverage is too small, or no apex yields a reachable candidate.
+4. Candidates near viewpoints the :class:`ViewpointHistory` blocked are skipped, and
+   objects it gave up on get no tasks.
+
+A task carries both poses: the base pose (where the robot parks, facing its camera)
+and the 5-DOF camera viewpoint the arm must hold (see :class:`ReconstructionTask`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from center.generation.reconstruction_params import ReconstructionParams
+from center.generation.viewpoint_history import ViewpointHistory
+from center.mapping.occupancy import OCCUPIED, OccupancyGrid
+from center.mapping.raycast2d import sample_segments
+from center.planning.grid_paths import PlanningGrid
+
+__all__ = [
+    "CompleterLike",
+    "ObjectAssessment",
+    "ObjectObservation",
+    "ObjectScores",
+    "ReconstructionResult",
+    "ReconstructionTask",
+    "camera_frames",
+    "cone_candidates",
+    "estimate_normals",
+    "generate_reconstruction_tasks",
+    "incompleteness_scores",
+    "look_at",
+    "sample_uniform_surface",
+    "score_object",
+    "visible_points",
+]
+
+_TWO_PI = 2.0 * np.pi
+_BASE_TOP_K = 4
+
+
+class CompleterLike(Protocol):
+    """Anything that predicts a complete cloud from a partial one (GR-Net stand-ins)."""
+
+    def complete(self, points: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectObservation:
+    """One tracked object instance: its observed (partial) cloud in world metres, z up."""
+
+    instance: int
+    category: str
+    points: np.ndarray
+    normals: np.ndarray | None = None  # accepted for future use; C's normals come from PCA
+
+
+@dataclass(frozen=True)
+class ReconstructionTask:
+    """A reconstructor-mode scan of one object.
+
+    ``base_x, base_y, base_theta``: where the robot base must stand (a traversable
+    planning cell) and its yaw, facing the camera position.  ``viewpoint`` = (x, y, z,
+    theta, phi): the camera position the arm must hold and its optical axis (theta yaw
+    in [0, 2 pi), phi elevation in [-pi/2, pi/2], positive up; the camera looks from the
+    viewpoint toward ``target``, roll 0).  ``target``: the apex point q it aims at.
+    ``coverage``: sum of normalised incompleteness scores it is expected to observe;
+    ``score_points``: how many points of the predicted cloud that is.
+    """
+
+    instance: int
+    base_x: float
+    base_y: float
+    base_theta: float
+    viewpoint: tuple[float, float, float, float, float]
+    target: tuple[float, float, float]
+    coverage: float
+    score_points: int
+
+
+@dataclass(frozen=True)
+class ObjectAssessment:
+    """Completeness verdict of one object this round.
+
+    ``mean_score``: mean normalised incompleteness (the paper's S_c(C)); ``complete``:
+    mean_score < tau.  ``completeness``: share of C within the dead band of the
+    observation -- an absolute measure, use it for :class:`ViewpointHistory`.
+    ``reason``: "complete", "incomplete", "given_up", "too_few_points",
+    "completion_failed" or "not_selected" (beyond max_objects_per_round).
+    """
+
+    instance: int
+    category: str
+    mean_score: float
+    complete: bool
+    n_points: int
+    n_tasks: int
+    completeness: float
+    reason: str
+
+
+@dataclass(frozen=True)
+class ReconstructionResult:
+    """Tasks (objects in rank order, greedy order within an object) and every object's verdict.
+
+    ``objects``: scored objects by mean score (highest first, ties by instance), then
+    the ones that could not be scored, in input order.
+    """
+
+    tasks: list[ReconstructionTask]
+    objects: list[ObjectAssessment]
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectScores:
+    """Intermediate scoring of one object (exposed for tests and visualisation)."""
+
+    sampled: np.ndarray  # P (N, 3)
+    completed: np.ndarray  # C (M, 3)
+    raw: np.ndarray  # S_c before the dead band (M,)
+    scores: np.ndarray  # normalised, in [0, 1] (M,)
+    dead_band: float
+    mean_score: float
+    completeness: float
+
+
+# ---------------------------------------------------------------------- scoring
+def sample_uniform_surface(points: np.ndarray, n: int, rng: np.random.Generator, voxel: float) -> np.ndarray:
+    """(n, 3) points drawn uniformly *over the surface*: weights 1 / points-per-voxel.
+
+    Raw clouds are denser where the sensor was close; plain random choice would make P
+    (and hence the completion input) over-represent those parts.  With fewer than n
+    points, all are kept and the rest drawn with replacement (the completer expects n).
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    keys = np.floor(pts / voxel).astype(np.int64)
+    _, inv, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    w = 1.0 / counts[inv.reshape(-1)]
+    w /= w.sum()
+    m = pts.shape[0]
+    if m >= n:
+        idx = rng.choice(m, size=n, replace=False, p=w)
+    else:
+        idx = np.concatenate([np.arange(m), rng.choice(m, size=n - m, replace=True, p=w)])
+    return pts[np.sort(idx)]
+
+
+def incompleteness_scores(
+    sampled: np.ndarray, completed: np.ndarray, params: ReconstructionParams
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """(normalised scores, raw S_c, dead band) of each completed point (paper eq. 2)."""
+    tree = cKDTree(sampled)
+    raw = tree.query(completed, k=1)[0]
+    spacing = float(np.median(tree.query(sampled, k=2)[0][:, 1])) if sampled.shape[0] > 1 else 0.0
+    dead = max(params.observed_tol_m, params.observed_tol_factor * spacing)
+    s = np.maximum(raw - dead, 0.0)
+    norm = max(float(s.max(initial=0.0)), params.score_norm_floor_m)
+    return s / norm, raw, dead
+
+
+def score_object(obs: ObjectObservation, completer: CompleterLike, params: ReconstructionParams) -> ObjectScores | str:
+    """Sample, complete and score one object; a reason string when it cannot be scored."""
+    pts = np.asarray(obs.points, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if pts.shape[0] < params.min_object_points:
+        return "too_few_points"
+    rng = np.random.default_rng([params.seed, int(obs.instance) & 0xFFFFFFFF])
+    p = sample_uniform_surface(pts, params.n_samples, rng, params.sample_voxel_m)
+    c = np.asarray(completer.complete(p), dtype=np.float64)
+    if c.ndim != 2 or c.shape[1] != 3:
+        return "completion_failed"
+    c = c[np.all(np.isfinite(c), axis=1) & (c[:, 2] >= params.min_point_height_m)]
+    if c.shape[0] < params.normal_k:
+        return "completion_failed"
+    if c.shape[0] > params.max_completion_points:
+        c = sample_uniform_surface(c, params.max_completion_points, rng, params.sample_voxel_m)
+    scores, raw, dead = incompleteness_scores(p, c, params)
+    return ObjectScores(p, c, raw, scores, dead, float(scores.mean()), float(np.mean(raw <= dead)))
+
+
+def estimate_normals(cloud: np.ndarray, k: int) -> np.ndarray:
+    """(M, 3) unit PCA normals from k nearest neighbours, oriented away from the centroid."""
+    k = min(k, cloud.shape[0])
+    _, idx = cKDTree(cloud).query(cloud, k=k)
+    nb = cloud[idx]  # (M, k, 3)
+    d = nb - nb.mean(axis=1, keepdims=True)
+    cov = np.einsum("mki,mkj->mij", d, d)
+    _, vecs = np.linalg.eigh(cov)
+    n = vecs[:, :, 0]
+    out = np.sum(n * (cloud - cloud.mean(axis=0)), axis=1) < 0
+    n[out] *= -1.0
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+# ---------------------------------------------------------------------- geometry
+def look_at(cams: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(theta in [0, 2 pi), phi in [-pi/2, pi/2]) of cameras at ``cams`` looking at ``targets``.
+
+    Straight up/down views (no horizontal component) get theta = 0.
+    """
+    d = np.asarray(targets, dtype=np.float64) - np.asarray(cams, dtype=np.float64)
+    h = np.hypot(d[..., 0], d[..., 1])
+    theta = np.where(h > 1e-12, np.mod(np.arctan2(d[..., 1], d[..., 0]), _TWO_PI), 0.0)
+    theta = np.where(theta >= _TWO_PI, 0.0, theta)
+    phi = np.arctan2(d[..., 2], h)
+    return theta, phi
+
+
+def camera_frames(theta: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Forward, right and up unit axes (K, 3) of roll-free cameras (image x = right)."""
+    th = np.asarray(theta, dtype=np.float64)
+    ph = np.asarray(phi, dtype=np.float64)
+    f = np.stack([np.cos(ph) * np.cos(th), np.cos(ph) * np.sin(th), np.sin(ph)], axis=-1)
+    r = np.stack([np.sin(th), -np.cos(th), np.zeros_like(th)], axis=-1)
+    u = np.cross(r, f)
+    return f, r, u
+
+
+def cone_candidates(q: np.ndarray, n: np.ndarray, params: ReconstructionParams) -> np.ndarray:
+    """(K, 3) camera positions on the base of the optic cone with apex q and axis n.
+
+    One candidate on the axis plus ``n_cone_azimuths`` per polar ring, at every
+    distance of ``cone_distances_m`` (all within the doubled apex range).
+    """
+    n = np.asarray(n, dtype=np.float64) / max(float(np.linalg.norm(n)), 1e-12)
+    ref = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    a = np.cross(n, ref)
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    alpha = np.radians(params.cone_half_angle_deg)
+    psi = np.arange(params.n_cone_azimuths) * (_TWO_PI / params.n_cone_azimuths)
+    beta = np.repeat(np.asarray(params.cone_polar_fractions, dtype=np.float64) * alpha, psi.size)
+    psi = np.tile(psi, len(params.cone_polar_fractions))
+    dirs = (
+        np.cos(beta)[:, None] * n
+        + np.sin(beta)[:, None] * (np.cos(psi)[:, None] * a + np.sin(psi)[:, None] * b)
+    )
+    dirs = np.vstack([n[None, :], dirs])
+    dist = np.asarray(params.cone_distances_m, dtype=np.float64)
+    return (np.asarray(q, dtype=np.float64)[None, None, :] + dist[:, None, None] * dirs[None]).reshape(-1, 3)
+
+
+def visible_points(
+    cams: np.ndarray,
+    theta: np.ndarray,
+    phi: np.ndarray,
+    cloud: np.ndarray,
+    normals: np.ndarray,
+    params: ReconstructionParams,
+) -> np.ndarray:
+    """(K, M) bool: cloud point m is seen by camera k.
+
+    Inside the frustum (depth along the axis in the reconstructor range, within the
+    horizontal and vertical half-FOV), front-facing (normal toward the camera) and the
+    nearest surface along its pixel of a coarse z-buffer (self-occlusion).
+    """
+    f, r, u = camera_frames(theta, phi)
+    # (K, M) projections as matrix products: p.a - cam.a (no (K, M, 3) temporary)
+    k = cams.shape[0]
+    axes = np.concatenate([f, r, u], axis=0)  # (3K, 3)
+    proj = axes @ np.ascontiguousarray(cloud.T) - np.sum(axes * np.tile(cams, (3, 1)), axis=1)[:, None]
+    z, x, y = proj[:k], proj[k : 2 * k], proj[2 * k :]
+    th = np.tan(np.radians(params.hfov_deg) / 2.0)
+    tv = np.tan(np.radians(params.vfov_deg) / 2.0)
+    inside = (
+        (z >= params.recon_min_range_m)
+        & (z <= params.recon_max_range_m)
+        & (np.abs(x) <= z * th)
+        & (np.abs(y) <= z * tv)
+    )
+    # front-facing: n . (cam - p) > 0
+    inside &= (cams @ np.ascontiguousarray(normals.T)) > np.sum(normals * cloud, axis=1)[None, :]
+    w, h = params.zbuffer_px
+    if w == 0 or h == 0:
+        return inside
+    kk, mm = np.nonzero(inside)
+    if kk.size == 0:
+        return inside
+    zz = z[kk, mm]
+    px = np.clip(((x[kk, mm] / (zz * th) + 1.0) * 0.5 * w).astype(np.int64), 0, w - 1)
+    py = np.clip(((y[kk, mm] / (zz * tv) + 1.0) * 0.5 * h).astype(np.int64), 0, h - 1)
+    key = (kk * h + py) * w + px
+    zmin = np.full(k * w * h, np.inf)
+    np.minimum.at(zmin, key, zz)
+    seen = zz <= zmin[key] + params.zbuffer_depth_tol_m
+    out = np.zeros(inside.shape, dtype=bool)
+    out[kk[seen], mm[seen]] = True
+    return out
+
+
+# ---------------------------------------------------------------------- obstacles
+@dataclass(frozen=True, eq=False)
+class _Obstacles:
+    """Occupied cells (fine occupancy if given, else the planning grid's coarse state)."""
+
+    occupied: np.ndarray
+    origin_x: float
+    origin_y: float
+    resolution: float
+
+    @classmethod
+    def build(cls, planning: PlanningGrid, occupancy: OccupancyGrid | None) -> _Obstacles:
+        if occupancy is None:
+            return cls(planning.coarse_state == OCCUPIED, planning.origin_x, planning.origin_y, planning.resolution)
+        win = occupancy.touched_window()
+        if win is None:
+            win = (0, 1, 0, 1)
+        occ = occupancy.state(win) == OCCUPIED
+        res = occupancy.resolution
+        return cls(occ, occupancy.origin_x + win[2] * res, occupancy.origin_y + win[0] * res, res)
+
+    def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Occupied flag per point; outside the map counts as free (nothing known there)."""
+        ix = np.floor((x - self.origin_x) / self.resolution).astype(np.int64)
+        iy = np.floor((y - self.origin_y) / self.resolution).astype(np.int64)
+        h, w = self.occupied.shape
+        ok = (iy >= 0) & (iy < h) & (ix >= 0) & (ix < w)
+        out = np.zeros(x.shape, dtype=bool)
+        out[ok] = self.occupied[iy[ok], ix[ok]]
+        return out
+
+    def segments_blocked(self, p0: np.ndarray, p1: np.ndarray, ignore_box: np.ndarray) -> np.ndarray:
+        """(S,) bool: segment crosses an occupied cell outside ``ignore_box`` (x0, y0, x1, y1)."""
+        s = sample_segments(p0, p1, step=self.resolution / 2.0, include_end=True)
+        ignored = (s.x >= ignore_box[0]) & (s.x <= ignore_box[2]) & (s.y >= ignore_box[1]) & (s.y <= ignore_box[3])
+        hit = self.at(s.x, s.y) & ~ignored
+        out = np.zeros(p0.shape[0], dtype=bool)
+        out[s.seg[hit]] = True
+        return out
+
+
+def _object_block_mask(planning: PlanningGrid, cloud: np.ndarray, params: ReconstructionParams) -> np.ndarray:
+    """(H, W) bool: planning cells whose robot disc would overlap the predicted object."""
+    h, w = planning.shape
+    low = cloud[cloud[:, 2] <= params.robot_height_m]
+    mask = np.zeros((h, w), dtype=bool)
+    if low.shape[0] == 0:
+        return mask
+    iy, ix = planning.world_to_cell(low[:, :2])
+    ok = (iy >= 0) & (iy < h) & (ix >= 0) & (ix < w)
+    seeds = np.zeros((h, w), dtype=bool)
+    seeds[iy[ok], ix[ok]] = True
+    if not seeds.any():
+        return mask
+    pad = int(np.ceil(params.robot_radius_m / planning.resolution)) + 2
+    y0, y1 = max(0, iy[ok].min() - pad), min(h, iy[ok].max() + pad + 1)
+    x0, x1 = max(0, ix[ok].min() - pad), min(w, ix[ok].max() + pad + 1)
+    dist = ndimage.distance_transform_edt(~seeds[y0:y1, x0:x1], sampling=planning.resolution)
+    # a point may lie anywhere in its cell: add half a cell diagonal (conservative)
+    mask[y0:y1, x0:x1] = dist < params.robot_radius_m + planning.resolution * 0.71
+    return mask
+
+
+def _select_bases(
+    cams: np.ndarray,
+    forward: np.ndarray,
+    planning: PlanningGrid,
+    allowed: np.ndarray,
+    obstacles: _Obstacles,
+    ignore_box: np.ndarray,
+    params: ReconstructionParams,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Best base cell per camera: (K, 2) xy and (K,) ok.  Vectorised over candidates x cells.
+
+    A cell qualifies when it is allowed (traversable, clear of the object), its centre
+    is within [arm_min_reach, arm_reach] of the camera xy, not in front of the camera
+    and the arm segment to the camera crosses no occupied cell (outside the object's
+    own footprint).  Score: clearance (capped) minus distance from mid reach.
+    """
+    k = cams.shape[0]
+    res = planning.resolution
+    rad = int(np.ceil(params.arm_reach_m / res)) + 1
+    oy, ox = np.mgrid[-rad : rad + 1, -rad : rad + 1]
+    oy, ox = oy.ravel(), ox.ravel()
+    ciy, cix = planning.world_to_cell(cams[:, :2])
+    iy = ciy[:, None] + oy[None, :]
+    ix = cix[:, None] + ox[None, :]
+    h, w = planning.shape
+    inb = (iy >= 0) & (iy < h) & (ix >= 0) & (ix < w)
+    iyc, ixc = np.clip(iy, 0, h - 1), np.clip(ix, 0, w - 1)
+    centre = planning.cell_to_world(iyc, ixc)  # (K, O, 2)
+    rel = centre - cams[:, None, :2]
+    dist = np.hypot(rel[..., 0], rel[..., 1])
+    ok = inb & allowed[iyc, ixc] & (dist <= params.arm_reach_m) & (dist >= params.arm_min_reach_m)
+    if params.base_behind_camera:
+        fxy = forward[:, :2]
+        nrm = np.linalg.norm(fxy, axis=1)
+        unit = fxy / np.maximum(nrm, 1e-12)[:, None]
+        ahead = np.einsum("koj,kj->ko", rel, unit) > 0.0
+        ok &= ~(ahead & (nrm > 0.1)[:, None])
+    mid = 0.5 * (params.arm_min_reach_m + params.arm_reach_m)
+    score = np.minimum(planning.clearance[iyc, ixc], params.base_clearance_cap_m) - 0.5 * np.abs(dist - mid)
+    score = np.where(ok, score, -np.inf)
+    top = min(_BASE_TOP_K, score.shape[1])
+    order = np.argsort(-score, axis=1, kind="stable")[:, :top]  # (K, top)
+    top_score = np.take_along_axis(score, order, axis=1)
+    top_xy = np.take_along_axis(centre, order[..., None], axis=1)  # (K, top, 2)
+    valid = np.isfinite(top_score)
+    kk, tt = np.nonzero(valid)
+    if kk.size:
+        blocked = obstacles.segments_blocked(top_xy[kk, tt], cams[kk, :2], ignore_box)
+        valid[kk[blocked], tt[blocked]] = False
+    first = np.argmax(valid, axis=1)  # highest-scoring clear cell (order is by score)
+    has = valid[np.arange(k), first]
+    base = top_xy[np.arange(k), first]
+    return base, has
+
+
+# ---------------------------------------------------------------------- selection
+def _select_viewpoints(
+    obs: ObjectObservation,
+    sc: ObjectScores,
+    planning: PlanningGrid,
+    obstacles: _Obstacles,
+    history: ViewpointHistory | None,
+    params: ReconstructionParams,
+) -> list[ReconstructionTask]:
+    """Greedy optic-cone viewpoint selection on one incomplete object (step 3)."""
+    cloud = sc.completed
+    normals = estimate_normals(cloud, params.normal_k)
+    tree = cKDTree(cloud)
+    allowed = planning.traversable & ~_object_block_mask(planning, cloud, params)
+    m = params.los_object_margin_m
+    box = np.array([cloud[:, 0].min() - m, cloud[:, 1].min() - m, cloud[:, 0].max() + m, cloud[:, 1].max() + m])
+    scores = sc.scores.copy()
+    apex_ok = np.ones(cloud.shape[0], dtype=bool)
+    min_cov = max(params.min_coverage, params.min_coverage_fraction * float(sc.scores.sum()))
+    tasks: list[ReconstructionTask] = []
+    while len(tasks) < params.max_tasks_per_object:
+        chosen = None
+        for _ in range(params.max_apex_tries):
+            masked = np.where(apex_ok, scores, -1.0)
+            qi = int(np.argmax(masked))
+            if masked[qi] <= 0.0:
+                break
+            q = cloud[qi]
+            apex_ok[tree.query_ball_point(q, params.apex_exclusion_radius_m)] = False
+            cams = cone_candidates(q, normals[qi], params)
+            theta, phi = look_at(cams, q[None, :])
+            keep = (cams[:, 2] >= params.arm_min_height) & (cams[:, 2] <= params.arm_max_height)
+            if history is not None:
+                vps = np.column_stack([cams, theta, phi])
+                keep &= ~history.is_blocked(obs.instance, vps)
+            keep &= tree.query(cams, k=1)[0] >= params.camera_clearance_m
+            in_box = (cams[:, 0] >= box[0]) & (cams[:, 0] <= box[2]) & (cams[:, 1] >= box[1]) & (cams[:, 1] <= box[3])
+            keep &= ~(obstacles.at(cams[:, 0], cams[:, 1]) & ~in_box)
+            idx = np.nonzero(keep)[0]
+            if idx.size:
+                los = obstacles.segments_blocked(cams[idx, :2], np.broadcast_to(q[:2], (idx.size, 2)), box)
+                idx = idx[~los]
+            if idx.size == 0:
+                continue
+            f, _, _ = camera_frames(theta[idx], phi[idx])
+            base, has = _select_bases(cams[idx], f, planning, allowed, obstacles, box, params)
+            idx, base = idx[has], base[has]
+            if idx.size == 0:
+                continue
+            vis = visible_points(cams[idx], theta[idx], phi[idx], cloud, normals, params)
+            cov = vis @ scores
+            b = int(np.argmax(cov))
+            chosen = (q, cams[idx[b]], theta[idx[b]], phi[idx[b]], base[b], vis[b], float(cov[b]))
+            break
+        if chosen is None:
+            break
+        q, cam, th, ph, base, covered, cov = chosen
+        if cov < min_cov:
+            break
+        scores[covered] = 0.0
+        bt = float(np.mod(np.arctan2(cam[1] - base[1], cam[0] - base[0]), _TWO_PI))
+        tasks.append(
+            ReconstructionTask(
+                instance=int(obs.instance),
+                base_x=float(base[0]),
+                base_y=float(base[1]),
+                base_theta=0.0 if bt >= _TWO_PI else bt,
+                viewpoint=(float(cam[0]), float(cam[1]), float(cam[2]), float(th), float(ph)),
+                target=(float(q[0]), float(q[1]), float(q[2])),
+                coverage=cov,
+                score_points=int(np.count_nonzero(covered & (sc.scores > 0))),
+            )
+        )
+    return tasks
+
+
+def generate_reconstruction_tasks(
+    objects: Sequence[ObjectObservation],
+    completer: CompleterLike,
+    planning: PlanningGrid,
+    params: ReconstructionParams | None = None,
+    history: ViewpointHistory | None = None,
+    occupancy: OccupancyGrid | None = None,
+) -> ReconstructionResult:
+    """Assess every object and generate reconstruction tasks for the incomplete ones.
+
+    Objects are ranked by mean incompleteness (highest first, ties by instance id);
+    the first ``max_objects_per_round`` incomplete ones get up to
+    ``max_tasks_per_object`` tasks each.  ``occupancy`` (fine grid), when given, is used
+    for the camera-in-obstacle, line-of-sight and arm-through-wall checks instead of
+    the planning grid's coarse state.  Deterministic: same input, same output.
+    """
+    p = params or ReconstructionParams()
+    obstacles = _Obstacles.build(planning, occupancy)
+    scored: list[tuple[ObjectObservation, ObjectScores | str]] = [(o, score_object(o, completer, p)) for o in objects]
+    verdicts: dict[int, ObjectAssessment] = {}
+    ranked: list[tuple[ObjectObservation, ObjectScores]] = []
+    for o, sc in scored:
+        n_pts = int(np.asarray(o.points).reshape(-1, 3).shape[0])
+        if isinstance(sc, str):
+            verdicts[id(o)] = ObjectAssessment(int(o.instance), o.category, 1.0, False, n_pts, 0, 0.0, sc)
+            continue
+        complete = sc.mean_score < p.tau
+        reason = "complete" if complete else "incomplete"
+        if not complete and history is not None and history.no_more_tasks(o.instance):
+            reason = "given_up"
+        verdicts[id(o)] = ObjectAssessment(
+            int(o.instance), o.category, sc.mean_score, complete, n_pts, 0, sc.completeness, reason
+        )
+        if reason == "incomplete":
+            ranked.append((o, sc))
+    ranked.sort(key=lambda t: (-t[1].mean_score, int(t[0].instance)))
+    limit = len(ranked) if p.max_objects_per_round is None else p.max_objects_per_round
+    tasks: list[ReconstructionTask] = []
+    for rank, (o, sc) in enumerate(ranked):
+        v = verdicts[id(o)]
+        if rank >= limit:
+            verdicts[id(o)] = replace(v, reason="not_selected")
+            continue
+        obj_tasks = _select_viewpoints(o, sc, planning, obstacles, history, p)
+        tasks.extend(obj_tasks)
+        verdicts[id(o)] = replace(v, n_tasks=len(obj_tasks))
+    assessed = sorted(
+        (verdicts[id(o)] for o, sc in scored if not isinstance(sc, str)),
+        key=lambda a: (-a.mean_score, a.instance),
+    )
+    unscored = [verdicts[id(o)] for o, sc in scored if isinstance(sc, str)]
+    return ReconstructionResult(tasks=tasks, objects=assessed + unscored)

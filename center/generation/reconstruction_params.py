@@ -1,0 +1,196 @@
+"""Parameters of reconstruction task generation (paper section 4.2).
+
+Defaults follow the paper (N = 2048, tau = 0.2, doubled range of the apex cone) and a
+Fetch-like robot: hand camera = RealSense D435i (69 x 42 deg, 0.2-1.5 m, the
+reconstructor mode), 7-DOF arm reaching 1.0 m horizontally from the base centre with
+the camera between 0.3 and 1.4 m high, base radius 0.3 m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["ReconstructionParams"]
+
+
+@dataclass(frozen=True)
+class ReconstructionParams:
+    """Incompleteness scoring, optic-cone candidates, reachability and greedy coverage.
+
+    Scoring (paper eq. 2 and its normalisation):
+        n_samples: N points uniformly sampled from the partial cloud (P) and fed to the
+            completer.  "Uniformly" = uniform over the surface, not over the raw points:
+            points are drawn with weights 1 / (points in their ``sample_voxel_m`` voxel),
+            so parts scanned from close by (dense) do not dominate P.
+        tau: an object whose mean normalised incompleteness is below tau is complete.
+        observed_tol_m, observed_tol_factor: dead band subtracted from S_c(q) before
+            normalisation: max(observed_tol_m, factor * median nearest-neighbour spacing
+            of P).  Why: with the literal formula a *fully* observed object still gets
+            S_c = sampling noise, and dividing by its max gives a mean of ~0.3 (> tau),
+            so no object would ever be complete.  Distances inside the dead band mean
+            "observed".  Set both to 0 for the literal paper formula.
+        score_norm_floor_m: the normaliser is max(max_q S_c(q), this); keeps a few
+            residual millimetres on a complete object from being blown up to score 1.
+        max_completion_points: a larger predicted cloud is subsampled (uniformly over
+            the surface, deterministic) to this many points; coverage costs
+            candidates x points, and GR-Net-like nets return up to 16k points.
+        min_point_height_m: predicted points lower than this are dropped: faces resting
+            on the floor (table feet, box bottoms) can never be observed and would only
+            attract unreachable apexes.
+        min_object_points: objects with fewer observed points are not assessed.
+        normal_k: neighbours of the PCA normal estimate on C.
+        seed: base seed of the (deterministic) sampling of P.
+
+    Candidates (optic cone with apex q and axis n):
+        cone_half_angle_deg: half-angle of the cone at q; 30 deg keeps candidates within
+            +-30 deg of the surface normal, where a depth camera still measures well
+            (grazing views give sparse, noisy depth).
+        cone_polar_fractions: candidate rings at these fractions of the half-angle (plus
+            one candidate on the axis).
+        n_cone_azimuths: samples per ring (rotation about n).
+        cone_distances_m: distances |v - q| of the candidate rings.  The paper doubles the
+            range of the apex cone, so distances may go up to ``apex_range_factor *
+            recon_max_range_m``; coverage is computed with the reconstructor range, so a
+            far candidate only wins when near ones are unreachable or see less.
+
+    Camera (reconstructor mode): recon_min_range_m, recon_max_range_m (depth along the
+    optical axis), hfov_deg, vfov_deg.
+
+    Reachability: arm_reach_m (max horizontal base-centre-to-camera distance),
+    arm_min_reach_m (min distance: the camera must be outside the robot body), camera
+    height in [arm_min_height, arm_max_height], robot_radius_m, robot_height_m (object
+    points below it keep the base away), base_clearance_cap_m (more clearance than this
+    is no safer), base_behind_camera (the base must not stand in front of the camera,
+    where the robot body would occlude the view), camera_clearance_m (min distance from
+    the camera to the predicted surface C: the camera must not be inside the object),
+    los_object_margin_m (occupied cells within this margin of the object's own xy
+    footprint do not block line of sight: the object itself is occupied in 2D).
+
+    Visibility: zbuffer_px (w, h) coarse depth buffer per candidate for self-occlusion
+    (0 disables it), zbuffer_depth_tol_m.
+
+    Selection: max_tasks_per_object, max_objects_per_round (None = all), stop when the
+    best coverage is below min_coverage (absolute, sum of normalised scores) or below
+    min_coverage_fraction of the object's initial total score; max_apex_tries apexes
+    are tried per task (an apex with no reachable candidate excludes its neighbourhood
+    of apex_exclusion_radius_m from further apex choice).
+    """
+
+    n_samples: int = 2048
+    tau: float = 0.2
+    observed_tol_m: float = 0.02
+    observed_tol_factor: float = 3.0
+    score_norm_floor_m: float = 0.05
+    sample_voxel_m: float = 0.03
+    max_completion_points: int = 2048
+    min_point_height_m: float = 0.03
+    min_object_points: int = 20
+    normal_k: int = 16
+    seed: int = 0
+
+    cone_half_angle_deg: float = 30.0
+    cone_polar_fractions: tuple[float, ...] = (0.5, 1.0)
+    n_cone_azimuths: int = 16
+    cone_distances_m: tuple[float, ...] = (0.6, 1.0, 1.4, 2.2)
+    apex_range_factor: float = 2.0
+
+    recon_min_range_m: float = 0.2
+    recon_max_range_m: float = 1.5
+    hfov_deg: float = 69.0
+    vfov_deg: float = 42.0
+
+    arm_reach_m: float = 1.0
+    arm_min_reach_m: float = 0.35
+    arm_min_height: float = 0.3
+    arm_max_height: float = 1.4
+    robot_radius_m: float = 0.3
+    robot_height_m: float = 1.1
+    base_clearance_cap_m: float = 0.6
+    base_behind_camera: bool = True
+    camera_clearance_m: float = 0.1
+    los_object_margin_m: float = 0.15
+
+    zbuffer_px: tuple[int, int] = (32, 20)
+    zbuffer_depth_tol_m: float = 0.05
+
+    max_tasks_per_object: int = 3
+    max_objects_per_round: int | None = None
+    min_coverage: float = 2.0
+    min_coverage_fraction: float = 0.03
+    max_apex_tries: int = 24
+    apex_exclusion_radius_m: float = 0.25
+
+    def __post_init__(self) -> None:
+        positive = {
+            "tau": self.tau,
+            "sample_voxel_m": self.sample_voxel_m,
+            "cone_half_angle_deg": self.cone_half_angle_deg,
+            "apex_range_factor": self.apex_range_factor,
+            "recon_max_range_m": self.recon_max_range_m,
+            "hfov_deg": self.hfov_deg,
+            "vfov_deg": self.vfov_deg,
+            "arm_reach_m": self.arm_reach_m,
+            "robot_height_m": self.robot_height_m,
+            "base_clearance_cap_m": self.base_clearance_cap_m,
+            "score_norm_floor_m": self.score_norm_floor_m,
+        }
+        for name, v in positive.items():
+            if not v > 0:
+                raise ValueError(f"{name} must be > 0, got {v}")
+        non_negative = {
+            "observed_tol_m": self.observed_tol_m,
+            "min_point_height_m": self.min_point_height_m,
+            "observed_tol_factor": self.observed_tol_factor,
+            "recon_min_range_m": self.recon_min_range_m,
+            "arm_min_reach_m": self.arm_min_reach_m,
+            "robot_radius_m": self.robot_radius_m,
+            "camera_clearance_m": self.camera_clearance_m,
+            "los_object_margin_m": self.los_object_margin_m,
+            "zbuffer_depth_tol_m": self.zbuffer_depth_tol_m,
+            "min_coverage": self.min_coverage,
+            "min_coverage_fraction": self.min_coverage_fraction,
+            "apex_exclusion_radius_m": self.apex_exclusion_radius_m,
+        }
+        for name, v in non_negative.items():
+            if not v >= 0:
+                raise ValueError(f"{name} must be >= 0, got {v}")
+        if self.n_samples < 1 or self.min_object_points < 1 or self.max_completion_points < 1:
+            raise ValueError("n_samples, max_completion_points and min_object_points must be >= 1")
+        if self.normal_k < 3:
+            raise ValueError(f"normal_k must be >= 3 (a plane needs 3 points), got {self.normal_k}")
+        if not self.tau < 1:
+            raise ValueError(f"tau must be < 1 (scores are normalised to [0, 1]), got {self.tau}")
+        if not self.recon_min_range_m < self.recon_max_range_m:
+            raise ValueError("recon_min_range_m must be < recon_max_range_m")
+        if self.hfov_deg >= 180 or self.vfov_deg >= 180:
+            raise ValueError("hfov_deg and vfov_deg must be < 180 (pinhole camera)")
+        if self.cone_half_angle_deg >= 90:
+            raise ValueError(f"cone_half_angle_deg must be < 90, got {self.cone_half_angle_deg}")
+        if not self.cone_distances_m:
+            raise ValueError("cone_distances_m must not be empty")
+        apex_range = self.apex_range_m
+        for d in self.cone_distances_m:
+            if not self.recon_min_range_m <= d <= apex_range:
+                raise ValueError(
+                    f"cone distance {d} must lie in [recon_min_range_m, apex range {apex_range}]"
+                )
+        for f in self.cone_polar_fractions:
+            if not 0 < f <= 1:
+                raise ValueError(f"cone_polar_fractions must be in (0, 1], got {f}")
+        if self.n_cone_azimuths < 1:
+            raise ValueError("n_cone_azimuths must be >= 1")
+        if not self.arm_min_reach_m < self.arm_reach_m:
+            raise ValueError("arm_min_reach_m must be < arm_reach_m")
+        if not 0 <= self.arm_min_height < self.arm_max_height:
+            raise ValueError("need 0 <= arm_min_height < arm_max_height")
+        if len(self.zbuffer_px) != 2 or min(self.zbuffer_px) < 0:
+            raise ValueError("zbuffer_px must be (width, height) >= 0")
+        if self.max_tasks_per_object < 0 or self.max_apex_tries < 1:
+            raise ValueError("max_tasks_per_object must be >= 0 and max_apex_tries >= 1")
+        if self.max_objects_per_round is not None and self.max_objects_per_round < 0:
+            raise ValueError("max_objects_per_round must be >= 0 or None")
+
+    @property
+    def apex_range_m(self) -> float:
+        """Range of the optic cone at q: doubled reconstructor range (paper 4.2)."""
+        return self.apex_range_factor * self.recon_max_range_m

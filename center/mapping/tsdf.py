@@ -1,0 +1,389 @@
+"""TSDF fusion of depth frames (Open3D ``VoxelBlockGrid``) plus a per-voxel instance-label store.
+
+Why ``VoxelBlockGrid``: in Open3D 0.20 the legacy ``ScalableTSDFVolume`` silently integrates nothing, and
+the tensor grid is both correct and fast on the CPU (~10 ms for a 320x240 frame). It only fuses
+``tsdf``/``weight`` (and colour), so the instance labels Voxblox++ keeps per voxel live in
+:class:`VoxelVotes`, a dict-free vectorised hash at the same voxel size.
+
+Conventions: world z up, metres; ``world_from_camera`` is the OpenCV camera-to-world 4x4 transform
+(x right, y down, z forward); depth is z-depth in metres, 0 = no return.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import open3d as o3d
+
+__all__ = ["TSDFParams", "TSDFMap", "VoxelVotes", "pack_voxel_keys", "unpack_voxel_keys", "backproject"]
+
+_AXIS_BITS = 16
+_AXIS_OFFSET = 1 << (_AXIS_BITS - 1)
+_LABEL_BITS = 15
+#: Largest label :class:`VoxelVotes` can store (labels share the int64 with the 48-bit voxel key).
+MAX_LABEL = (1 << _LABEL_BITS) - 1
+
+
+def pack_voxel_keys(points: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pack the voxel index of each point into one int64 (16 bits per axis, +-655 m at 2 cm).
+
+    Returns ``(keys, inside)``: ``keys`` for the points inside the representable range only and the
+    boolean mask of those points, so callers can filter their companion arrays the same way.
+    """
+    idx = np.floor(np.asarray(points, dtype=np.float64) / voxel_size).astype(np.int64) + _AXIS_OFFSET
+    inside = np.all((idx >= 0) & (idx < (1 << _AXIS_BITS)), axis=1)
+    idx = idx[inside]
+    keys = (idx[:, 0] << (2 * _AXIS_BITS)) | (idx[:, 1] << _AXIS_BITS) | idx[:, 2]
+    return keys, inside
+
+
+def unpack_voxel_keys(keys: np.ndarray, voxel_size: float) -> np.ndarray:
+    """Voxel centres (N, 3) of packed keys (inverse of :func:`pack_voxel_keys`)."""
+    keys = np.asarray(keys, dtype=np.int64)
+    mask = (1 << _AXIS_BITS) - 1
+    idx = np.stack([(keys >> (2 * _AXIS_BITS)) & mask, (keys >> _AXIS_BITS) & mask, keys & mask], axis=1)
+    return (idx - _AXIS_OFFSET + 0.5) * voxel_size
+
+
+def backproject(depth_m: np.ndarray, intrinsics: tuple[float, float, float, float],
+                world_from_camera: np.ndarray, stride: int = 1) -> np.ndarray:
+    """World points (H', W', 3) of every ``stride``-th pixel; NaN where depth is 0 (no return).
+
+    The image layout is kept (rather than a flat list) because segmenters and normal estimation use
+    pixel neighbourhoods, which is much cheaper than a k-d tree search.
+    """
+    fx, fy, cx, cy = (float(v) for v in intrinsics)
+    z = np.asarray(depth_m, dtype=np.float64)[::stride, ::stride]
+    h, w = z.shape
+    u = np.arange(w, dtype=np.float64) * stride
+    v = np.arange(h, dtype=np.float64) * stride
+    x = (u[None, :] - cx) / fx * z
+    y = (v[:, None] - cy) / fy * z
+    cam = np.stack([x, y, z], axis=-1)
+    t = np.asarray(world_from_camera, dtype=np.float64)
+    world = cam @ t[:3, :3].T + t[:3, 3]
+    world[~(z > 0)] = np.nan
+    return world
+
+
+class VoxelVotes:
+    """Per-voxel label votes (exact majority) and optional summed attributes, in sorted arrays.
+
+    A dict-free hash: each (voxel, label) pair is one int64 (48-bit voxel key << 15 | label) kept sorted
+    with its vote count, and each voxel key is kept sorted with its current majority label, that
+    label's count and ``channels`` summed float attributes. A frame's votes are collapsed with
+    ``np.unique``, located with ``searchsorted`` (counts added in place) and new entries inserted with
+    one ``np.insert`` per array (a linear copy, ~ms for a million entries). Because counts only grow, the
+    majority of a voxel can only change to a label voted in this frame, so it is updated for the touched
+    voxels only (no global re-sort). Ties keep the label that reached the count first (deterministic).
+    Labels must be in ``[0, MAX_LABEL]``.
+    """
+
+    def __init__(self, voxel_size: float, channels: int = 0) -> None:
+        if not (math.isfinite(voxel_size) and voxel_size > 0):
+            raise ValueError(f"voxel_size must be positive, got {voxel_size!r}")
+        if isinstance(channels, bool) or not isinstance(channels, int) or channels < 0:
+            raise ValueError(f"channels must be a non-negative int, got {channels!r}")
+        self.voxel_size = float(voxel_size)
+        self.channels = channels
+        self._pairs = np.empty(0, dtype=np.int64)
+        self._pair_counts = np.empty(0, dtype=np.int64)
+        self.keys = np.empty(0, dtype=np.int64)
+        """Sorted voxel keys (see :func:`pack_voxel_keys`)."""
+        self.label = np.empty(0, dtype=np.int64)
+        """Majority label of each voxel in :attr:`keys`."""
+        self.votes = np.empty(0, dtype=np.int64)
+        """Votes of the majority label of each voxel."""
+        self.values = np.empty((0, channels))
+        """Summed attributes of each voxel (``channels`` columns)."""
+
+    def __len__(self) -> int:
+        return int(len(self.keys))
+
+    def add(self, points: np.ndarray, labels: np.ndarray, values: np.ndarray | None = None) -> None:
+        """One vote per point (N, 3) for its label (N,), and its ``values`` (N, channels) summed into the
+        voxel; points with NaN or label < 0 are ignored."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        labels = np.asarray(labels, dtype=np.int64).reshape(-1)
+        ok = np.all(np.isfinite(points), axis=1) & (labels >= 0)
+        if np.any(labels[ok] > MAX_LABEL):
+            raise ValueError(f"labels must be <= {MAX_LABEL}")
+        keys, inside = pack_voxel_keys(points[ok], self.voxel_size)
+        if len(keys) == 0:
+            return
+        labels = labels[ok][inside]
+        pair, cnt = np.unique((keys << _LABEL_BITS) | labels, return_counts=True)
+        pos = _merge_counts(self, "_pairs", "_pair_counts", pair, cnt)
+        total = self._pair_counts[pos]
+        # voxels: insert new ones, then the majority over (old best, this frame's touched pairs)
+        vkey = pair >> _LABEL_BITS
+        uv = np.unique(vkey)
+        vals = None
+        if self.channels:
+            if values is None:
+                raise ValueError(f"values (N, {self.channels}) are required")
+            v = np.asarray(values, dtype=np.float64).reshape(-1, self.channels)[ok][inside]
+            vinv = np.searchsorted(uv, keys)
+            vals = np.stack([np.bincount(vinv, weights=v[:, c], minlength=len(uv)) for c in range(self.channels)],
+                            axis=1)
+        vpos = np.searchsorted(self.keys, uv)
+        hit = vpos < len(self.keys)
+        hit[hit] = self.keys[vpos[hit]] == uv[hit]
+        if vals is not None:
+            self.values[vpos[hit]] += vals[hit]
+        new = ~hit
+        if np.any(new):
+            at = vpos[new]
+            self.keys = np.insert(self.keys, at, uv[new])
+            self.label = np.insert(self.label, at, -1)
+            self.votes = np.insert(self.votes, at, 0)
+            add = vals[new] if vals is not None else np.zeros((len(at), 0))
+            self.values = np.insert(self.values, at, add, axis=0)
+        vidx = np.searchsorted(self.keys, vkey)  # voxel row of every touched pair
+        plab = pair & MAX_LABEL
+        same = self.label[vidx] == plab
+        self.votes[vidx[same]] = total[same]
+        # best touched pair per voxel: sort by (voxel, count), last of each voxel run
+        order = np.lexsort((total, vidx))
+        last = np.ones(len(order), dtype=bool)
+        last[:-1] = vidx[order][1:] != vidx[order][:-1]
+        top = order[last]
+        win = total[top] > self.votes[vidx[top]]
+        self.label[vidx[top[win]]] = plab[top[win]]
+        self.votes[vidx[top[win]]] = total[top[win]]
+
+    def majority(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(voxel keys sorted, majority label)`` of every voxel with at least one vote."""
+        return self.keys, self.label
+
+    def rows_of_keys(self, keys: np.ndarray) -> np.ndarray:
+        """Row in :attr:`keys` of each packed key; -1 where absent."""
+        keys = np.asarray(keys, dtype=np.int64)
+        out = np.full(len(keys), -1, dtype=np.int64)
+        if len(self.keys) == 0 or len(keys) == 0:
+            return out
+        pos = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
+        found = self.keys[pos] == keys
+        out[found] = pos[found]
+        return out
+
+    def labels_of_keys(self, keys: np.ndarray) -> np.ndarray:
+        """Majority label of packed voxel keys; -1 where the voxel has no vote."""
+        rows = self.rows_of_keys(keys)
+        return np.where(rows >= 0, self.label[np.maximum(rows, 0)] if len(self.label) else -1, -1)
+
+    def labels_at(self, points: np.ndarray) -> np.ndarray:
+        """Majority label of the voxel containing each point (N,); -1 where unknown."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        out = np.full(len(points), -1, dtype=np.int64)
+        finite = np.all(np.isfinite(points), axis=1)
+        keys, inside = pack_voxel_keys(points[finite], self.voxel_size)
+        sel = np.flatnonzero(finite)[inside]
+        out[sel] = self.labels_of_keys(keys)
+        return out
+
+    def rows_of(self, label: int) -> np.ndarray:
+        """Rows of the voxels whose majority label is ``label``."""
+        return np.flatnonzero(self.label == int(label))
+
+    def keys_of(self, label: int) -> np.ndarray:
+        """Packed keys of the voxels whose majority label is ``label``."""
+        return self.keys[self.rows_of(label)]
+
+    def points_of(self, label: int) -> np.ndarray:
+        """Voxel centres (N, 3) whose majority label is ``label``."""
+        return unpack_voxel_keys(self.keys_of(label), self.voxel_size)
+
+    def labels(self) -> np.ndarray:
+        """The distinct majority labels present, sorted."""
+        return np.unique(self.label)
+
+    def remove_label(self, label: int) -> None:
+        """Forget every vote for ``label``; its voxels fall back to their next most voted label."""
+        drop = (self._pairs & MAX_LABEL) == int(label)
+        if not np.any(drop):
+            return
+        self._pairs, self._pair_counts = self._pairs[~drop], self._pair_counts[~drop]
+        rows = self.rows_of(label)
+        self.label[rows], self.votes[rows] = -1, 0
+        # recompute the majority of the affected voxels from their remaining pairs
+        vkey = self._pairs >> _LABEL_BITS
+        touched = np.isin(vkey, self.keys[rows])
+        if np.any(touched):
+            pk, pc, pl = vkey[touched], self._pair_counts[touched], self._pairs[touched] & MAX_LABEL
+            order = np.lexsort((pc, pk))
+            last = np.ones(len(order), dtype=bool)
+            last[:-1] = pk[order][1:] != pk[order][:-1]
+            top = order[last]
+            r = np.searchsorted(self.keys, pk[top])
+            self.label[r], self.votes[r] = pl[top], pc[top]
+
+
+def _merge_counts(store: VoxelVotes, key_attr: str, count_attr: str, keys: np.ndarray, cnt: np.ndarray) -> np.ndarray:
+    """Add ``cnt`` to the counts of sorted unique ``keys`` in a sorted store, inserting missing keys;
+    returns the rows of ``keys`` after the update."""
+    have, counts = getattr(store, key_attr), getattr(store, count_attr)
+    pos = np.searchsorted(have, keys)
+    hit = pos < len(have)
+    hit[hit] = have[pos[hit]] == keys[hit]
+    counts[pos[hit]] += cnt[hit]
+    new = ~hit
+    if np.any(new):
+        have = np.insert(have, pos[new], keys[new])
+        counts = np.insert(counts, pos[new], cnt[new])
+        setattr(store, key_attr, have)
+        setattr(store, count_attr, counts)
+    return np.searchsorted(have, keys)
+
+
+@dataclass(frozen=True)
+class TSDFParams:
+    """TSDF settings.
+
+    ``voxel_size`` 2 cm keeps object detail at the hand camera's noise level (~1-3 mm at 1 m) while an
+    apartment still fits in memory. ``sdf_trunc`` of 4 voxels covers the head camera's depth noise at
+    3 m (~1.4 cm std) with margin. ``block_count`` is sized for a 300 m^2 apartment: ~1350 m^2 of
+    surface (floor, ceiling, both faces of the walls, furniture) / (0.16 m)^2 block faces x ~2 blocks of
+    truncation band = ~100k blocks (~400 MB of tsdf+weight); Open3D's hash map grows beyond it if
+    needed. ``weight_threshold`` 0.5 extracts surfaces seen by one frame (Open3D compares with
+    ">", and each frame adds weight 1). ``label_stride`` subsamples the pixels that vote for voxel labels.
+    """
+
+    voxel_size: float = 0.02
+    sdf_trunc: float = 0.08
+    block_resolution: int = 8
+    block_count: int = 100_000
+    depth_max_head: float = 5.0
+    depth_max_hand: float = 1.5
+    weight_threshold: float = 0.5
+    label_stride: int = 2
+
+    def __post_init__(self) -> None:
+        for name in ("voxel_size", "sdf_trunc", "depth_max_head", "depth_max_hand", "weight_threshold"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"TSDFParams.{name} must be a positive number, got {v!r}")
+        for name in ("block_resolution", "block_count", "label_stride"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
+                raise ValueError(f"TSDFParams.{name} must be a positive int, got {v!r}")
+        if self.sdf_trunc < self.voxel_size:
+            raise ValueError("TSDFParams.sdf_trunc must be at least one voxel")
+
+    def depth_max(self, sensor: str) -> float:
+        """Integration range of a sensor ("head" explorer camera or "hand" reconstructor camera)."""
+        if sensor == "hand":
+            return self.depth_max_hand
+        if sensor == "head":
+            return self.depth_max_head
+        raise ValueError(f"unknown sensor {sensor!r}")
+
+
+def _intrinsic_tensor(intrinsics: tuple[float, float, float, float]) -> o3d.core.Tensor:
+    fx, fy, cx, cy = (float(v) for v in intrinsics)
+    return o3d.core.Tensor(np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]), o3d.core.float64)
+
+
+class TSDFMap:
+    """The center's volumetric map: a TSDF of every integrated frame plus per-voxel instance labels."""
+
+    def __init__(self, params: TSDFParams | None = None) -> None:
+        self.params = params or TSDFParams()
+        self._device = o3d.core.Device("CPU:0")
+        p = self.params
+        self._grid = o3d.t.geometry.VoxelBlockGrid(
+            attr_names=("tsdf", "weight"), attr_dtypes=(o3d.core.float32, o3d.core.float32),
+            attr_channels=(1, 1), voxel_size=p.voxel_size, block_resolution=p.block_resolution,
+            block_count=p.block_count, device=self._device)
+        self.labels = VoxelVotes(p.voxel_size)
+        self.frames = 0
+
+    def integrate(self, depth_m: np.ndarray, intrinsics: tuple[float, float, float, float],
+                  world_from_camera: np.ndarray, depth_max: float, mask: np.ndarray | None = None,
+                  labels: np.ndarray | None = None) -> None:
+        """Fuse one depth frame.
+
+        ``mask`` marks pixels to drop (e.g. other robots' bodies): they are set to 0 (no return) so
+        they neither add surface nor carve free space. ``labels`` (H, W) int are per-pixel instance ids
+        (-1 none, 0 structure, >= 1 objects) voted into the label store from every
+        ``label_stride``-th pixel.
+        """
+        depth = np.asarray(depth_m, dtype=np.float32)
+        if depth.ndim != 2:
+            raise ValueError(f"depth_m must be (H, W), got {depth.shape}")
+        t = np.asarray(world_from_camera, dtype=np.float64)
+        if t.shape != (4, 4) or not np.all(np.isfinite(t)):
+            raise ValueError("world_from_camera must be a finite 4x4 matrix")
+        depth = np.where(np.isfinite(depth) & (depth > 0) & (depth <= depth_max), depth, 0.0).astype(np.float32)
+        if mask is not None:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.shape != depth.shape:
+                raise ValueError(f"mask shape {mask.shape} does not match depth {depth.shape}")
+            depth[mask] = 0.0
+        if not np.any(depth > 0):
+            self.frames += 1
+            return
+        img = o3d.t.geometry.Image(o3d.core.Tensor(np.ascontiguousarray(depth)))
+        k = _intrinsic_tensor(intrinsics)
+        ext = o3d.core.Tensor(np.linalg.inv(t), o3d.core.float64)
+        mult = self.params.sdf_trunc / self.params.voxel_size
+        blocks = self._grid.compute_unique_block_coordinates(img, k, ext, 1.0, float(depth_max), mult)
+        self._grid.integrate(blocks, img, k, ext, 1.0, float(depth_max), mult)
+        if labels is not None:
+            labels = np.asarray(labels)
+            if labels.shape != depth.shape:
+                raise ValueError(f"labels shape {labels.shape} does not match depth {depth.shape}")
+            s = self.params.label_stride
+            pts = backproject(depth, intrinsics, t, s)
+            self.labels.add(pts.reshape(-1, 3), labels[::s, ::s].reshape(-1))
+        self.frames += 1
+
+    def integrate_frame(self, frame, mask: np.ndarray | None = None, use_labels: bool = True) -> None:
+        """Fuse a ``protocol.DepthFrame`` (uint16 depth, its intrinsics, pose and sensor range)."""
+        k = frame.intrinsics
+        depth = frame.depth.astype(np.float32) * np.float32(frame.depth_unit)
+        depth[depth < frame.min_range] = 0.0
+        depth_max = min(float(frame.max_range), self.params.depth_max(frame.sensor))
+        labels = frame.instance if use_labels else None
+        self.integrate(depth, (k.fx, k.fy, k.cx, k.cy), np.asarray(frame.camera_pose), depth_max, mask, labels)
+
+    @property
+    def block_count(self) -> int:
+        """Allocated voxel blocks (memory use is ~block_resolution^3 * 8 bytes per block)."""
+        return int(self._grid.hashmap().size())
+
+    def extract_points(self) -> np.ndarray:
+        """Zero-crossing surface points (N, 3) float64 of voxels observed with weight >= threshold."""
+        if self.block_count == 0:
+            return np.empty((0, 3))
+        try:
+            pcd = self._grid.extract_point_cloud(weight_threshold=self.params.weight_threshold)
+        except RuntimeError:  # Open3D raises when no point passes the threshold
+            return np.empty((0, 3))
+        return pcd.point.positions.numpy().astype(np.float64)
+
+    def extract_mesh(self) -> o3d.geometry.TriangleMesh:
+        """Marching-cubes mesh as a legacy ``TriangleMesh`` (what ``write_triangle_mesh`` writes)."""
+        if self.block_count == 0:
+            return o3d.geometry.TriangleMesh()
+        try:
+            mesh = self._grid.extract_triangle_mesh(weight_threshold=self.params.weight_threshold)
+        except RuntimeError:
+            return o3d.geometry.TriangleMesh()
+        return mesh.to_legacy()
+
+    def save_mesh(self, path: str | Path) -> None:
+        """Write the mesh (PLY/OBJ/... by extension)."""
+        if not o3d.io.write_triangle_mesh(str(path), self.extract_mesh()):
+            raise OSError(f"could not write mesh to {path}")
+
+    def labels_at(self, points: np.ndarray) -> np.ndarray:
+        """Majority instance label (N,) of the voxel containing each point; -1 where unlabelled."""
+        return self.labels.labels_at(points)
+
+    def points_of(self, instance: int) -> np.ndarray:
+        """Centres (N, 3) of the voxels whose majority label is ``instance``."""
+        return self.labels.points_of(instance)

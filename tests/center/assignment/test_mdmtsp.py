@@ -1,0 +1,133 @@
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from center.assignment import ASSIGNERS, GreedyModeAssigner, MDMTSPAssigner, MDMTSPParams, make_assigner
+from center.assignment.base import AssignmentProblem, RobotSlot, TaskSlot
+from center.assignment.mdmtsp import capacity_energy, cut_long_legs, initial_modes
+from center.assignment.random_problems import random_problem
+from protocol import Mode, TaskKind
+
+FAST = MDMTSPParams(sa_iterations=15, gmm_iterations=3, tsp_kicks_per_node=2.0, max_leg_m=np.inf)
+
+
+def _check_valid(problem: AssignmentProblem, tours: dict[str, list[int]]) -> None:
+    seen: list[int] = [t for tour in tours.values() for t in tour]
+    assert len(seen) == len(set(seen)), "a task assigned twice"
+    assert set(tours) == {r.id for r in problem.robots}
+    for tour in tours.values():
+        kinds = {problem.tasks[t].kind for t in tour}
+        assert len(kinds) <= 1, "a robot got two task types"
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(1, 6), st.integers(0, 40), st.integers(0, 1000), st.floats(0.0, 1.0))
+def test_assignment_properties(n_robots: int, n_tasks: int, seed: int, rec: float) -> None:
+    problem = random_problem(np.random.default_rng(seed), n_robots, n_tasks, rec_fraction=rec)
+    out = MDMTSPAssigner(FAST).assign(problem)
+    _check_valid(problem, out.tours)
+    # no cutoff (max_leg inf), all reachable: every task is assigned exactly once -- unless one robot
+    # faces both kinds, where the other kind waits for the next round
+    kinds = {t.kind for t in problem.tasks}
+    if n_robots >= 2 or len(kinds) <= 1:
+        assert out.assigned() == set(range(n_tasks))
+
+
+def test_cutoff_drops_tail_only() -> None:
+    problem = random_problem(np.random.default_rng(4), 3, 50)
+    params = MDMTSPParams(sa_iterations=10, max_leg_m=3.0, cutoff_from_index=1)
+    a = MDMTSPAssigner(params)
+    out = a.assign(problem)
+    _check_valid(problem, out.tours)
+    r = len(problem.robots)
+    for i, rb in enumerate(problem.robots):
+        nodes = [i] + [r + t for t in out.tours[rb.id]]
+        legs = problem.cost[nodes[:-1], nodes[1:]]
+        assert np.all(legs[1:] <= 3.0)
+    uncut = MDMTSPAssigner(MDMTSPParams(sa_iterations=10, max_leg_m=np.inf)).assign(problem)
+    assert len(out.assigned()) + a.last_stats["cut"] == len(uncut.assigned())
+
+
+def test_cut_long_legs_rule() -> None:
+    c = np.array([[0, 9, 10, 20], [9, 0, 1, 11], [10, 1, 0, 10], [20, 11, 10, 0]], dtype=float)
+    assert cut_long_legs(c, [0, 1, 2, 3], max_leg=5.0, from_index=0) == 0
+    assert cut_long_legs(c, [0, 1, 2, 3], max_leg=5.0, from_index=1) == 2
+    assert cut_long_legs(c, [0, 1, 2, 3], max_leg=50.0, from_index=0) == 3
+
+
+def test_capacity_energy_is_equation_3() -> None:
+    new = np.array([3, 0, 5, 2])
+    rest = np.array([1, 2, 0, 0])
+    loads = [n + r for n, r in zip(new, rest, strict=True)]
+    c_r = sum(loads) / len(loads)
+    expected = sum((x - c_r) ** 2 for x in loads)
+    assert np.isclose(capacity_energy(new, rest), expected)
+
+
+def test_same_seed_same_result_and_registered() -> None:
+    problem = random_problem(np.random.default_rng(7), 5, 60)
+    a = MDMTSPAssigner(MDMTSPParams(sa_iterations=20), seed=3).assign(problem)
+    b = MDMTSPAssigner(MDMTSPParams(sa_iterations=20), seed=3).assign(problem)
+    assert a.tours == b.tours
+    assert ASSIGNERS["mdmtsp"] is MDMTSPAssigner
+    assert make_assigner("mdmtsp").name == "mdmtsp"
+    assert make_assigner("greedy").name == "greedy"
+
+
+def test_time_budget_respected() -> None:
+    problem = random_problem(np.random.default_rng(1), 12, 300)
+    params = MDMTSPParams(time_budget_s=0.3, sa_iterations=10_000)
+    t = time.perf_counter()
+    out = MDMTSPAssigner(params).assign(problem)
+    assert time.perf_counter() - t < 0.3 * 1.5 + 0.1
+    _check_valid(problem, out.tours)
+
+
+def test_unreachable_tasks_dropped() -> None:
+    problem = random_problem(np.random.default_rng(2), 4, 30, unreachable=5)
+    bad = {t for t in range(30) if not np.isfinite(problem.cost[:4, 4 + t]).any()}
+    assert len(bad) == 5
+    for assigner in (MDMTSPAssigner(FAST), GreedyModeAssigner()):
+        out = assigner.assign(problem)
+        _check_valid(problem, out.tours)
+        assert not out.assigned() & bad
+
+
+def test_task_unreachable_by_its_mode_is_dropped() -> None:
+    speeds = {Mode.EXPLORER: 0.5, Mode.RECONSTRUCTOR: 0.25}
+    robots = [RobotSlot("a", np.zeros(2), Mode.EXPLORER, 0, True, speeds),
+              RobotSlot("b", np.ones(2), Mode.RECONSTRUCTOR, 0, True, speeds)]
+    tasks = [TaskSlot(TaskKind.EXPLORATION, np.array([1.0, 0.0])),
+             TaskSlot(TaskKind.RECONSTRUCTION, np.array([0.0, 1.0]))]
+    cost = np.array([[0, 1, 1, 1], [1, 0, 1, np.inf], [1, 1, 0, 1], [1, np.inf, 1, 0]], dtype=float)
+    # only explorer a reaches the reconstruction task; without SA the split keeps a explorer, b
+    # reconstructor, so the reconstruction task has no robot of its mode and is dropped
+    params = MDMTSPParams(sa_iterations=0, max_leg_m=np.inf)
+    out = MDMTSPAssigner(params).assign(AssignmentProblem(robots, tasks, cost))
+    _check_valid(AssignmentProblem(robots, tasks, cost), out.tours)
+    assert out.tours["a"] == [0] and out.tours["b"] == []
+
+
+def test_initial_modes_proportion_and_preference() -> None:
+    rng = np.random.default_rng(0)
+    modes = [Mode.EXPLORER, Mode.RECONSTRUCTOR, Mode.RECONSTRUCTOR, Mode.EXPLORER]
+    flags = initial_modes(modes, n_exp=30, n_rec=10, rng=rng)
+    assert flags.sum() == 3 and flags[0] and flags[3]
+    assert initial_modes(modes, 1, 100, rng).sum() == 1  # at least one per mode
+    assert initial_modes(modes, 0, 5, rng).sum() == 0
+    assert initial_modes(modes, 5, 0, rng).all()
+
+
+def test_params_validate_and_from_dict() -> None:
+    assert MDMTSPParams.from_dict({"w_capacity": 2.0}).w_capacity == 2.0
+    with pytest.raises(ValueError):
+        MDMTSPParams.from_dict({"nope": 1})
+    with pytest.raises(ValueError):
+        MDMTSPParams(time_budget_s=0)
+    with pytest.raises(ValueError):
+        MDMTSPParams(sa_cooling=1.5)

@@ -1,0 +1,314 @@
+"""Reconstruction task generation (paper 4.2) on synthetic boxes and the two-room scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from center.generation import (
+    ObjectObservation,
+    ReconstructionParams,
+    ViewpointHistory,
+    camera_frames,
+    estimate_normals,
+    generate_reconstruction_tasks,
+    score_object,
+    visible_points,
+)
+from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from center.planning import PlanningGrid
+
+RES = 0.05
+BOX_LO, BOX_HI = (2.7, 1.7, 0.0), (3.3, 2.3, 0.8)  # centre x = 3.0; the +x half is unseen
+ROOM = (6.0, 4.0)
+
+
+def box_surface(lo, hi, n: int, seed: int = 1) -> np.ndarray:
+    """Uniform samples on the 5 visible faces of a box standing on the floor."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    s = hi - lo
+    areas = np.array([s[1] * s[2], s[1] * s[2], s[0] * s[2], s[0] * s[2], s[0] * s[1]])
+    face = rng.choice(5, size=n, p=areas / areas.sum())
+    pts = lo + rng.random((n, 3)) * s
+    pts[face == 0, 0], pts[face == 1, 0] = lo[0], hi[0]
+    pts[face == 2, 1], pts[face == 3, 1] = lo[1], hi[1]
+    pts[face == 4, 2] = hi[2]
+    return pts
+
+
+class FixedCompleter:
+    """Stand-in for GR-Net: returns the ground-truth complete cloud whatever the input."""
+
+    def __init__(self, cloud: np.ndarray) -> None:
+        self.cloud = cloud
+
+    def complete(self, points: np.ndarray) -> np.ndarray:
+        assert points.shape == (2048, 3)
+        return self.cloud
+
+
+def make_grid(free_rects, wall_rects, unknown_rects=()) -> OccupancyGrid:
+    g = OccupancyGrid(resolution=RES, extent_m=max(ROOM) + 8.0, center_xy=(ROOM[0] / 2, ROOM[1] / 2))
+    h, w = g.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    c = g.cell_to_world(yy, xx)
+    st = np.full((h, w), UNKNOWN, dtype=np.int8)
+    for rects, val in ((free_rects, FREE), (wall_rects, OCCUPIED), (unknown_rects, UNKNOWN)):
+        for x0, y0, x1, y1 in rects:
+            st[(c[..., 0] >= x0) & (c[..., 0] < x1) & (c[..., 1] >= y0) & (c[..., 1] < y1)] = val
+    g.set_states(st)
+    return g
+
+
+T = 0.1
+ROOM_WALLS = [(-T, -T, 6 + T, 0), (-T, 4, 6 + T, 4 + T), (-T, 0, 0, 4), (6, 0, 6 + T, 4)]
+BOX_FOOT = (BOX_LO[0], BOX_LO[1], BOX_HI[0], BOX_HI[1])
+
+
+@pytest.fixture(scope="module")
+def full() -> np.ndarray:
+    return box_surface(BOX_LO, BOX_HI, 6000)
+
+
+@pytest.fixture(scope="module")
+def half(full: np.ndarray) -> np.ndarray:
+    return full[full[:, 0] < 3.0]
+
+
+@pytest.fixture(scope="module")
+def room():
+    g = make_grid([(0, 0, 6, 4)], ROOM_WALLS + [BOX_FOOT])
+    return g, PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
+
+
+def run(objs, completer, room, **kw):
+    g, pg = room
+    return generate_reconstruction_tasks(objs, completer, pg, ReconstructionParams(**kw), occupancy=g)
+
+
+# ---------------------------------------------------------------- scoring
+def test_scores_low_on_seen_side_high_on_unseen_side(full, half) -> None:
+    sc = score_object(ObjectObservation(1, "box", half), FixedCompleter(full), ReconstructionParams())
+    assert not isinstance(sc, str)
+    c, s = sc.completed, sc.scores
+    assert s.min() >= 0 and s.max() == pytest.approx(1.0)
+    assert s[c[:, 0] < 2.95].mean() < 0.02
+    assert s[c[:, 0] > 3.1].mean() > 0.4
+    # the far back face is the most incomplete
+    assert c[np.argmax(s), 0] == pytest.approx(BOX_HI[0], abs=0.05)
+
+
+def test_tau_classifies_and_objects_are_ranked(full, half, room) -> None:
+    quarter = full[(full[:, 0] < 3.0) & (full[:, 1] < 2.0)]
+    objs = [
+        ObjectObservation(1, "box", full),
+        ObjectObservation(2, "box", half),
+        ObjectObservation(3, "box", quarter),
+    ]
+    res = run(objs, FixedCompleter(full), room, max_tasks_per_object=1)
+    by = {a.instance: a for a in res.objects}
+    assert by[1].complete and by[1].n_tasks == 0 and by[1].mean_score < 0.2
+    assert not by[2].complete and by[2].mean_score > 0.2 and by[2].n_tasks == 1
+    assert not by[3].complete
+    assert [a.instance for a in res.objects] == [3, 2, 1]
+    assert by[1].completeness > by[2].completeness > by[3].completeness
+    # tasks follow the object ranking
+    assert [t.instance for t in res.tasks] == [3, 2]
+
+
+def test_too_few_points_and_max_objects(full, half, room) -> None:
+    objs = [ObjectObservation(5, "box", half[:5]), ObjectObservation(2, "box", half)]
+    res = run(objs, FixedCompleter(full), room, max_objects_per_round=0)
+    assert res.tasks == []
+    reasons = {a.instance: a.reason for a in res.objects}
+    assert reasons == {5: "too_few_points", 2: "not_selected"}
+
+
+# ---------------------------------------------------------------- viewpoints
+def test_first_viewpoint_looks_at_the_missing_side(full, half, room) -> None:
+    p = ReconstructionParams()
+    res = run([ObjectObservation(1, "box", half)], FixedCompleter(full), room)
+    assert len(res.tasks) >= 2
+    t0 = res.tasks[0]
+    x, y, z, th, ph = t0.viewpoint
+    f = camera_frames(np.array([th]), np.array([ph]))[0][0]
+    assert t0.target[0] > 3.0  # the target lies on the unseen half
+    assert x > BOX_HI[0]  # the camera is on the unseen side ...
+    assert f[0] < -0.5  # ... looking back at it
+    dist = np.linalg.norm(np.array(t0.target) - np.array([x, y, z]))
+    assert p.recon_min_range_m <= dist <= p.recon_max_range_m
+    # the optical axis passes through the target
+    d = (np.array(t0.target) - np.array([x, y, z])) / dist
+    assert np.allclose(d, f, atol=1e-9)
+
+
+def check_reachable(tasks, pg: PlanningGrid, p: ReconstructionParams) -> None:
+    assert tasks
+    for t in tasks:
+        x, y, z, th, ph = t.viewpoint
+        base = np.array([[t.base_x, t.base_y]])
+        assert pg.is_traversable(base)[0]
+        reach = np.hypot(x - t.base_x, y - t.base_y)
+        assert p.arm_min_reach_m - 1e-9 <= reach <= p.arm_reach_m + 1e-9
+        assert p.arm_min_height <= z <= p.arm_max_height
+        assert 0.0 <= th < 2 * np.pi and -np.pi / 2 <= ph <= np.pi / 2
+        assert 0.0 <= t.base_theta < 2 * np.pi
+        # the base faces the camera
+        assert np.isclose(np.arctan2(y - t.base_y, x - t.base_x) % (2 * np.pi), t.base_theta)
+        assert t.coverage > 0 and t.score_points > 0
+
+
+def test_every_task_is_reachable(full, half, room) -> None:
+    res = run([ObjectObservation(1, "box", half)], FixedCompleter(full), room)
+    check_reachable(res.tasks, room[1], ReconstructionParams())
+
+
+def test_wall_next_to_object_rejects_bases_behind_it(full, half) -> None:
+    # a wall 0.3 m behind the box's unseen face and unknown space beyond it: no base fits
+    # in the gap, none may be in the wall or in the unknown, no arm through the wall
+    wall = (3.6, 0.0, 3.75, 4.0)
+    g = make_grid([(0, 0, 6, 4)], ROOM_WALLS + [BOX_FOOT, wall], unknown_rects=[(3.75, 0, 6, 4)])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
+    p = ReconstructionParams()
+    res = generate_reconstruction_tasks([ObjectObservation(1, "box", half)], FixedCompleter(full), pg, p, occupancy=g)
+    check_reachable(res.tasks, pg, p)
+    for t in res.tasks:
+        assert t.base_x < wall[0] - p.robot_radius_m + 1e-9
+        assert t.viewpoint[0] < wall[0]
+        # the base's whole disc is known free
+        ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+        disc = np.column_stack([t.base_x + 0.3 * np.cos(ang), t.base_y + 0.3 * np.sin(ang)])
+        iy, ix = g.world_to_cell(disc)
+        assert np.all(g.state()[iy, ix] == FREE)
+
+
+def test_unreachable_object_gets_no_tasks(full, half) -> None:
+    # everything around the object is unknown: no traversable base within arm reach
+    g = make_grid([(0, 0, 1.0, 4)], ROOM_WALLS + [BOX_FOOT])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
+    res = generate_reconstruction_tasks([ObjectObservation(1, "box", half)], FixedCompleter(full), pg, occupancy=g)
+    assert res.tasks == []
+    assert res.objects[0].reason == "incomplete" and res.objects[0].n_tasks == 0
+
+
+def test_coverage_is_greedy_with_score_update(full, half, room) -> None:
+    p = ReconstructionParams()
+    obs = ObjectObservation(1, "box", half)
+    res = run([obs], FixedCompleter(full), room)
+    assert len(res.tasks) >= 2
+    sc = score_object(obs, FixedCompleter(full), p)
+    normals = estimate_normals(sc.completed, p.normal_k)
+
+    def vis(t):
+        v = np.array([t.viewpoint])
+        return visible_points(v[:, :3], v[:, 3], v[:, 4], sc.completed, normals, p)[0]
+
+    v1, v2 = vis(res.tasks[0]), vis(res.tasks[1])
+    assert res.tasks[0].coverage == pytest.approx(sc.scores[v1].sum())
+    # the second task is credited only with points the first did not cover
+    assert res.tasks[1].coverage == pytest.approx(sc.scores[v2 & ~v1].sum())
+    assert res.tasks[1].coverage > 0
+    assert res.tasks[0].coverage >= res.tasks[1].coverage
+    assert res.tasks[1].coverage < sc.scores[v2].sum()  # overlapping, zeroed points are not counted
+
+
+def test_history_blocks_the_neighbourhood_after_three_useless_scans(full, half, room) -> None:
+    obs = ObjectObservation(1, "box", half)
+    first = run([obs], FixedCompleter(full), room).tasks[0]
+    h = ViewpointHistory()
+    for _ in range(3):
+        h.record(1, first.viewpoint, 0.5, 0.5)
+    g, pg = room
+    res = generate_reconstruction_tasks([obs], FixedCompleter(full), pg, ReconstructionParams(), h, g)
+    assert res.tasks
+    vps = np.array([t.viewpoint for t in res.tasks])
+    assert not h.is_blocked(1, vps).any()
+    assert res.tasks[0].viewpoint != first.viewpoint
+    # give up on the object entirely
+    h2 = ViewpointHistory(give_up_after=2)
+    h2.record(1, (0, 0, 1, 0, 0), 0.5, 0.5)
+    h2.record(1, (5, 3, 1, 0, 0), 0.5, 0.5)
+    res2 = generate_reconstruction_tasks([obs], FixedCompleter(full), pg, ReconstructionParams(), h2, g)
+    assert res2.tasks == [] and res2.objects[0].reason == "given_up"
+
+
+def test_deterministic(full, half, room) -> None:
+    objs = [ObjectObservation(2, "box", half), ObjectObservation(1, "box", half[::2])]
+    a = run(objs, FixedCompleter(full), room)
+    b = run(objs, FixedCompleter(full), room)
+    assert a == b and a.tasks
+
+
+def test_params_validation() -> None:
+    with pytest.raises(ValueError):
+        ReconstructionParams(tau=0.0)
+    with pytest.raises(ValueError):
+        ReconstructionParams(cone_distances_m=(3.5,))  # beyond the doubled range (3.0)
+    with pytest.raises(ValueError):
+        ReconstructionParams(arm_min_height=1.5)
+    with pytest.raises(ValueError):
+        ReconstructionParams(cone_half_angle_deg=95)
+    assert ReconstructionParams().apex_range_m == pytest.approx(3.0)
+
+
+# ---------------------------------------------------------------- two-room scene
+def _partial(scene, inst: int, eye) -> np.ndarray:
+    """Ground-truth samples of ``inst`` visible from ``eye`` (open3d ray casting)."""
+    import open3d as o3d
+
+    pts = np.asarray(scene.gt_samples[inst], dtype=np.float64)
+    eye = np.asarray(eye, dtype=np.float64)
+    d = pts - eye
+    dist = np.linalg.norm(d, axis=1)
+    rays = np.hstack([np.broadcast_to(eye, pts.shape), d / dist[:, None]]).astype(np.float32)
+    hit = scene.raycasting_scene().cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+    return pts[hit >= dist - 0.02]
+
+
+def _occupancy_from_scene(scene) -> OccupancyGrid:
+    gt = scene.ground_truth()
+    g = OccupancyGrid(resolution=RES, extent_m=16.0, center_xy=(4.0, 2.5))
+    h, w = g.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    c = g.cell_to_world(yy, xx).reshape(-1, 2)
+    ij = gt.world_to_cell(c)
+    ok = gt.in_grid(ij)
+    st = np.full(c.shape[0], UNKNOWN, dtype=np.int8)
+    st[ok & gt.free[np.clip(ij[:, 0], 0, gt.shape[0] - 1), np.clip(ij[:, 1], 0, gt.shape[1] - 1)]] = FREE
+    st[ok & gt.occupied[np.clip(ij[:, 0], 0, gt.shape[0] - 1), np.clip(ij[:, 1], 0, gt.shape[1] - 1)]] = OCCUPIED
+    g.set_states(st.reshape(h, w))
+    return g
+
+
+def test_two_room_scene_bases_are_collision_free() -> None:
+    scenes = pytest.importorskip("sim_agents.scenes")
+    scene = scenes.two_room_scene(samples_per_object=4000)
+    g = _occupancy_from_scene(scene)
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
+    table_seen = _partial(scene, 1, (0.8, 2.5, 1.2))
+    objs = [
+        ObjectObservation(1, "table", table_seen[table_seen[:, 0] < 1.9]),  # west half only
+        ObjectObservation(3, "shelf", _partial(scene, 3, (4.6, 1.6, 1.2))),  # from the west-north
+    ]
+
+    class SceneCompleter:
+        def complete(self, points: np.ndarray) -> np.ndarray:
+            # pick the object whose ground truth is nearest to the input's centroid
+            c = points.mean(axis=0)
+            inst = min((1, 3), key=lambda i: np.linalg.norm(scene.gt_samples[i].mean(axis=0) - c))
+            return np.asarray(scene.gt_samples[inst], dtype=np.float64)
+
+    p = ReconstructionParams()
+    res = generate_reconstruction_tasks(objs, SceneCompleter(), pg, p, occupancy=g)
+    by = {a.instance: a for a in res.objects}
+    assert not by[1].complete and by[1].n_tasks >= 1
+    check_reachable(res.tasks, pg, p)
+    bases = np.array([[t.base_x, t.base_y] for t in res.tasks])
+    assert scene.ground_truth().is_collision_free(bases).all()
+    table = [t for t in res.tasks if t.instance == 1]
+    # the table's unseen east side (x > 2.0) is what the first table task targets
+    assert table[0].target[0] > 2.0
+    shelf = [t for t in res.tasks if t.instance == 3]
+    for t in shelf:  # the shelf stands against the south wall: cameras stay in the room
+        assert t.viewpoint[1] > 0.2 and t.base_y > 0.5
