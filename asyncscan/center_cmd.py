@@ -9,6 +9,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from center.core.methods import AVAILABLE_METHODS, method_overrides
+
 from .errors import UsageError
 
 
@@ -46,10 +48,10 @@ def center_command(args: argparse.Namespace) -> int:
     if args.resume:
         raise UsageError("--resume is not available yet: mission persistence has not landed")
     settings = settings_from_args(args)
-    if settings.method not in ("ours", "noflow"):
-        raise UsageError(f"method {settings.method!r} is not available yet (available: ours, noflow)")
-    if settings.method == "noflow":
-        settings.mission_params.setdefault("synchronous", True)
+    if settings.method not in AVAILABLE_METHODS:
+        raise UsageError(f"method {settings.method!r} is not available yet (available: " + ", ".join(AVAILABLE_METHODS) + ")")
+    for key, value in method_overrides(settings.method).items():
+        settings.mission_params.setdefault(key, value)
     if args.assigner:
         settings.mission_params["assigner"] = args.assigner
     from center.runtime import CenterRuntime

@@ -16,7 +16,6 @@ from typing import NoReturn
 from .errors import UsageError
 
 METHODS = ("ours", "dong", "nbo1", "nbo4", "nosw-3e1r", "nosw-2e2r", "nosw-1e3r", "nore", "noex", "noflow")
-AVAILABLE_METHODS = ("ours", "noflow")
 ASSIGNER_NAMES = ("mdmtsp", "nearest")
 DEFAULT_ASSIGNER = "nearest"
 

@@ -17,6 +17,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from center.core.methods import AVAILABLE_METHODS, method_overrides
+
 from .errors import UsageError
 
 
@@ -70,8 +72,8 @@ def _summary_line(metrics: dict[str, Any], out_dir: Path) -> str:
 
 def run_command(args: argparse.Namespace) -> int:
     config = _load_run_config(args.config)
-    if args.method not in ("ours", "noflow"):
-        raise UsageError(f"method {args.method!r} is not available yet (available: ours, noflow)")
+    if args.method not in AVAILABLE_METHODS:
+        raise UsageError(f"method {args.method!r} is not available yet (available: " + ", ".join(AVAILABLE_METHODS) + ")")
     scene = _scene(args)
     if len(scene.start_poses) < args.robots:
         raise UsageError(f"the scene has {len(scene.start_poses)} start poses, fewer than --robots {args.robots}")
@@ -164,8 +166,8 @@ def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: An
     gt_path = out_dir / "ground_truth.npz"
     reachable_free_area(scene).save(gt_path)
     settings = {"mission_params": config.get("mission", {}), "exploration_params": config.get("exploration", {})}
-    if args.method == "noflow":
-        settings["mission_params"].setdefault("synchronous", True)
+    for key, value in method_overrides(args.method).items():
+        settings["mission_params"].setdefault(key, value)
     settings["mission_params"].setdefault("assigner", args.assigner)
     settings_path = out_dir / "center_settings.json"
     settings_path.write_text(json.dumps(settings, indent=2))

@@ -66,6 +66,7 @@ def write_report(core: MissionCore, out_dir: Path, metrics: dict[str, Any]) -> d
     paths = {"metrics": out_dir / "metrics.json", "map": out_dir / "map.png"}
     paths["metrics"].write_text(json.dumps(metrics, indent=2, default=_json_default) + "\n")
     paths["map"].write_bytes(render_map_png(core))
+    paths.update(core.objects.save(out_dir))
     return paths
 
 

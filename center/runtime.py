@@ -33,9 +33,12 @@ def build_core(settings: CenterSettings, events: EventLog | None = None) -> Miss
         **settings.mission_params,
     })
     planner = ExplorationPlanner(params, settings.exploration_params)
-    core = MissionCore(params, planner=planner, events=events)
+    core = MissionCore(params, planner=planner, events=events, reconstruction=settings.reconstruction_params)
     if settings.ground_truth is not None:
-        core.evaluator = GroundTruthArea.load(settings.ground_truth).fraction
+        truth = GroundTruthArea.load(settings.ground_truth)
+        core.evaluator = truth.fraction
+        core.object_truth = truth.objects or None
+        core.object_categories = truth.categories
     return core
 
 
@@ -62,7 +65,8 @@ class ServiceBackend:
             return render_map_png(self.core)
 
     def objects(self) -> list[dict[str, Any]]:
-        return []
+        with self.service.lock:
+            return self.core.objects.views()
 
     def command(self, action: str) -> str:
         return self.service.command(action)

@@ -43,6 +43,7 @@ class CenterSettings(BaseSettings):
     max_mission_s: float = Field(default=7200.0, gt=0.0)
     mission_params: dict[str, Any] = Field(default_factory=dict)
     exploration_params: dict[str, Any] = Field(default_factory=dict)
+    reconstruction_params: dict[str, Any] = Field(default_factory=dict)
 
     @field_validator("api_host")
     @classmethod

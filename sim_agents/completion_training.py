@@ -32,7 +32,13 @@ from center.completion.geometric import GeometricCompleter
 from center.completion.learned import LearnedCompleter, save_checkpoint
 from center.completion.metrics import chamfer_distance
 from center.completion.pcn import PCNConfig, PCNSmall, chamfer_l1
-from sim_agents.completion_data import TEST_SEEDS, TRAIN_SEEDS, PairParams, check_disjoint, load_or_make_dataset
+from sim_agents.completion_data import (
+    TEST_SEEDS,
+    TRAIN_SEEDS,
+    PairParams,
+    check_disjoint,
+    load_or_make_dataset,
+)
 
 __all__ = [
     "TrainParams",
@@ -233,7 +239,8 @@ def evaluate_completers(
 ) -> dict[str, Any]:
     """Mean Chamfer distance (CD-L1, metres, world frame) to the complete cloud on held-out objects of:
     the raw partial cloud (no completion), :class:`GeometricCompleter` and :class:`LearnedCompleter`
-    (``checkpoint``; None = the committed default), plus per-object completion times."""
+    (``checkpoint``; None = the committed default) both as used by the center (prediction + observed
+    points) and network-only, plus per-object completion times."""
     import tempfile
 
     if data_dir is None:
@@ -243,7 +250,8 @@ def evaluate_completers(
     if max_objects is not None:
         partial, complete = partial[:max_objects], complete[:max_objects]
     geo, learned = GeometricCompleter(), LearnedCompleter(checkpoint)
-    raw_cd, geo_cd, ml_cd = [], [], []
+    net_only = LearnedCompleter(checkpoint, include_input=False)
+    raw_cd, geo_cd, ml_cd, net_cd = [], [], [], []
     t_geo = t_ml = 0.0
     for p, c in zip(partial, complete, strict=True):
         raw_cd.append(chamfer_distance(p, c))
@@ -255,6 +263,7 @@ def evaluate_completers(
         m = learned.complete(p)
         t_ml += time.perf_counter() - t
         ml_cd.append(chamfer_distance(m, c))
+        net_cd.append(chamfer_distance(net_only.complete(p), c))
     n = len(raw_cd)
     raw, gcd, mcd = float(np.mean(raw_cd)), float(np.mean(geo_cd)), float(np.mean(ml_cd))
     return {
@@ -263,7 +272,9 @@ def evaluate_completers(
         "cd_raw_m": raw,
         "cd_geometric_m": gcd,
         "cd_learned_m": mcd,
+        "cd_learned_net_only_m": float(np.mean(net_cd)),
         "learned_vs_raw": 1.0 - mcd / raw,
+        "learned_net_only_vs_raw": 1.0 - float(np.mean(net_cd)) / raw,
         "geometric_vs_raw": 1.0 - gcd / raw,
         "learned_better_fraction": float(np.mean(np.array(ml_cd) < np.array(raw_cd))),
         "ms_geometric": 1000.0 * t_geo / n,

@@ -23,4 +23,6 @@ def reachable_free_area(scene: Scene, resolution: float = 0.05, robot_radius: fl
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     disc = xx**2 + yy**2 <= r * r
     mask = ndimage.binary_dilation(gt.reachable, structure=disc) & gt.free
-    return GroundTruthArea(mask, (float(gt.origin[0]), float(gt.origin[1])), float(resolution))
+    objects = {int(i): np.asarray(p, dtype=np.float64) for i, p in scene.gt_samples.items()}
+    categories = {int(o.instance_id): o.category for o in scene.objects}
+    return GroundTruthArea(mask, (float(gt.origin[0]), float(gt.origin[1])), float(resolution), objects, categories)

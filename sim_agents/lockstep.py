@@ -20,6 +20,7 @@ from agent.drivers.sim import SimDriver
 from agent.node import AgentNode
 from agent.params import AgentParams
 from center.core.events import EventLog, jsonl_sink
+from center.core.methods import method_overrides
 from center.core.metrics import mission_metrics
 from center.core.mission import MissionCore
 from center.core.params import MissionParams
@@ -45,6 +46,7 @@ class LockstepConfig:
     dt: float = 0.2
     mission: dict[str, Any] = field(default_factory=dict)
     exploration: dict[str, Any] = field(default_factory=dict)
+    reconstruction: dict[str, Any] = field(default_factory=dict)
     agent: dict[str, Any] = field(default_factory=dict)
     sim: dict[str, Any] = field(default_factory=dict)
 
@@ -65,12 +67,8 @@ class LockstepResult:
 
 
 def method_params(method: str) -> dict[str, Any]:
-    """Mission-parameter overrides that define a method (the baselines come with their own issue)."""
-    if method == "ours":
-        return {}
-    if method == "noflow":
-        return {"synchronous": True}
-    raise ValueError(f"method {method!r} is not available yet (available: ours, noflow)")
+    """Mission-parameter overrides that define a method (see ``center.core.methods``)."""
+    return method_overrides(method)
 
 
 def run_lockstep(
@@ -97,8 +95,12 @@ def run_lockstep(
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "events.jsonl").unlink(missing_ok=True)
         events.sink, close_sink = jsonl_sink(str(out_dir / "events.jsonl"))
-    core = MissionCore(params, planner=ExplorationPlanner(params, config.exploration), events=events)
-    core.evaluator = reachable_free_area(scene, robot_radius=sim_params.body.radius).fraction
+    core = MissionCore(params, planner=ExplorationPlanner(params, config.exploration), events=events,
+                       reconstruction=config.reconstruction)
+    truth = reachable_free_area(scene, robot_radius=sim_params.body.radius)
+    core.evaluator = truth.fraction
+    core.object_truth = truth.objects
+    core.object_categories = truth.categories
     bus = InMemoryBus()
     clock = VirtualClock()
     service = CenterService(core, bus.endpoint(), clock.now)

@@ -65,7 +65,7 @@ def main() -> None:
     args = ap.parse_args()
     ours = MDMTSPAssigner(MDMTSPParams(max_leg_m=np.inf))
     greedy = GreedyModeAssigner()
-    print("| robots / tasks | method | E_d (m) | E_c | makespan (s) | assigned | time ms (median) |")
+    print("| robots / tasks | method | E_d (m) | E_c | makespan (s) | assigned | time ms (median / p95) |")
     print("|---|---|---|---|---|---|---|")
     for r, t in SIZES:
         rows: dict[str, list[tuple[float, float, float, int, float]]] = {"ours": [], "OR-Tools": [], "greedy": []}
@@ -85,7 +85,7 @@ def main() -> None:
                 continue
             v = np.array(vals)
             print(f"| {r} / {t} | {name} | {v[:, 0].mean():.1f} | {v[:, 1].mean():.1f} | {v[:, 2].mean():.1f} | "
-                  f"{v[:, 3].mean():.0f} | {1000 * np.median(v[:, 4]):.0f} |")
+                  f"{v[:, 3].mean():.0f} | {1000 * np.median(v[:, 4]):.0f} / {1000 * np.percentile(v[:, 4], 95):.0f} |")
 
 
 if __name__ == "__main__":

@@ -50,7 +50,7 @@ def ortools(cost: np.ndarray, budget: float) -> list[int] | None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--budget", type=float, default=0.05)
+    ap.add_argument("--budget", type=float, default=0.04)
     ap.add_argument("--data", type=Path, default=Path("/work/shared/benchdata"))
     args = ap.parse_args()
     solvers = {"ours": ours, "fast-tsp": fast, "elkai(LKH)": lkh, "ortools": ortools}

@@ -87,7 +87,13 @@ class ObjectOut(BaseModel):
     category: str
     points: int
     completeness: float | None = None
+    """Share of the predicted complete shape the scan explains (None until first assessed)."""
+    mean_score: float | None = None
+    """Mean normalised incompleteness of the predicted shape (paper section 4.2; < tau = complete)."""
+    complete: bool = False
+    status: str = "not assessed"
     tasks: list[str] = []
+    """Reconstruction tasks generated for this object."""
 
 
 class CommandOut(BaseModel):

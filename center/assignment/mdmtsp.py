@@ -15,7 +15,9 @@ that mode's robots, order each cluster as an open path from the robot's end poin
    task count + its unfinished tasks, C the mean load of equation 3. A step is accepted on
    ``w_distance · E'_d + w_capacity · E_c`` (E'_d: task->centroid + centroid->robot end, each divided
    by the robot's speed in that mode; E_c: equation 3 over all robots).
-4. **TSP per cluster** as an open path from the robot's end point (:func:`~.tsp.solve_tsp`).
+4. **TSP per cluster** as an open path from the robot's end point (:func:`~.tsp.solve_tsp`): exact
+   (Held--Karp) up to 10 nodes, otherwise ILS stopped after ``tsp_stall_kicks_per_node · n`` kicks
+   without improvement (TSP was ~70 % of a 4 robot / 60 task round before).
 5. **Travel-energy cutoff**: in each new path, the first leg at index >= ``cutoff_from_index``
    (index 0 = robot end -> first new task) longer than ``max_leg_m`` is removed with all later tasks.
 
@@ -60,6 +62,7 @@ class MDMTSPParams:
     cutoff_from_index: int = 2
     prefer_current_mode: bool = True
     tsp_kicks_per_node: float = 6.0
+    tsp_stall_kicks_per_node: float = 1.5  # clusters are small: the ILS converges in a few kicks
     time_budget_s: float = 1.5
 
     def __post_init__(self) -> None:
@@ -78,6 +81,8 @@ class MDMTSPParams:
             raise ValueError(f"max_leg_m must be > 0 (use inf to disable), got {self.max_leg_m}")
         if self.cutoff_from_index < 0:
             raise ValueError(f"cutoff_from_index must be >= 0, got {self.cutoff_from_index}")
+        if not self.tsp_stall_kicks_per_node > 0:
+            raise ValueError(f"tsp_stall_kicks_per_node must be > 0, got {self.tsp_stall_kicks_per_node}")
         if self.tsp_kicks_per_node < 0:
             raise ValueError(f"tsp_kicks_per_node must be >= 0, got {self.tsp_kicks_per_node}")
         if not self.time_budget_s > 0:
@@ -318,7 +323,9 @@ class MDMTSPAssigner:
             sub = cost[np.ix_(nodes, nodes)]
             left = max(tsp_deadline - time.perf_counter(), 0.0)
             res = solve_tsp(sub, start=0, closed=False,
-                            params=TSPParams(time_limit_s=left, kicks_per_node=p.tsp_kicks_per_node), rng=rng)
+                            params=TSPParams(time_limit_s=left, time_growth=0.0, kicks_per_node=p.tsp_kicks_per_node,
+                                             stall_kicks_per_node=p.tsp_stall_kicks_per_node),
+                            rng=rng)  # flat budget: ``left`` is what remains of the round's
             path = [int(nodes[i]) for i in res.order]
             kept = cut_long_legs(cost, path, p.max_leg_m, p.cutoff_from_index)
             cut += len(path) - 1 - kept

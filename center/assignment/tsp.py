@@ -7,9 +7,15 @@ standard MDMTSP solver for its routes. Pure Python/NumPy, no native dependency:
 2. local search with don't-look bits over K-nearest neighbour lists: 2-opt (both tour directions) and
    Or-opt (segments of 1..3 nodes moved next to a neighbour, either orientation);
 3. iterated local search: a segment-local double-bridge kick, local search restarted only at the
-   kicked nodes, kept when not worse. Runs until ``max_kicks`` or ``time_limit_s``, whichever first;
-   with ``time_limit_s=None`` the result depends only on the seed (used inside the assigner so a
-   planning round is reproducible).
+   kicked nodes, kept when not worse. Runs until ``max_kicks``, the time budget or ``stall_kicks_per_node
+   · n`` kicks without improvement, whichever first; with ``time_limit_s=None`` the result depends only
+   on the seed (used inside the assigner so a planning round is reproducible).
+
+The time budget grows with n (``time_limit_s · max(1, n / time_ref_n) ** time_growth``): 40 ms is
+enough for n <= 100 (TSPLIB gaps <= 0.6 %) while a280 needs ~0.3 s to get within 2 %. Instances with
+n <= ``exact_max_n`` (most per-robot clusters of a mission round have 2..10 nodes) are solved exactly
+by a Held--Karp DP vectorised per subset size, which takes well under a millisecond at n = 10 where
+the ILS would spend several.
 
 An open path from ``start`` is solved as a closed tour with one dummy node that is free to reach from
 ``start`` and costs a constant penalty from every other node, so every improving move keeps the dummy
@@ -18,6 +24,7 @@ between ``start`` and the path's end. ``np.inf`` entries are replaced by a large
 
 from __future__ import annotations
 
+import random
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -29,14 +36,31 @@ __all__ = ["TSPParams", "TSPResult", "path_length", "solve_tsp", "tour_length"]
 
 @dataclass(frozen=True)
 class TSPParams:
-    """Search settings; ``max_kicks=None`` scales the ILS with n (``kicks_per_node · n``)."""
+    """Search settings.
+
+    ``max_kicks=None`` scales the ILS with n (``kicks_per_node · n``). ``time_limit_s`` is the budget
+    for n <= ``time_ref_n``; larger instances get ``(n / time_ref_n) ** time_growth`` times more
+    (``time_growth=0`` makes it a flat budget). ``stall_kicks_per_node`` stops the ILS after that many
+    kicks per node without improvement (``None``: never). ``exact_max_n``: Held--Karp up to this n
+    (0 disables; the DP is O(2^n n^2), so keep it <= 13).
+    """
 
     neighbours: int = 10
     max_kicks: int | None = None
     kicks_per_node: float = 8.0
-    time_limit_s: float | None = 0.05
+    time_limit_s: float | None = 0.04
+    time_ref_n: int = 100
+    time_growth: float = 2.0
+    stall_kicks_per_node: float | None = 3.0
+    exact_max_n: int = 10
     kick_window: int = 50
     or_opt_max_len: int = 3
+
+    def time_budget(self, n: int) -> float | None:
+        """Seconds allowed for an instance of n nodes (None: unlimited)."""
+        if self.time_limit_s is None:
+            return None
+        return self.time_limit_s * max(1.0, n / self.time_ref_n) ** self.time_growth
 
     def __post_init__(self) -> None:
         if self.neighbours < 2:
@@ -47,6 +71,12 @@ class TSPParams:
             raise ValueError(f"kicks_per_node must be >= 0, got {self.kicks_per_node}")
         if self.time_limit_s is not None and self.time_limit_s < 0:
             raise ValueError(f"time_limit_s must be >= 0 or None, got {self.time_limit_s}")
+        if self.time_ref_n < 1 or self.time_growth < 0:
+            raise ValueError("time_ref_n must be >= 1 and time_growth >= 0")
+        if self.stall_kicks_per_node is not None and self.stall_kicks_per_node <= 0:
+            raise ValueError(f"stall_kicks_per_node must be > 0 or None, got {self.stall_kicks_per_node}")
+        if not 0 <= self.exact_max_n <= 13:
+            raise ValueError(f"exact_max_n must be in 0..13, got {self.exact_max_n}")
         if self.kick_window < 8:
             raise ValueError(f"kick_window must be >= 8, got {self.kick_window}")
         if not 1 <= self.or_opt_max_len <= 5:
@@ -83,6 +113,48 @@ def _finite(cost: np.ndarray) -> np.ndarray:
         return c
     big = (float(np.abs(c[fin]).max()) if fin.any() else 1.0) * (c.shape[0] + 1) * 10.0 + 1.0
     return np.where(fin, c, big)
+
+
+def _held_karp(c: np.ndarray, start: int, closed: bool) -> list[int]:
+    """Exact order from ``start`` (closed tour or open path) by DP over subsets of the other nodes.
+
+    dp[mask, j] = shortest path from start through exactly the nodes of ``mask`` ending at j; one
+    vectorised (masks, j, k) minimisation per subset size, parents kept for the backtrack.
+    """
+    n = c.shape[0]
+    others = np.array([v for v in range(n) if v != start], dtype=np.int64)
+    m = others.size
+    full = (1 << m) - 1
+    cc = c[np.ix_(others, others)]  # cc[k, j]: from k to j
+    masks = np.arange(1 << m)
+    bits = (masks[:, None] >> np.arange(m)[None, :]) & 1  # (2^m, m)
+    pop = bits.sum(axis=1)
+    dp = np.full((1 << m, m), np.inf)
+    parent = np.full((1 << m, m), -1, dtype=np.int64)
+    single = 1 << np.arange(m)
+    dp[single, np.arange(m)] = c[start, others]
+    for size in range(2, m + 1):
+        layer = masks[pop == size]  # (L,)
+        prev = layer[:, None] ^ single[None, :]  # (L, j): mask without j
+        # cand[l, j, k] = dp[prev[l, j], k] + cc[k, j], valid when j in mask and k in mask \ {j}
+        cand = dp[prev] + cc.T[None, :, :]
+        inside = bits[prev].astype(bool)  # k in prev
+        cand = np.where(inside, cand, np.inf)
+        k_best = np.argmin(cand, axis=2)
+        best = np.take_along_axis(cand, k_best[..., None], axis=2)[..., 0]
+        has_j = bits[layer].astype(bool)
+        dp[layer] = np.where(has_j, best, np.inf)
+        parent[layer] = np.where(has_j, k_best, -1)
+    final = dp[full] + (c[others, start] if closed else 0.0)
+    j = int(np.argmin(final))
+    mask = full
+    rev = []
+    while j >= 0:
+        rev.append(int(others[j]))
+        pj = int(parent[mask, j])
+        mask ^= 1 << j
+        j = pj
+    return [start] + rev[::-1]
 
 
 def _nearest_neighbour(c: np.ndarray, start: int) -> list[int]:
@@ -255,17 +327,23 @@ class _LocalSearch:
             pos[v] = i
 
 
-def _double_bridge(tour: list[int], rng: np.random.Generator, window: int) -> tuple[list[int], list[int]]:
-    """Segment-local double bridge: A B C D -> A C B D within a window from a random position."""
+def _double_bridge(
+    tour: list[int], d: list[list[float]], rnd: random.Random, window: int
+) -> tuple[list[int], list[int], float]:
+    """Segment-local double bridge: A B C D -> A C B D within a window from a random position.
+
+    Returns the new tour, the six endpoint nodes (to restart the local search at) and the length change,
+    so the ILS never recomputes a tour length (that O(n) NumPy call was ~10 % of a kick).
+    """
     n = len(tour)
     w = min(window, n)
-    s = int(rng.integers(n))
+    s = rnd.randrange(n)
     rot = tour[s:] + tour[:s]
-    cuts = np.sort(rng.choice(np.arange(1, w), size=3, replace=False))
-    a, b, c = (int(x) for x in cuts)
+    a, b, c = sorted(rnd.sample(range(1, w), 3))
     new = rot[:a] + rot[b:c] + rot[a:b] + rot[c:]
-    touched = [rot[a - 1], rot[a], rot[b - 1], rot[b], rot[c - 1], rot[c % n]]
-    return new, touched
+    pa, fa, pb, fb, pc, fc = rot[a - 1], rot[a], rot[b - 1], rot[b], rot[c - 1], rot[c % n]
+    delta = d[pa][fb] + d[pc][fa] + d[pb][fc] - d[pa][fa] - d[pb][fb] - d[pc][fc]
+    return new, [pa, fa, pb, fb, pc, fc], delta
 
 
 def solve_tsp(
@@ -303,6 +381,9 @@ def solve_tsp(
                 order = alt
         return TSPResult(order, measure(cost, order), 0)
     c = _finite(cost)
+    if n0 <= params.exact_max_n:
+        order = _held_karp(c, start, closed)
+        return TSPResult(order, measure(cost, order), 0)
     if closed:
         work = c
     else:  # dummy node n0: free from start, constant penalty elsewhere
@@ -325,14 +406,21 @@ def solve_tsp(
     ls.run(tour, pos, deque(tour), active)
     cur_len = tour_length(work, tour)
     max_kicks = params.max_kicks if params.max_kicks is not None else int(params.kicks_per_node * n)
-    deadline = None if params.time_limit_s is None else t0 + params.time_limit_s
+    budget = params.time_budget(n0)
+    deadline = None if budget is None else t0 + budget
+    stall_max = None if params.stall_kicks_per_node is None else max(16, int(params.stall_kicks_per_node * n))
+    rnd = random.Random(int(rng.integers(2**63)))  # stdlib sampling: ~10x cheaper per kick than Generator.choice
     kicks = 0
+    stall = 0
     if n >= 8:
         while kicks < max_kicks:
             if deadline is not None and (kicks & 3) == 0 and time.perf_counter() >= deadline:
                 break
+            if stall_max is not None and stall >= stall_max:
+                break
             kicks += 1
-            cand, touched = _double_bridge(tour, rng, params.kick_window)
+            stall += 1
+            cand, touched, kick_delta = _double_bridge(tour, ls.d, rnd, params.kick_window)
             cpos = [0] * n
             for i, v in enumerate(cand):
                 cpos[v] = i
@@ -340,9 +428,10 @@ def solve_tsp(
             act = [False] * n
             for v in q:
                 act[v] = True
-            ls.run(cand, cpos, q, act)
-            cand_len = tour_length(work, cand)
+            cand_len = cur_len + kick_delta - ls.run(cand, cpos, q, act)
             if cand_len <= cur_len + ls.eps:
+                if cand_len < cur_len - ls.eps:
+                    stall = 0
                 tour, pos, cur_len = cand, cpos, cand_len
     i = tour.index(start)
     out = tour[i:] + tour[:i]

@@ -4,8 +4,9 @@ what symmetry cannot explain with samples on the faces of its upright oriented b
 Why this shape prior: indoor furniture stands upright on the floor (z up) and is overwhelmingly
 mirror-symmetric about vertical planes aligned with its footprint axes, while robots mostly see it from
 one side. A partial scan therefore usually reveals the symmetry plane's *direction* (footprint PCA) but
-not its *offset* (the centroid of a one-sided scan is biased toward the camera), so offsets are searched
-and a reflection is kept only when it agrees with the data where reflected and observed points overlap.
+not its *offset* (the centroid of a one-sided scan is biased toward the camera), so the plane goes through
+the centre of the observed extent first, and a reflection is kept only when it agrees with the data
+where reflected and observed points overlap.
 The result is deliberately coarse -- the task generator only needs to know roughly where surface is
 missing (paper section 4.2: "the prediction doesn't have to be very precise").
 """
@@ -30,11 +31,10 @@ class GeometricParams:
 
     input_points: int = 2048  # the scan is resampled to this many points first (bounded run time)
     output_points: int = 3072  # exact size of the completed cloud
-    offsets: int = 33  # candidate plane offsets per axis, evenly spread over the observed extent
     match_tol: float = 0.04  # reflected point "agrees" within match_tol * diag of an observed point
     new_tol: float = 0.1  # a reflected point farther than new_tol * diag from the scan fills a gap
     min_overlap: float = 0.3  # fraction of reflected points that must land near the scan
-    min_agreement: float = 0.9  # fraction of those overlapping points that must agree
+    min_agreement: float = 0.7  # fraction of those overlapping points that must agree
     min_gain: float = 0.05  # a reflection must add at least this fraction of new points
     face_tol: float = 0.06  # a box-face sample is "explained" within face_tol * diag of the data
     face_coverage: float = 0.5  # faces explained below this fraction are filled
@@ -42,12 +42,10 @@ class GeometricParams:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("input_points", "output_points", "offsets", "face_samples"):
+        for name in ("input_points", "output_points", "face_samples"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"GeometricParams.{name} must be a positive int, got {v!r}")
-        if self.offsets < 2:
-            raise ValueError("GeometricParams.offsets must be >= 2")
         if self.new_tol <= self.match_tol:
             raise ValueError("GeometricParams.new_tol must be > match_tol")
         for name in ("match_tol", "new_tol", "face_tol"):
@@ -96,14 +94,16 @@ def find_reflection(
 ) -> Reflection | None:
     """Best vertical mirror plane with normal ``axis`` or None.
 
-    Candidates span the observed extent along ``axis``. Each reflected point either lands near the scan
+    Two candidate offsets: the centre of the observed extent along ``axis`` (right whenever the scan spans
+    the object's depth, e.g. front face plus top, the usual robot view) and the centroid (right for
+    evenly scanned objects). A finer offset search was tried and rejected: sliding a plane along a
+    box-like object keeps its long faces in agreement, so the search could not tell offsets apart and
+    hallucinated shifted copies (held-out Chamfer got worse than no completion). Each reflected point either lands near the scan
     (within ``new_tol``; there it must *agree*, i.e. lie within ``match_tol`` of an observed point) or in
     a gap (new surface). A candidate is *consistent* when enough reflected points land near the scan
-    (``min_overlap``) and most of those agree (``min_agreement``). Among consistent candidates the one with the most *agreeing*
-    reflected points wins (classic symmetry voting: the plane best explained by the data, not the one
-    adding the most points -- maximising the gain extrapolated box-like objects far past their end,
-    since sliding a plane along a box keeps its long faces in agreement). It is kept only if it adds at
-    least ``min_gain`` new points.
+    (``min_overlap``) and most of those agree (``min_agreement``). The first consistent
+    candidate in that order wins (the centroid is only a fallback: on one-sided scans it is biased
+    toward the camera and its plane cuts the object); it is kept only if it adds ``min_gain`` new points.
     """
     p = as_cloud(points)
     a = np.asarray(axis, dtype=np.float64)
@@ -117,7 +117,7 @@ def find_reflection(
     if hi - lo < 2 * tol:
         return None
     best: Reflection | None = None
-    for s in np.linspace(lo, hi, params.offsets):
+    for s in (0.5 * (lo + hi), float(u.mean())):
         refl = p + np.outer(2.0 * (s - u), a)
         d, _ = tree.query(refl, k=1, distance_upper_bound=far)
         near = np.isfinite(d)  # lands where the scan has data nearby: it must agree there
@@ -128,8 +128,8 @@ def find_reflection(
         agreement = float((d[near] <= tol).mean())
         if agreement < params.min_agreement:
             continue
-        if best is None or overlap * agreement > best.overlap * best.agreement:
-            best = Reflection(axis=a, offset=float(s), overlap=overlap, agreement=agreement, gain=gain)
+        best = Reflection(axis=a, offset=float(s), overlap=overlap, agreement=agreement, gain=gain)
+        break
     # The best-supported plane adding nothing means the scan is already symmetric-complete along this
     # axis; a weaker plane must not be taken instead (it would hallucinate a shifted copy).
     return best if best is not None and best.gain >= params.min_gain else None

@@ -85,11 +85,15 @@ class LearnedCompleter:
     """PCN-small completion in the world frame; implements ``Completer``.
 
     ``complete`` resamples the scan to the network's input size (seeded, so repeated calls agree),
-    normalises it (bbox centre, unit sphere), runs the network and maps the fine cloud back. With
-    ``include_input`` the observed points are appended, which gives them a zero incompleteness score.
+    normalises it (bbox centre, unit sphere), runs the network and maps the fine cloud back.
+
+    ``include_input`` (default on) appends the resampled scan (2048 points) to the prediction, so the
+    output is 4096 points. Why: the network's fine cloud is blurry where the scan is already sharp;
+    keeping the observed points gives them a zero incompleteness score and cut the held-out Chamfer
+    distance substantially (see RESULTS.md). Set it off to get the network's 2048 points alone.
     """
 
-    def __init__(self, checkpoint_path: Path | None = None, seed: int = 0, include_input: bool = False) -> None:
+    def __init__(self, checkpoint_path: Path | None = None, seed: int = 0, include_input: bool = True) -> None:
         self.model, self.metrics = load_checkpoint(checkpoint_path)
         self.seed = int(seed)
         self.include_input = bool(include_input)
@@ -99,7 +103,7 @@ class LearnedCompleter:
         return self.model.config
 
     def complete(self, points: np.ndarray) -> np.ndarray:
-        """Partial world cloud (N, 3) -> predicted complete cloud (fine points [+ N], 3), float64."""
+        """Partial world cloud (N, 3) -> predicted complete cloud (2048 [+ 2048 observed], 3), float64."""
         return self.complete_batch([points])[0]
 
     def complete_batch(self, clouds: list[np.ndarray]) -> list[np.ndarray]:
@@ -108,10 +112,10 @@ class LearnedCompleter:
             return []
         inputs, frames, raw = [], [], []
         for c in clouds:
-            p = as_cloud(c, min_points=1)
-            raw.append(p)
             rng = np.random.default_rng(self.seed)  # fresh per cloud: batch == one-by-one
-            x, centre, scale = normalise(sample_points(p, self.config.input_points, rng))
+            p = sample_points(as_cloud(c, min_points=1), self.config.input_points, rng)
+            raw.append(p)
+            x, centre, scale = normalise(p)
             inputs.append(x)
             frames.append((centre, scale))
         with torch.inference_mode():

@@ -6,7 +6,24 @@ from typing import Any
 
 import numpy as np
 
+from ..evaluation.objects import DEFAULT_TAU, mean_scores, object_metrics
 from .mission import MissionCore, MissionState
+
+
+def object_figures(core: MissionCore) -> dict[str, Any]:
+    """O-Comp / O-RMS per ground-truth object and averaged (None without ground truth)."""
+    truth = core.object_truth
+    if not truth:
+        return {"o_comp": None, "o_rms": None, "objects": [], "o_comp_tau_m": DEFAULT_TAU}
+    matching = "id" if core.params.segmenter == "ground_truth" else "overlap"
+    scores = object_metrics(core.objects.clouds(), truth, DEFAULT_TAU, matching=matching)
+    o_comp, o_rms = mean_scores(scores)
+    categories = core.object_categories
+    return {
+        "o_comp": o_comp, "o_rms": o_rms, "o_comp_tau_m": DEFAULT_TAU,
+        "objects": [{"instance": sc.instance, "category": categories.get(sc.instance, "unknown"),
+                     "o_comp": sc.o_comp, "o_rms": sc.o_rms, "points": sc.points} for sc in scores],
+    }
 
 
 def mission_metrics(core: MissionCore, extra: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -31,9 +48,10 @@ def mission_metrics(core: MissionCore, extra: dict[str, Any] | None = None) -> d
         "d_c_m": float(dist.sum()),
         "d_lb": d_lb,
         "t_lb": float(idle.sum() / total_time) if total_time > 0 else 0.0,
-        "o_comp": None,
-        "o_rms": None,
-        "objects": [],
+        **object_figures(core),
+        "reconstruction": {"frames": core.objects.frames, "assessments": core.objects.assessments,
+                           "objects_tracked": len(core.objects.states),
+                           "objects_complete": sum(1 for s in core.objects.states.values() if s.complete)},
         "robots": [
             {"id": r.id, "distance_m": r.distance_m, "busy_s": r.busy_s, "idle_s": r.idle_s,
              "tasks_done": r.tasks_done, "tasks_failed": sum(1 for t in r.path[: r.task_index] if t.id in r.failed),

@@ -37,6 +37,7 @@ from protocol import (
 
 from ..assignment import Assigner, make_assigner
 from .events import EventLog
+from .objects import ObjectReconstruction
 from .params import MissionParams
 from .planner import ExplorationPlanner, PlanOutcome
 from .robots import RobotRecord
@@ -96,10 +97,12 @@ class MissionCore:
         assigner: Assigner | None = None,
         planner: ExplorationPlanner | None = None,
         events: EventLog | None = None,
+        reconstruction: dict[str, Any] | None = None,
     ) -> None:
         self.params = params or MissionParams()
         self.assigner = assigner or make_assigner(self.params.assigner)
         self.map = WorldMap(self.params)
+        self.objects = ObjectReconstruction(self.params, reconstruction)
         self.planner = planner or ExplorationPlanner(self.params)
         self.events = events or EventLog()
         self.robots: dict[str, RobotRecord] = {}
@@ -120,6 +123,9 @@ class MissionCore:
         self.end_reason: str | None = None
         self._pending_paths: set[str] = set()
         self.evaluator: Callable[[WorldMap], float] | None = None
+        self.object_truth: dict[int, np.ndarray] | None = None
+        """Ground-truth surface samples per object (simulation), for O-Comp / O-RMS."""
+        self.object_categories: dict[int, str] = {}
         self._explored_cache: tuple[int, float | None] = (-1, None)
 
     # ------------------------------------------------------------------ inputs
@@ -200,7 +206,9 @@ class MissionCore:
         if isinstance(scan, LidarScan):
             self.map.integrate_lidar(scan, exclude)
         else:
-            self.map.integrate_depth(scan, exclude)
+            if scan.sensor == "head":
+                self.map.integrate_depth(scan, exclude)
+            self.objects.integrate(scan, exclude)
         self._scans_since_plan += 1
         self._last_scan_time = max(self._last_scan_time, self.now)
 
@@ -345,6 +353,8 @@ class MissionCore:
         targets = self._task_targets.pop(task.id, None)
         if targets is not None and len(targets):
             self._attempts.append(targets)
+        if task.kind is TaskKind.RECONSTRUCTION:
+            self.objects.task_finished(task, ok)
 
     def _attempt_points(self) -> np.ndarray:
         """Frontier points targeted by finished tasks (overtried ones get blocked by the planner)."""
@@ -372,9 +382,10 @@ class MissionCore:
                 if self._prune_stale(robot, snapshot):
                     updates[robot.id] = None  # type: ignore[assignment]
         hungry = {r.id for r in active if self._hungry(r)}
+        recon = self.objects.plan(snapshot.planning, snapshot.grid)
         outcome: PlanOutcome = self.planner.plan(
             snapshot, active, hungry, self._attempt_points(), self._pending_points(active),
-            self.params.tasks_per_robot * len(active), self.assigner,
+            self.params.tasks_per_robot * len(active), self.assigner, recon,
         )
         generated = len(outcome.tasks)
         assigned = 0
@@ -384,8 +395,14 @@ class MissionCore:
                 continue
             for planned in new:
                 task = Task(id=self._new_task_id(), kind=planned.kind, x=planned.x, y=planned.y,
-                            theta=planned.theta, route=[tuple(p) for p in planned.route])
-                self._task_targets[task.id] = planned.targets
+                            theta=planned.theta, route=[tuple(p) for p in planned.route],
+                            viewpoint=planned.viewpoint, target=planned.target, target_instance=planned.instance,
+                            z=planned.viewpoint[2] if planned.viewpoint else None,
+                            phi=planned.viewpoint[4] if planned.viewpoint else None)
+                if planned.kind is TaskKind.RECONSTRUCTION:
+                    self.objects.task_created(task)
+                else:
+                    self._task_targets[task.id] = planned.targets
                 robot.path.append(task)
                 assigned += 1
             updates[robot.id] = None  # type: ignore[assignment]
@@ -431,6 +448,7 @@ class MissionCore:
         dropped = robot.path[robot.task_index + 1 :]
         for task in dropped:
             self._task_targets.pop(task.id, None)
+            self.objects.task_withdrawn(task.id)
         robot.path = robot.path[: robot.task_index + 1] if robot.remaining else robot.path
         self.events.emit(self.now, "robot_lost", robot=robot.id, reason=why, tasks_released=len(dropped))
 

@@ -42,6 +42,17 @@ class MissionParams:
     synchronous: bool = False
     """NoFlow: plan only when every robot has finished its path (the synchronous baseline)."""
     depth_stride: int = 4
+    robot_height_m: float = 1.2
+    reconstruction: bool = True
+    """Reconstruction tasks and the reconstructor mode (False: exploration only, like ``nore``)."""
+    segmenter: str = "ground_truth"
+    """Object instances from the robots' per-pixel ids (Mask R-CNN's stand-in) or ``geometric``."""
+    completer: str = "geometric"
+    """Shape completion for the incompleteness scores: the shipped PCN (``learned``) or ``geometric``."""
+    recon_objects_per_round: int = 3
+    recon_reassess_growth: float = 0.15
+    """An object is re-assessed once its scan grew by this share since the last assessment."""
+    recon_min_points: int = 150
     hole_max_m2: float = 0.5
     """Unknown holes up to this size inside free space (e.g. other robots' lidar shadows) count as free."""
     body_mask_margin_m: float = 0.15

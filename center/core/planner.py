@@ -27,6 +27,9 @@ class PlannedTask:
     theta: float
     route: np.ndarray  # (N, 2) from the previous point of the path to this task
     targets: np.ndarray  # (k, 2) frontier points it is meant to observe
+    viewpoint: tuple[float, float, float, float, float] | None = None  # reconstruction: the camera pose
+    target: tuple[float, float, float] | None = None  # reconstruction: the surface point looked at
+    instance: int | None = None  # reconstruction: the object
 
 
 @dataclass(frozen=True)
@@ -105,7 +108,9 @@ class ExplorationPlanner:
         pending: np.ndarray,
         max_tasks: int,
         assigner: Assigner,
+        recon: list[Any] | None = None,
     ) -> PlanOutcome:
+        """Exploration tasks for this round plus the given reconstruction tasks, assigned together."""
         r_blk = self.params.frontier_attempt_radius_m
         discs = [np.column_stack([p, np.full(len(p), r_blk)]) for p in (attempts, pending) if len(p)]
         blocked = np.vstack(discs) if discs else None
@@ -117,6 +122,9 @@ class ExplorationPlanner:
                         np.asarray(t.covered, dtype=np.float64).reshape(-1, 2))
             for t in result.tasks
         ]
+        for r in recon or []:
+            generated.append(PlannedTask(TaskKind.RECONSTRUCTION, r.x, r.y, r.theta, np.zeros((0, 2)),
+                                         np.zeros((0, 2)), r.viewpoint, r.target, r.instance))
         appended: dict[str, list[PlannedTask]] = {}
         if not generated:
             return PlanOutcome([], appended, len(result.frontier_points))
@@ -128,7 +136,7 @@ class ExplorationPlanner:
             slots.append(RobotSlot(robot.id, end, mode, robot.remaining, robot.id in hungry, speeds))
         task_xy = np.array([[t.x, t.y] for t in generated])
         nodes = np.vstack([np.asarray(ends).reshape(-1, 2), task_xy])
-        cost = snapshot.planning.all_pairs(nodes)
+        cost = snapshot.planning.cost_matrix(nodes)
         problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y])) for t in generated], cost)
         assignment = assigner.assign(problem)
         for slot in slots:

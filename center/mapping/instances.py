@@ -35,13 +35,17 @@ class ObjectMapParams:
     """Settings of :class:`ObjectMap`.
 
     ``voxel_size`` 2 cm matches the TSDF; ``overlap_threshold`` 0.2 is low because a new view of an
-    object mostly sees new surface, and only the part seen before can overlap. Instances with fewer than
+    object mostly sees new surface, and only the part seen before can overlap. When that segment also covers at least ``merge_threshold`` of its
+    voxels in other instances, those are merged into the oldest one (a view that bridges two fragments
+    shows that they are one object; the merged-away ids stay resolvable via :meth:`ObjectMap.resolve`).
+    Instances with fewer than
     ``min_voxels`` voxels or ``min_observations`` frames are not reported (noise and grazing fragments).
     ``stride`` subsamples frame pixels in :meth:`ObjectMap.integrate_frame`.
     """
 
     voxel_size: float = 0.02
     overlap_threshold: float = 0.2
+    merge_threshold: float = 0.1
     min_voxels: int = 20
     min_observations: int = 1
     stride: int = 2
@@ -54,6 +58,8 @@ class ObjectMapParams:
                 raise ValueError(f"ObjectMapParams.{name} must be a positive number, got {v!r}")
         if not 0.0 < self.overlap_threshold <= 1.0:
             raise ValueError("ObjectMapParams.overlap_threshold must be in (0, 1]")
+        if not 0.0 < self.merge_threshold <= self.overlap_threshold:
+            raise ValueError("ObjectMapParams.merge_threshold must be in (0, overlap_threshold]")
         for name in ("min_voxels", "min_observations", "stride"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
@@ -101,7 +107,7 @@ def grid_normals(points: np.ndarray, camera_position: np.ndarray, max_jump: floa
     bad = ~inner | ~(np.einsum("ij,ij->i", du, du) <= lim) | ~(np.einsum("ij,ij->i", dv, dv) <= lim)
     n = np.cross(du, dv)
     norm = np.sqrt(np.einsum("ij,ij->i", n, n))
-    bad |= ~(norm > 1e-12)
+    bad |= ~(norm > 1e-12) | ~np.isfinite(flat[idx, 0])
     n = n / np.where(bad, 1.0, norm)[:, None]
     n[bad] = np.nan
     flip = np.einsum("ij,ij->i", n, np.asarray(camera_position, dtype=np.float64) - flat[idx]) < 0
@@ -120,6 +126,8 @@ class ObjectMap:
         self._records: dict[int, _Record] = {}
         self._next_id = 1
         self.frames = 0
+        self.merges: dict[int, int] = {}
+        """Merged-away instance id -> the id it was merged into."""
 
     # ------------------------------------------------------------------ integration
     def integrate_frame(self, frame, segmenter: Segmenter, mask: np.ndarray | None = None) -> Segmentation:
@@ -139,18 +147,24 @@ class ObjectMap:
         self.frames += 1
         flat = pts.reshape(-1, 3)
         lab = labels.reshape(-1)
-        sel = np.flatnonzero((lab >= 0) & np.all(np.isfinite(flat), axis=1))
+        finite = np.flatnonzero(np.all(np.isfinite(flat), axis=1))
+        normals = grid_normals(pts, frame.camera_position, self.params.max_normal_jump, index=finite)
+        # depth-edge pixels (no local plane) carry the least reliable labels: mask bleed across edges
+        smooth = np.isfinite(normals[:, 0])
+        finite, normals = finite[smooth], normals[smooth]
+        obj = lab[finite] >= 0
+        self._vote_background(flat[finite[~obj]])
+        sel, normals = finite[obj], normals[obj]
         if len(sel) == 0:
             return {}
         keys, inside = pack_voxel_keys(flat[sel], self.params.voxel_size)
-        sel = sel[inside]
+        sel, normals = sel[inside], normals[inside]
         seg = lab[sel].astype(np.int64)
         assign = self._associate(keys, seg, segmentation.instance_hint)
         gid = np.zeros(int(seg.max()) + 1, dtype=np.int64)
         gid[list(assign)] = list(assign.values())
         point_gid = gid[seg]
-        normals = grid_normals(pts, frame.camera_position, self.params.max_normal_jump, index=sel)
-        values = np.concatenate([flat[sel], np.nan_to_num(normals), np.ones((len(sel), 1))], axis=1)
+        values = np.concatenate([flat[sel], normals, np.ones((len(sel), 1))], axis=1)
         self._votes.add(flat[sel], point_gid, values)
         # per-instance bookkeeping (a loop over the frame's few segments, not over points)
         npix = np.bincount(seg, minlength=len(gid))
@@ -160,6 +174,35 @@ class ObjectMap:
             rec.last_seen = float(frame.sim_time)
             rec.categories[segmentation.categories.get(s, "unknown")] += int(npix[s])
         return assign
+
+    def resolve(self, g: int) -> int:
+        """The id an instance id ended up under after merges (ids handed out earlier stay valid)."""
+        g = int(g)
+        while g in self.merges:
+            g = self.merges[g]
+        return g
+
+    def _vote_background(self, points: np.ndarray) -> None:
+        """Vote label 0 (not an object) into voxels the map already holds, so that voxels painted by a
+        mask that bled over an edge are outvoted by the frames that see them as background. Voxels
+        not yet in the map are not added: the map stays the size of the objects, not of the scene."""
+        keys, inside = pack_voxel_keys(points, self.params.voxel_size)
+        rows = self._votes.rows_of_keys(keys)
+        known = rows >= 0
+        if np.any(known):
+            p = points[inside][known]
+            self._votes.add(p, np.zeros(len(p), dtype=np.int64), np.zeros((len(p), 7)))
+
+    def _merge(self, keep: int, gone: int) -> None:
+        """Fold instance ``gone`` into ``keep`` (one segment overlapping both shows they are one)."""
+        self._votes.relabel(gone, keep)
+        old = self._records.pop(gone, None)
+        if old is not None:
+            rec = self._records.setdefault(keep, _Record())
+            rec.observations += old.observations
+            rec.last_seen = max(rec.last_seen, old.last_seen)
+            rec.categories.update(old.categories)
+        self.merges[gone] = keep
 
     def _associate(self, keys: np.ndarray, seg: np.ndarray, hint: dict[int, int] | None) -> dict[int, int]:
         """Global id per segment id present: the hint, else the best-overlapping instance, else new."""
@@ -183,19 +226,26 @@ class ObjectMap:
             owner = self._votes.labels_of_keys(pkey)
             total = np.bincount(pseg, minlength=int(seg.max()) + 1)
             owned = owner >= 1
-            best: dict[int, tuple[int, int]] = {}
+            hits: dict[int, list[int]] = {}
             if np.any(owned):
                 so, cnt = np.unique((pseg[owned] << 16) | owner[owned], return_counts=True)
                 for code, c in zip(so.tolist(), cnt.tolist(), strict=True):
                     s, g = code >> 16, code & 0xFFFF
-                    if s not in best or c > best[s][1]:
-                        best[s] = (g, c)
+                    if c >= self.params.merge_threshold * total[s]:
+                        hits.setdefault(s, []).append((g, c))
             for s in todo:
-                if s in best and best[s][1] >= self.params.overlap_threshold * total[s]:
-                    out[s] = best[s][0]
+                if s in hits and max(c for _, c in hits[s]) >= self.params.overlap_threshold * total[s]:
+                    # the oldest overlapping instance keeps its id; others this segment bridges merge in
+                    keep, *others = sorted(g for g, _ in hits[s])
+                    for g in others:
+                        if g in self._records or g in self._votes.labels():
+                            self._merge(keep, g)
+                    out[s] = keep
                 else:
                     out[s] = self._next_id
                     self._next_id += 1
+            # a merge may have renamed an id handed out above
+            out = {s: self.resolve(g) for s, g in out.items()}
             if self._next_id > MAX_LABEL + 1:
                 raise RuntimeError("too many object instances")
         return out

@@ -116,19 +116,24 @@ class VoxelVotes:
             return
         labels = labels[ok][inside]
         pair, cnt = np.unique((keys << _LABEL_BITS) | labels, return_counts=True)
-        pos = _merge_counts(self, "_pairs", "_pair_counts", pair, cnt)
-        total = self._pair_counts[pos]
-        # voxels: insert new ones, then the majority over (old best, this frame's touched pairs)
-        vkey = pair >> _LABEL_BITS
-        uv = np.unique(vkey)
         vals = None
         if self.channels:
             if values is None:
                 raise ValueError(f"values (N, {self.channels}) are required")
             v = np.asarray(values, dtype=np.float64).reshape(-1, self.channels)[ok][inside]
+            uv = np.unique(keys)
             vinv = np.searchsorted(uv, keys)
             vals = np.stack([np.bincount(vinv, weights=v[:, c], minlength=len(uv)) for c in range(self.channels)],
                             axis=1)
+        self._add_pairs(pair, cnt, vals)
+
+    def _add_pairs(self, pair: np.ndarray, cnt: np.ndarray, vals: np.ndarray | None) -> None:
+        """Add counts of sorted unique pair codes (and per-voxel value sums, rows = unique voxels)."""
+        pos = _merge_counts(self, "_pairs", "_pair_counts", pair, cnt)
+        total = self._pair_counts[pos]
+        # voxels: insert new ones, then the majority over (old best, this frame's touched pairs)
+        vkey = pair >> _LABEL_BITS
+        uv = np.unique(vkey)
         vpos = np.searchsorted(self.keys, uv)
         hit = vpos < len(self.keys)
         hit[hit] = self.keys[vpos[hit]] == uv[hit]
@@ -201,6 +206,18 @@ class VoxelVotes:
         """The distinct majority labels present, sorted."""
         return np.unique(self.label)
 
+    def relabel(self, old: int, new: int) -> None:
+        """Move every vote for ``old`` to ``new`` (merging two instances into one)."""
+        if not 0 <= int(new) <= MAX_LABEL:
+            raise ValueError(f"label must be in 0..{MAX_LABEL}")
+        moved = (self._pairs & MAX_LABEL) == int(old)
+        if not np.any(moved) or int(old) == int(new):
+            return
+        codes = ((self._pairs[moved] >> _LABEL_BITS) << _LABEL_BITS) | int(new)
+        counts = self._pair_counts[moved]
+        self.remove_label(old)
+        self._add_pairs(codes, counts, None)
+
     def remove_label(self, label: int) -> None:
         """Forget every vote for ``label``; its voxels fall back to their next most voted label."""
         drop = (self._pairs & MAX_LABEL) == int(label)
@@ -247,15 +264,15 @@ class TSDFParams:
     apartment still fits in memory. ``sdf_trunc`` of 4 voxels covers the head camera's depth noise at
     3 m (~1.4 cm std) with margin. ``block_count`` is sized for a 300 m^2 apartment: ~1350 m^2 of
     surface (floor, ceiling, both faces of the walls, furniture) / (0.16 m)^2 block faces x ~2 blocks of
-    truncation band = ~100k blocks (~400 MB of tsdf+weight); Open3D's hash map grows beyond it if
-    needed. ``weight_threshold`` 0.5 extracts surfaces seen by one frame (Open3D compares with
+    truncation band = ~100k blocks (~400 MB of tsdf+weight) when everything is seen; we pre-allocate 20k
+    (~80 MB) and let Open3D's hash map grow as the scan does. ``weight_threshold`` 0.5 extracts surfaces seen by one frame (Open3D compares with
     ">", and each frame adds weight 1). ``label_stride`` subsamples the pixels that vote for voxel labels.
     """
 
     voxel_size: float = 0.02
     sdf_trunc: float = 0.08
     block_resolution: int = 8
-    block_count: int = 100_000
+    block_count: int = 20_000
     depth_max_head: float = 5.0
     depth_max_hand: float = 1.5
     weight_threshold: float = 0.5

@@ -26,6 +26,15 @@ Distances are 8-connected grid path lengths (octile metric: up to ~8 % longer th
 the any-angle length); :meth:`PlanningGrid.route` shortcuts paths, so route lengths
 are close to the true any-angle length.
 
+Cost matrices for task assignment (:meth:`PlanningGrid.cost_matrix`): one Dijkstra per unique
+snapped node costs ~0.5 us per graph node (30 ms per source on a 30 m x 20 m map at 0.1 m), so a
+round with hundreds of tasks cannot afford the planning grid itself. Small rounds (few unique nodes)
+stay exact; larger ones run on a graph coarsened by an integer factor k (a coarse cell is traversable
+if any of its k x k fine cells is -- the inflation band around a wall is >= 2 * robot_radius + one
+cell wide, so for k * res <= that band walls survive), with k picked so that sources x coarse nodes
+stays within a work budget. ``limit`` caps how far a Dijkstra searches: pairs farther apart become
+inf ("too far for this round"), which the assigners treat as unreachable.
+
 Query points are snapped to the nearest traversable cell within ``max_snap_m``
 (robots' own cells often look unknown/occupied/inflated); distances add the
 Euclidean offsets from the query points to their snapped cell centres.
@@ -33,7 +42,7 @@ Euclidean offsets from the query points to their snapped cell centres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
@@ -151,6 +160,7 @@ class PlanningGrid:
     max_snap_m: float
     _snap_iy: np.ndarray
     _snap_ix: np.ndarray
+    _coarse_cache: dict[int, tuple[np.ndarray, csr_matrix]] = field(default_factory=dict, repr=False)
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -360,6 +370,94 @@ class PlanningGrid:
         d = self.distances(points_xy, points_xy)
         return np.minimum(d, d.T)
 
+    def _coarse(self, k: int) -> tuple[np.ndarray, csr_matrix]:
+        """(fine node -> coarse node, coarse graph) for factor k; built once per grid and factor."""
+        hit = self._coarse_cache.get(k)
+        if hit is not None:
+            return hit
+        h, w = self.shape
+        hc, wc = -(-h // k), -(-w // k)
+        padded = np.zeros((hc * k, wc * k), dtype=bool)
+        padded[:h, :w] = self.traversable
+        coarse_trav = padded.reshape(hc, k, wc, k).any(axis=(1, 3))
+        node_id, _, graph = _build_graph(coarse_trav, self.resolution * k)
+        fine_to_coarse = node_id[self.node_cells[:, 0] // k, self.node_cells[:, 1] // k]
+        self._coarse_cache[k] = (fine_to_coarse, graph)
+        return fine_to_coarse, graph
+
+    def cost_matrix(
+        self,
+        points_xy: np.ndarray,
+        *,
+        max_nodes_exact: int = 4,
+        exact_work: float = 2.5e5,
+        coarse_factor: int | None = None,
+        work_budget: float = 2.5e6,
+        limit: float = np.inf,
+    ) -> np.ndarray:
+        """(P, P) symmetric travel costs (m) between points for assignment; inf = unreachable.
+
+        Exact (as :meth:`all_pairs`, zero diagonal) when at most ``max_nodes_exact`` unique snapped
+        nodes or unique nodes x graph nodes <= ``exact_work`` (~25-50 ms of scipy Dijkstra: a mission
+        round of ~12 points on a 10-20k node map stays exact). Otherwise Dijkstra on the grid coarsened
+        by ``coarse_factor`` (None: the smallest factor in 2..4 with unique coarse sources x coarse
+        nodes <= ``work_budget``, ~1 s of Dijkstra). Coarse costs are coarse path length + both snap
+        offsets, floored at the straight-line distance (a valid lower bound). Agreement with the exact
+        costs on a multi-room map: median relative error ~1 / 1.6 / 2.4 % at k = 2 / 3 / 4, absolute
+        error <= ~0.3 m at k <= 3 and ~0.8 m at k = 4 (tests: <= 6 % + k cells). ``limit`` (m):
+        Dijkstra stops there and farther pairs are inf (default: unlimited).
+        """
+        pts = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+        p = pts.shape[0]
+        if p == 0:
+            return np.zeros((0, 0))
+        fn, fo = self._snap_with_offset(pts)
+        ok = fn >= 0
+        n_unique = np.unique(fn[ok]).size
+        n_fine = max(self.n_nodes, 1)
+        if n_unique <= max_nodes_exact or (coarse_factor is None and n_unique * n_fine <= exact_work):
+            return self._exact_pairs(fn, fo, limit)
+        if coarse_factor is None:
+            coarse_factor = 4
+            for k in (2, 3):
+                if n_unique * n_fine / (k * k) <= work_budget:
+                    coarse_factor = k
+                    break
+        f2c, graph = self._coarse(int(coarse_factor))
+        out = np.full((p, p), np.inf)
+        cn = np.where(ok, f2c[np.maximum(fn, 0)], -1)
+        ok &= cn >= 0
+        cu, inv = np.unique(cn[ok], return_inverse=True)
+        if cu.size:
+            d = dijkstra(graph, indices=cu, limit=limit)[:, cu]  # (U, U)
+            d = np.minimum(d, d.T)
+            idx = np.flatnonzero(ok)
+            sub = d[np.ix_(inv, inv)] + fo[idx][:, None] + fo[idx][None, :]
+            euclid = np.hypot(pts[idx, None, 0] - pts[None, idx, 0], pts[idx, None, 1] - pts[None, idx, 1])
+            sub = np.maximum(sub, euclid)
+            sub[sub > limit] = np.inf
+            out[np.ix_(idx, idx)] = sub
+        out = np.minimum(out, out.T)  # exactly symmetric (offset sums round differently per side)
+        np.fill_diagonal(out, 0.0)
+        return out
+
+    def _exact_pairs(self, fn: np.ndarray, fo: np.ndarray, limit: float) -> np.ndarray:
+        """Exact fine-grid pair costs for snapped nodes ``fn`` (-1: unsnappable) and offsets ``fo``."""
+        p = fn.size
+        out = np.full((p, p), np.inf)
+        ok = fn >= 0
+        fu, inv = np.unique(fn[ok], return_inverse=True)
+        if fu.size:
+            d = dijkstra(self.graph, indices=fu, limit=limit)[:, fu]
+            d = np.minimum(d, d.T)
+            idx = np.flatnonzero(ok)
+            sub = d[np.ix_(inv, inv)] + fo[idx][:, None] + fo[idx][None, :]
+            sub[sub > limit] = np.inf
+            out[np.ix_(idx, idx)] = sub
+        out = np.minimum(out, out.T)  # exactly symmetric (offset sums round differently per side)
+        np.fill_diagonal(out, 0.0)
+        return out
+
     def segment_clear(
         self, p0: np.ndarray, p1: np.ndarray, free_near: np.ndarray | None = None
     ) -> np.ndarray:
@@ -395,8 +493,17 @@ class PlanningGrid:
             return None
         if na == nb:
             return np.stack([a, b])
-        _, pred = dijkstra(self.graph, indices=int(nb), return_predecessors=True)
-        nodes = _chain(pred, int(na), int(nb))  # a -> ... -> b
+        # A bounded search first: most legs are short, and a Dijkstra limited to 2x the straight line
+        # (+ slack for detours) visits a fraction of the map. Nodes within the limit get exact
+        # distances and predecessors, so when ``na`` is reached the path is the true shortest one.
+        ca, cb = self.node_xy(np.array([na, nb]))
+        euclid = float(np.hypot(*(ca - cb)))
+        nodes = None
+        for limit in (2.0 * euclid + 3.0, np.inf):
+            _, pred = dijkstra(self.graph, indices=int(nb), return_predecessors=True, limit=limit)
+            if pred[na] >= 0:
+                nodes = _chain(pred, int(na), int(nb))  # a -> ... -> b
+                break
         if nodes is None:
             return None
         pts = np.concatenate([a[None], self.node_xy(nodes), b[None]])

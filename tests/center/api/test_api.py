@@ -60,7 +60,9 @@ def test_map_metrics_objects_docs(api) -> None:
                 "objects", "robots", "planning", "messages", "method", "seed", "scene", "robots_count"):
         assert key in metrics
     assert metrics["messages"]["received"] > 0
-    assert client.get("/objects").json() == []
+    objects = client.get("/objects").json()
+    assert objects and {"instance", "category", "points", "completeness", "tasks"} <= set(objects[0])
+    assert {o["category"] for o in objects} <= {"table", "chair", "shelf"}
     assert client.get("/docs").status_code == 200
     spec = client.get("/openapi.json").json()
     assert {"/mission", "/robots", "/robots/{robot_id}", "/map.png", "/metrics"} <= set(spec["paths"])

@@ -68,6 +68,6 @@ def test_geometric_is_deterministic_and_validates() -> None:
     with pytest.raises(ValueError):
         GeometricParams(min_agreement=1.5)
     with pytest.raises(ValueError):
-        GeometricParams(offsets=1)
+        GeometricParams(new_tol=0.01)
     with pytest.raises(ValueError):
         GeometricCompleter().complete(np.zeros((2, 3)))

@@ -1,0 +1,239 @@
+"""Objects reconstructed well: the TSDF, the instance map, completeness and reconstruction tasks.
+
+One component of the mission core (no transport): every depth frame — head and hand — is fused into the
+TSDF and the Voxblox++-style object map with other robots' bodies masked out; each planning round
+re-assesses the objects whose scans grew (completion + incompleteness scores, paper section 4.2) and
+proposes reconstruction tasks for the incomplete ones; finished tasks feed the viewpoint history.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from protocol import DepthFrame, Task, TaskKind
+
+from ..generation.reconstruction import ObjectObservation, generate_reconstruction_tasks
+from ..generation.reconstruction_params import ReconstructionParams
+from ..generation.viewpoint_history import ViewpointHistory
+from ..mapping.body_mask import body_mask
+from ..mapping.instances import ObjectMap
+from ..mapping.segmentation import GeometricSegmenter, GroundTruthSegmenter, Segmenter
+from ..mapping.tsdf import TSDFMap
+from .params import MissionParams
+
+log = logging.getLogger(__name__)
+
+
+def reconstruction_params(mission: MissionParams, overrides: dict[str, Any] | None) -> ReconstructionParams:
+    data = dict(overrides or {})
+    known = {f.name for f in fields(ReconstructionParams)}
+    unknown = set(data) - known
+    if unknown:
+        raise ValueError(f"unknown reconstruction parameters: {sorted(unknown)}")
+    data.setdefault("robot_radius_m", mission.robot_radius_m)
+    return ReconstructionParams(**data)
+
+
+def make_segmenter(name: str) -> Segmenter:
+    if name == "ground_truth":
+        return GroundTruthSegmenter()
+    if name == "geometric":
+        return GeometricSegmenter()
+    raise ValueError(f"unknown segmenter {name!r} (ground_truth or geometric)")
+
+
+def make_completer(name: str) -> Any:
+    from .. import completion
+
+    if name == "learned":
+        return completion.LearnedCompleter()
+    if name == "geometric":
+        return completion.GeometricCompleter()
+    raise ValueError(f"unknown completer {name!r} (learned or geometric)")
+
+
+@dataclass
+class ObjectState:
+    """What the center knows of one object between rounds."""
+
+    instance: int
+    category: str = "unknown"
+    points: int = 0
+    assessed_points: int = 0
+    mean_score: float | None = None
+    completeness: float | None = None
+    complete: bool = False
+    reason: str = ""
+    tasks: list[str] = field(default_factory=list)
+    pending: set[str] = field(default_factory=set)
+    dirty: bool = True
+
+
+@dataclass(frozen=True)
+class ReconPlan:
+    """A reconstruction task ready to append: base pose, camera viewpoint, target."""
+
+    instance: int
+    x: float
+    y: float
+    theta: float
+    viewpoint: tuple[float, float, float, float, float]
+    target: tuple[float, float, float]
+    coverage: float
+
+
+class ObjectReconstruction:
+    def __init__(self, params: MissionParams, overrides: dict[str, Any] | None = None) -> None:
+        self.params = params
+        self.recon_params = reconstruction_params(params, overrides)
+        self.tsdf = TSDFMap()
+        self.map = ObjectMap()
+        self.segmenter = make_segmenter(params.segmenter)
+        self._completer: Any = None
+        self.history = ViewpointHistory()
+        self.states: dict[int, ObjectState] = {}
+        self._task_info: dict[str, tuple[int, tuple[float, ...], float | None]] = {}
+        self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []
+        self.frames = 0
+        self.assessments = 0
+
+    @property
+    def completer(self) -> Any:
+        if self._completer is None:
+            self._completer = make_completer(self.params.completer)
+        return self._completer
+
+    # ---------------------------------------------------------------- frames
+    def integrate(self, frame: DepthFrame, exclude: np.ndarray) -> None:
+        """Fuse one depth frame into the TSDF and the object map, other robots masked out."""
+        mask = None
+        if len(exclude):
+            k = frame.intrinsics
+            depth = frame.depth.astype(np.float64) * frame.depth_unit
+            mask = body_mask(depth, (k.fx, k.fy, k.cx, k.cy), np.asarray(frame.camera_pose), exclude,
+                             height=self.params.robot_height_m)
+            if not mask.any():
+                mask = None
+        self.tsdf.integrate_frame(frame, mask)
+        self.map.integrate_frame(frame, self.segmenter, mask)
+        self.frames += 1
+        for obj in self.map.objects():
+            state = self.states.get(obj.instance_id)
+            if state is None:
+                state = self.states[obj.instance_id] = ObjectState(obj.instance_id)
+            state.category = obj.category
+            if obj.n_points != state.points:
+                state.points = obj.n_points
+                grown = state.points - state.assessed_points
+                if grown > self.params.recon_reassess_growth * max(state.assessed_points, 1):
+                    state.dirty = True
+
+    # ---------------------------------------------------------------- planning
+    def plan(self, planning: Any, occupancy: Any) -> list[ReconPlan]:
+        """Re-assess the objects whose scans grew; reconstruction tasks for the incomplete ones."""
+        if not self.params.reconstruction:
+            return []
+        candidates = [s for s in self.states.values()
+                      if s.dirty and not s.pending and s.points >= self.params.recon_min_points
+                      and not self.history.no_more_tasks(s.instance)]
+        candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))
+        chosen = candidates[: self.params.recon_objects_per_round]
+        if not chosen:
+            return []
+        observations = []
+        for s in chosen:
+            pts = self.map.points(s.instance)
+            normals = self.map.normals(s.instance)
+            observations.append(ObjectObservation(s.instance, s.category, pts, normals))
+        result = generate_reconstruction_tasks(observations, self.completer, planning, self.recon_params,
+                                               self.history, occupancy)
+        self.assessments += len(chosen)
+        for a in result.objects:
+            s = self.states[a.instance]
+            s.assessed_points = s.points
+            s.dirty = False
+            s.mean_score = None if a.mean_score is None else float(a.mean_score)
+            s.completeness = None if a.completeness is None else float(a.completeness)
+            s.complete = bool(a.complete)
+            s.reason = str(a.reason)
+            self._settle_history(s)
+        plans = []
+        for t in result.tasks:
+            plans.append(ReconPlan(int(t.instance), float(t.base_x), float(t.base_y), float(t.base_theta),
+                                   tuple(float(v) for v in t.viewpoint), tuple(float(v) for v in t.target),
+                                   float(t.coverage)))
+        return plans
+
+    def _settle_history(self, state: ObjectState) -> None:
+        """Scans of this object since its last assessment: did they raise its completeness?"""
+        keep = []
+        for instance, viewpoint, before in self._awaiting:
+            if instance == state.instance and before is not None and state.completeness is not None:
+                self.history.record(instance, viewpoint, before, state.completeness)
+            else:
+                keep.append((instance, viewpoint, before))
+        self._awaiting = keep
+
+    def task_created(self, task: Task) -> None:
+        assert task.target_instance is not None and task.viewpoint is not None
+        state = self.states.setdefault(task.target_instance, ObjectState(task.target_instance))
+        state.tasks.append(task.id)
+        state.pending.add(task.id)
+        self._task_info[task.id] = (task.target_instance, task.viewpoint, state.completeness)
+
+    def task_finished(self, task: Task, ok: bool) -> None:
+        info = self._task_info.pop(task.id, None)
+        if info is None:
+            return
+        instance, viewpoint, before = info
+        state = self.states.get(instance)
+        if state is not None:
+            state.pending.discard(task.id)
+            state.dirty = True
+        if ok:
+            self._awaiting.append((instance, viewpoint, before))
+
+    def task_withdrawn(self, task_id: str) -> None:
+        info = self._task_info.pop(task_id, None)
+        if info is not None and info[0] in self.states:
+            self.states[info[0]].pending.discard(task_id)
+
+    # ---------------------------------------------------------------- views and outputs
+    def views(self) -> list[dict[str, Any]]:
+        out = []
+        for s in sorted(self.states.values(), key=lambda s: s.instance):
+            if s.points == 0:
+                continue
+            out.append({"instance": s.instance, "category": s.category, "points": s.points,
+                        "completeness": s.completeness, "mean_score": s.mean_score, "complete": s.complete,
+                        "status": s.reason or "not assessed", "tasks": list(s.tasks)})
+        return out
+
+    def clouds(self) -> dict[int, np.ndarray]:
+        return {i: self.map.points(i) for i in self.map.instance_ids()}
+
+    def save(self, out_dir: Path) -> dict[str, Path]:
+        """``scene.ply`` (the TSDF mesh) and ``objects/<instance>-<category>.ply`` (point clouds)."""
+        out_dir.mkdir(parents=True, exist_ok=True)
+        written = {"scene": out_dir / "scene.ply"}
+        if self.tsdf.frames:
+            self.tsdf.save_mesh(written["scene"])
+        objects_dir = out_dir / "objects"
+        objects_dir.mkdir(exist_ok=True)
+        for s in self.states.values():
+            if s.points == 0 or s.instance not in self.map.instance_ids():
+                continue
+            safe = "".join(c if c.isalnum() else "_" for c in s.category)
+            path = objects_dir / f"{s.instance}-{safe}.ply"
+            self.map.save_ply(s.instance, path)
+            written[f"object_{s.instance}"] = path
+        return written
+
+
+def is_reconstruction(task: Task) -> bool:
+    return task.kind is TaskKind.RECONSTRUCTION
