@@ -6,27 +6,15 @@ import argparse
 import logging
 import signal
 import threading
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from protocol import ProtocolError, keys
 
+from .config import load_toml
 from .errors import UsageError
 
 log = logging.getLogger(__name__)
-
-
-def _load_config(path: str | None) -> dict[str, Any]:
-    if not path:
-        return {}
-    p = Path(path)
-    if not p.is_file():
-        raise UsageError(f"config file not found: {path}")
-    try:
-        return tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"bad TOML in {path}: {exc}") from None
 
 
 def _start_pose(args: argparse.Namespace, scene: Any) -> tuple[float, float, float]:
@@ -68,7 +56,7 @@ def agent_command(args: argparse.Namespace) -> int:
         keys.check_id(args.mission_id, "mission id")
     except ProtocolError as exc:
         raise UsageError(exc.detail) from None
-    config = _load_config(args.config)
+    config = load_toml(args.config, ("mission", "exploration", "reconstruction", "agent", "sim"))
     from agent.node import AgentNode
     from agent.params import AgentParams
     from protocol.clock import MissionClock

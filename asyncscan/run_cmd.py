@@ -10,7 +10,6 @@ import socket
 import subprocess
 import sys
 import time
-import tomllib
 import urllib.error
 import urllib.request
 from datetime import UTC, datetime
@@ -19,23 +18,14 @@ from typing import Any
 
 from center.core.methods import AVAILABLE_METHODS, method_overrides
 
+from .config import load_toml
 from .errors import UsageError
+
+RUN_SECTIONS = ("mission", "exploration", "reconstruction", "agent", "sim")
 
 
 def _load_run_config(path: str | None) -> dict[str, Any]:
-    if not path:
-        return {}
-    p = Path(path)
-    if not p.is_file():
-        raise UsageError(f"config file not found: {path}")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"bad TOML in {path}: {exc}") from None
-    unknown = set(data) - {"mission", "exploration", "agent", "sim"}
-    if unknown:
-        raise UsageError(f"unknown sections in {path}: {sorted(unknown)} (use mission, exploration, agent, sim)")
-    return data
+    return load_toml(path, RUN_SECTIONS)
 
 
 def _scene(args: argparse.Namespace) -> Any:
@@ -91,7 +81,8 @@ def _run_lockstep(args: argparse.Namespace, config: dict[str, Any], scene: Any, 
 
     try:
         cfg = LockstepConfig(robots=args.robots, seed=args.seed, method=args.method,
-                             mission={"assigner": args.assigner, **config.get("mission", {})}, exploration=config.get("exploration", {}),
+                             mission={"assigner": args.assigner, **config.get("mission", {})},
+                             reconstruction=config.get("reconstruction", {}), exploration=config.get("exploration", {}),
                              agent=config.get("agent", {}), sim=config.get("sim", {}))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
@@ -165,7 +156,8 @@ def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: An
         scene.save(scene_dir)
     gt_path = out_dir / "ground_truth.npz"
     reachable_free_area(scene).save(gt_path)
-    settings = {"mission_params": config.get("mission", {}), "exploration_params": config.get("exploration", {})}
+    settings = {"mission_params": config.get("mission", {}), "exploration_params": config.get("exploration", {}),
+                "reconstruction_params": config.get("reconstruction", {})}
     for key, value in method_overrides(args.method).items():
         settings["mission_params"].setdefault(key, value)
     settings["mission_params"].setdefault("assigner", args.assigner)

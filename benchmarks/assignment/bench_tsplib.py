@@ -23,6 +23,7 @@ OPT = {"eil51": 426, "berlin52": 7542, "st70": 675, "eil76": 538, "rat99": 1211,
 
 
 def ours(cost: np.ndarray, budget: float) -> list[int]:
+    # default budget scaling: ``budget`` for n <= 100, (n / 100) ** 2 times more beyond
     return solve_tsp(cost, params=TSPParams(time_limit_s=budget, max_kicks=10**9), rng=np.random.default_rng(0)).order
 
 

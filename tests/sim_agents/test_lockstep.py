@@ -44,12 +44,28 @@ def test_outputs_on_disk(tmp_path: Path) -> None:
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert CONTRACT_KEYS <= set(metrics)
     assert metrics["robots_count"] == 3 and len(metrics["robots"]) == 3
-    assert metrics["o_comp"] is None and metrics["o_rms"] is None  # no reconstruction yet
+    assert 0 < metrics["o_comp"] <= 100 and 0 < metrics["o_rms"] < 0.1
+    assert {o["category"] for o in metrics["objects"]} == {"table", "chair", "shelf"}
     assert (tmp_path / "map.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "scene.ply").stat().st_size > 10_000
+    assert sorted(p.name for p in (tmp_path / "objects").glob("*.ply")) == ["1-table.ply", "2-chair.ply", "3-shelf.ply"]
     events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
     kinds = {e["type"] for e in events}
     assert {"mission_started", "robot_joined", "planning_round", "task_done", "mission_finished"} <= kinds
     assert result.metrics["explored_fraction"] >= 0.95
+
+
+def test_reconstruction_tasks_raise_object_completeness() -> None:
+    """The reconstructor mode at work: the same mission with and without reconstruction tasks."""
+    scene = two_room_scene(samples_per_object=1000)
+    ours = run_lockstep(scene, LockstepConfig(robots=2, seed=0), "ours", None).metrics
+    nore = run_lockstep(scene, LockstepConfig(robots=2, seed=0, method="nore"), "nore", None).metrics
+    assert ours["terminated"] and nore["terminated"]
+    assert ours["reconstruction"]["assessments"] > 0 and nore["reconstruction"]["assessments"] == 0
+    assert sum(r["mode_switches"] for r in ours["robots"]) > 0
+    assert sum(r["mode_switches"] for r in nore["robots"]) == 0
+    assert ours["o_comp"] > nore["o_comp"] + 2.0
+    assert ours["o_rms"] <= nore["o_rms"] * 1.15
 
 
 @pytest.mark.slow
