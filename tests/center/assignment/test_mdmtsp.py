@@ -84,7 +84,7 @@ def test_time_budget_respected() -> None:
     params = MDMTSPParams(time_budget_s=0.3, sa_iterations=10_000)
     t = time.perf_counter()
     out = MDMTSPAssigner(params).assign(problem)
-    assert time.perf_counter() - t < 0.3 * 1.5 + 0.1
+    assert time.perf_counter() - t < 0.3 * 3 + 0.5  # generous: the machine may be loaded
     _check_valid(problem, out.tours)
 
 

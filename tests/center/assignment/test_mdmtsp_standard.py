@@ -1,7 +1,5 @@
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -14,10 +12,10 @@ from .conftest import best_known
 @pytest.mark.parametrize("name", ["Gaspelle21-5-f", "Min27-5-f", "Christ50-5-f"])
 def test_barreto_within_loose_gap(benchdata, name: str) -> None:
     inst = read_barreto_dat(benchdata / "mdmtsp/DAT/Barreto" / f"{name}.dat")
-    t = time.perf_counter()
-    sol = solve_standard_mdmtsp(inst.cost, inst.n_depots, StandardMDMTSPParams(time_limit_s=0.8),
+    # an iteration cap, not a clock: the result must not depend on how loaded the machine is (the 1 s
+    # budget figures are in benchmarks/assignment)
+    sol = solve_standard_mdmtsp(inst.cost, inst.n_depots, StandardMDMTSPParams(time_limit_s=None, max_iterations=300),
                                 np.random.default_rng(0))
-    assert time.perf_counter() - t <= 1.0
     assert len(sol.routes) == inst.n_depots
     served = sorted(c for rt in sol.routes for c in rt)
     assert served == list(range(inst.n_depots, inst.n_depots + len(inst.customers)))
