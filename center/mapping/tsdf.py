@@ -317,6 +317,7 @@ class TSDFMap:
             block_count=p.block_count, device=self._device)
         self.labels = VoxelVotes(p.voxel_size)
         self.frames = 0
+        self.skipped_frames = 0
 
     def integrate(self, depth_m: np.ndarray, intrinsics: tuple[float, float, float, float],
                   world_from_camera: np.ndarray, depth_max: float, mask: np.ndarray | None = None,
@@ -347,8 +348,15 @@ class TSDFMap:
         k = _intrinsic_tensor(intrinsics)
         ext = o3d.core.Tensor(np.linalg.inv(t), o3d.core.float64)
         mult = self.params.sdf_trunc / self.params.voxel_size
-        blocks = self._grid.compute_unique_block_coordinates(img, k, ext, 1.0, float(depth_max), mult)
-        self._grid.integrate(blocks, img, k, ext, 1.0, float(depth_max), mult)
+        try:
+            blocks = self._grid.compute_unique_block_coordinates(img, k, ext, 1.0, float(depth_max), mult)
+            self._grid.integrate(blocks, img, k, ext, 1.0, float(depth_max), mult)
+        except RuntimeError as exc:
+            # Open3D aborts when a frame touches no block (e.g. a few returns all beyond its own
+            # truncation test); such a frame adds nothing to the volume, so it is skipped, not fatal.
+            if "No block is touched" not in str(exc):
+                raise
+            self.skipped_frames += 1
         if labels is not None:
             labels = np.asarray(labels)
             if labels.shape != depth.shape:
