@@ -66,7 +66,7 @@ class TrainParams:
     target_points: int = 768  # random subset of the complete cloud each step's Chamfer is taken against
     scale_jitter: float = 0.1  # anisotropic per-axis scale in [1 - j, 1 + j]
     yaw_augment: bool = True  # random rotation about z (objects are upright; yaw is arbitrary)
-    threads: int = 2
+    threads: int = 1  # measured 4x faster than 2 on the shared 2-core box (0.5 vs 2.0 s/step)
     checkpoint_every_s: float = 120.0
 
     def __post_init__(self) -> None:

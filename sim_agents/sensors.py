@@ -147,8 +147,14 @@ def _camera_rays_np(spec: CameraSpec, world_from_camera: np.ndarray) -> np.ndarr
     t = _check_pose(world_from_camera)
     rays = np.empty((spec.height * spec.width, 6), dtype=np.float32)
     rays[:, :3] = t[:3, 3]
-    # 2-D matmul (BLAS) on the flattened directions; much faster than a stacked (H, W, 3) @ (3, 3).
-    rays[:, 3:] = _directions_flat32(spec) @ t[:3, :3].T.astype(np.float32)
+    # rotate the cached camera-frame directions column by column: a (N, 3) @ (3, 3) product is too
+    # thin for BLAS to pay off and competes for threads with Open3D's ray caster
+    d = _directions_flat32(spec)
+    r = t[:3, :3].astype(np.float32)
+    out = rays[:, 3:]
+    np.multiply(d[:, 0:1], r[:, 0], out=out)
+    out += d[:, 1:2] * r[:, 1]
+    out += d[:, 2:3] * r[:, 2]
     return rays.reshape(spec.height, spec.width, 6)
 
 

@@ -91,12 +91,26 @@ class LearnedCompleter:
     output is 4096 points. Why: the network's fine cloud is blurry where the scan is already sharp;
     keeping the observed points gives them a zero incompleteness score and cut the held-out Chamfer
     distance substantially (see RESULTS.md). Set it off to get the network's 2048 points alone.
+
+
+    ``num_threads`` (default 1) is the torch intra-op thread count used *during* a call (restored
+    afterwards): a one-object forward is ~5 ms single-threaded, while two threads on a loaded two-core
+    machine measured ~240 ms from synchronisation overhead. None leaves torch's setting alone.
     """
 
-    def __init__(self, checkpoint_path: Path | None = None, seed: int = 0, include_input: bool = True) -> None:
+    def __init__(
+        self,
+        checkpoint_path: Path | None = None,
+        seed: int = 0,
+        include_input: bool = True,
+        num_threads: int | None = 1,
+    ) -> None:
+        if num_threads is not None and (isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 1):
+            raise ValueError(f"num_threads must be a positive int or None, got {num_threads!r}")
         self.model, self.metrics = load_checkpoint(checkpoint_path)
         self.seed = int(seed)
         self.include_input = bool(include_input)
+        self.num_threads = num_threads
 
     @property
     def config(self) -> PCNConfig:
@@ -118,8 +132,14 @@ class LearnedCompleter:
             x, centre, scale = normalise(p)
             inputs.append(x)
             frames.append((centre, scale))
-        with torch.inference_mode():
-            _, fine = self.model(torch.from_numpy(np.stack(inputs)))
+        previous = torch.get_num_threads()
+        if self.num_threads is not None:
+            torch.set_num_threads(self.num_threads)
+        try:
+            with torch.inference_mode():
+                _, fine = self.model(torch.from_numpy(np.stack(inputs)))
+        finally:
+            torch.set_num_threads(previous)
         out = []
         for f, (centre, scale), p in zip(fine.numpy(), frames, raw, strict=True):
             w = denormalise(f, centre, scale)

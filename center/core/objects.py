@@ -119,9 +119,13 @@ class ObjectReconstruction:
                              height=self.params.robot_height_m)
             if not mask.any():
                 mask = None
-        self.tsdf.integrate_frame(frame, mask)
+        stride = self.params.tsdf_head_stride if frame.sensor == "head" else 1
+        self.tsdf.integrate_frame(frame, mask, stride=stride)
         self.map.integrate_frame(frame, self.segmenter, mask)
         self.frames += 1
+
+    def refresh(self) -> None:
+        """Bring the per-object states up to date with the instance map (once per planning round)."""
         for obj in self.map.objects():
             state = self.states.get(obj.instance_id)
             if state is None:
@@ -136,6 +140,7 @@ class ObjectReconstruction:
     # ---------------------------------------------------------------- planning
     def plan(self, planning: Any, occupancy: Any) -> list[ReconPlan]:
         """Re-assess the objects whose scans grew; reconstruction tasks for the incomplete ones."""
+        self.refresh()
         if not self.params.reconstruction:
             return []
         candidates = [s for s in self.states.values()
@@ -205,6 +210,7 @@ class ObjectReconstruction:
 
     # ---------------------------------------------------------------- views and outputs
     def views(self) -> list[dict[str, Any]]:
+        self.refresh()
         out = []
         for s in sorted(self.states.values(), key=lambda s: s.instance):
             if s.points == 0:
@@ -219,6 +225,7 @@ class ObjectReconstruction:
 
     def save(self, out_dir: Path) -> dict[str, Path]:
         """``scene.ply`` (the TSDF mesh) and ``objects/<instance>-<category>.ply`` (point clouds)."""
+        self.refresh()
         out_dir.mkdir(parents=True, exist_ok=True)
         written = {"scene": out_dir / "scene.ply"}
         if self.tsdf.frames:

@@ -53,6 +53,8 @@ class MissionParams:
     recon_reassess_growth: float = 0.15
     """An object is re-assessed once its scan grew by this share since the last assessment."""
     recon_min_points: int = 150
+    tsdf_head_stride: int = 2
+    """Head-camera frames feed the TSDF at every n-th pixel (hand frames always at full resolution)."""
     hole_max_m2: float = 0.5
     """Unknown holes up to this size inside free space (e.g. other robots' lidar shadows) count as free."""
     body_mask_margin_m: float = 0.15

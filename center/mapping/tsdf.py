@@ -277,6 +277,7 @@ class TSDFParams:
     depth_max_hand: float = 1.5
     weight_threshold: float = 0.5
     label_stride: int = 2
+    label_structure: bool = False
 
     def __post_init__(self) -> None:
         for name in ("voxel_size", "sdf_trunc", "depth_max_head", "depth_max_hand", "weight_threshold"):
@@ -362,18 +363,32 @@ class TSDFMap:
             if labels.shape != depth.shape:
                 raise ValueError(f"labels shape {labels.shape} does not match depth {depth.shape}")
             s = self.params.label_stride
-            pts = backproject(depth, intrinsics, t, s)
-            self.labels.add(pts.reshape(-1, 3), labels[::s, ::s].reshape(-1))
+            lab = labels[::s, ::s].reshape(-1)
+            if not self.params.label_structure:
+                # only object voxels carry labels: structure (0) would make the store the size of the
+                # whole apartment's surface and every frame's merge proportionally slower
+                lab = np.where(lab >= 1, lab, -1)
+            if np.any(lab >= 0):
+                pts = backproject(depth, intrinsics, t, s)
+                self.labels.add(pts.reshape(-1, 3), lab)
         self.frames += 1
 
-    def integrate_frame(self, frame, mask: np.ndarray | None = None, use_labels: bool = True) -> None:
-        """Fuse a ``protocol.DepthFrame`` (uint16 depth, its intrinsics, pose and sensor range)."""
+    def integrate_frame(self, frame, mask: np.ndarray | None = None, use_labels: bool = True,
+                        stride: int = 1) -> None:
+        """Fuse a ``protocol.DepthFrame`` (uint16 depth, its intrinsics, pose and sensor range).
+
+        ``stride`` > 1 integrates every ``stride``-th pixel with correspondingly scaled intrinsics: the
+        explorer's far, wide frames need not feed the 2 cm volume at full resolution.
+        """
         k = frame.intrinsics
-        depth = frame.depth.astype(np.float32) * np.float32(frame.depth_unit)
+        s = max(1, int(stride))
+        depth = frame.depth[::s, ::s].astype(np.float32) * np.float32(frame.depth_unit)
         depth[depth < frame.min_range] = 0.0
         depth_max = min(float(frame.max_range), self.params.depth_max(frame.sensor))
-        labels = frame.instance if use_labels else None
-        self.integrate(depth, (k.fx, k.fy, k.cx, k.cy), np.asarray(frame.camera_pose), depth_max, mask, labels)
+        labels = frame.instance[::s, ::s] if use_labels and frame.instance is not None else None
+        sub_mask = mask[::s, ::s] if mask is not None else None
+        intr = (k.fx / s, k.fy / s, k.cx / s, k.cy / s)
+        self.integrate(depth, intr, np.asarray(frame.camera_pose), depth_max, sub_mask, labels)
 
     @property
     def block_count(self) -> int:
