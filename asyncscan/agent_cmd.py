@@ -13,6 +13,7 @@ from protocol import ProtocolError, keys
 
 from .config import load_toml
 from .errors import UsageError
+from .lifecycle import watch_parent
 
 log = logging.getLogger(__name__)
 
@@ -76,6 +77,8 @@ def agent_command(args: argparse.Namespace) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    if args.exit_with_parent:
+        watch_parent(stop)
     transport = ZenohTransport(options)
     node = AgentNode(args.mission_id, args.robot_id, driver, transport, agent_params)
     try:

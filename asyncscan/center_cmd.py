@@ -12,6 +12,7 @@ from pydantic import ValidationError
 from center.core.methods import AVAILABLE_METHODS, method_overrides
 
 from .errors import UsageError
+from .lifecycle import watch_parent
 
 
 def settings_from_args(args: argparse.Namespace) -> Any:
@@ -66,6 +67,8 @@ def center_command(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
+    if args.exit_with_parent:
+        watch_parent(runtime.stop_event)
     try:
         return runtime.run()
     except OSError as exc:

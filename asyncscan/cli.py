@@ -122,6 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     center.add_argument("--epoch", type=float, default=None, help="unix time of simulated t = 0")
     center.add_argument("--ground-truth", default=None, metavar="NPZ", help="reachable free area, for metrics")
     center.add_argument("--max-sim-minutes", type=_positive_float, default=None)
+    center.add_argument("--exit-with-parent", action="store_true",
+                        help="stop when the launching process dies (asyncscan run uses it)")
 
     agent = sub.add_parser("agent", help="the robot-side agent process")
     agent.add_argument("--robot-id", required=True)
@@ -135,6 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--time-scale", type=_positive_float, default=1.0)
     agent.add_argument("--epoch", type=float, default=None)
     agent.add_argument("--config", default=None, metavar="FILE", help="TOML with [agent] and [sim] tables")
+    agent.add_argument("--exit-with-parent", action="store_true",
+                       help="stop when the launching process dies (asyncscan run uses it)")
 
     from sim_agents.scenes.cli import add_scene_commands
 

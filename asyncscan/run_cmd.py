@@ -171,7 +171,7 @@ def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: An
                        "--data-dir", str(args.out), "--expected-robots", str(args.robots), "--method", args.method,
                        "--robot-ids", ",".join(f"r{i}" for i in range(args.robots)),
                        "--ground-truth", str(gt_path), "--max-sim-minutes", str(args.max_sim_minutes),
-                       "--config", str(settings_path), *common]
+                       "--config", str(settings_path), "--exit-with-parent", *common]
     logs = out_dir / "logs"
     logs.mkdir(exist_ok=True)
     env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -181,7 +181,7 @@ def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: An
     for i in range(args.robots):
         agent_cmd = py + ["agent", "--robot-id", f"r{i}", "--mission-id", mission_id, "--connect", endpoint,
                           "--scene", str(scene_dir), "--start-index", str(i), "--seed", str(args.seed * 1000 + i),
-                          *common] + (["--config", args.config] if args.config else [])
+                          "--exit-with-parent", *common] + (["--config", args.config] if args.config else [])
         procs.append(subprocess.Popen(agent_cmd, stdout=open(logs / f"agent-r{i}.log", "wb"),  # noqa: SIM115
                                       stderr=subprocess.STDOUT, env=env))
     bar = None if args.no_progress else _Bar()

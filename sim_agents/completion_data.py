@@ -182,6 +182,7 @@ def save_dataset(data: dict[str, np.ndarray], path: Path, meta: dict | None = No
     try:
         with open(tmp, "wb") as fh:
             np.savez(fh, meta=np.array(json.dumps(meta or {})), **data)
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; a shipped file must be readable
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -47,6 +47,7 @@ def save_checkpoint(model: PCNSmall, path: Path, metrics: dict[str, Any] | None 
     os.close(fd)
     try:
         torch.save(payload, tmp)
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; a shipped file must be readable
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

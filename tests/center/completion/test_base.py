@@ -67,7 +67,7 @@ def test_torch_chamfer_matches_brute_force_and_has_gradient() -> None:
     ta = torch.tensor(a, dtype=torch.float64, requires_grad=True)
     cd = chamfer_l1(ta, torch.tensor(b, dtype=torch.float64))
     for i in range(2):
-        assert float(cd[i]) == pytest.approx(_brute_cd(a[i], b[i]), rel=1e-6)
+        assert float(cd[i].detach()) == pytest.approx(_brute_cd(a[i], b[i]), rel=1e-6)
     # Gradient equals autograd through the textbook cdist-min form.
     cd.sum().backward()
     ref_a = torch.tensor(a, dtype=torch.float64, requires_grad=True)

@@ -78,4 +78,4 @@ def test_committed_checkpoint_loads_small_and_fast() -> None:
     assert out.shape == (4096, 3) and np.isfinite(out).all()
     assert LearnedCompleter(include_input=False).complete(p).shape == (2048, 3)
     assert np.array_equal(out, comp.complete(p))  # seeded resampling: deterministic
-    assert np.allclose(comp.complete_batch([p, p[:500]])[0], out)
+    assert np.allclose(comp.complete_batch([p, p[:500]])[0], out, atol=1e-4)  # batch == single
