@@ -146,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
     from center.assignment.cli import add_solve_commands
 
     add_solve_commands(sub)
+    from sim_agents.completion_training import add_train_commands
+
+    add_train_commands(sub)
     return parser
 
 
@@ -175,6 +178,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from sim_agents.scenes.cli import run_scene_command
 
             return run_scene_command(args)
+        if args.command == "train-completer":
+            from sim_agents.completion_training import run_train_command
+
+            return run_train_command(args)
         if args.command == "solve":
             from center.assignment.cli import run_solve_command
 

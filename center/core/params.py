@@ -47,7 +47,7 @@ class MissionParams:
     """Reconstruction tasks and the reconstructor mode (False: exploration only, like ``nore``)."""
     segmenter: str = "ground_truth"
     """Object instances from the robots' per-pixel ids (Mask R-CNN's stand-in) or ``geometric``."""
-    completer: str = "geometric"
+    completer: str = "learned"
     """Shape completion for the incompleteness scores: the shipped PCN (``learned``) or ``geometric``."""
     recon_objects_per_round: int = 3
     recon_reassess_growth: float = 0.15

@@ -8,6 +8,8 @@ scene and seed must give the same order of magnitude of every figure.
 from __future__ import annotations
 
 import json
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -22,6 +24,15 @@ from protocol import PROTOCOL_VERSION, Mode, Pose2D, RobotState, RobotStatus, en
 from protocol.transport import ZenohOptions, ZenohTransport
 
 pytestmark = pytest.mark.slow
+
+LIGHT_CONFIG = """
+[sim.head_camera]
+width = 160
+height = 120
+[sim.hand_camera]
+width = 160
+height = 120
+"""
 
 
 def _free_port() -> int:
@@ -50,10 +61,13 @@ def _bad_messages(mission: str) -> list[tuple[str, bytes]]:
 def test_distributed_mission_with_bad_input(tmp_path: Path) -> None:
     zport, aport = _free_port(), _free_port()
     mission = "itest"
+    # quarter-resolution cameras keep five processes within what two cores can simulate and fuse in time
+    config = tmp_path / "light.toml"
+    config.write_text(LIGHT_CONFIG)
     cmd = [sys.executable, "-m", "asyncscan", "run", "--scene-size", "small", "--seed", "1", "--robots", "4",
-           "--time-scale", "8", "--out", str(tmp_path), "--mission-id", mission, "--zenoh-port", str(zport),
-           "--api-port", str(aport), "--no-progress", "--max-sim-minutes", "40"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+           "--time-scale", "6", "--out", str(tmp_path), "--mission-id", mission, "--zenoh-port", str(zport),
+           "--api-port", str(aport), "--no-progress", "--max-sim-minutes", "40", "--config", str(config)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     url = f"http://127.0.0.1:{aport}/mission"
     views = []
     bad_sent = 0
@@ -78,7 +92,7 @@ def test_distributed_mission_with_bad_input(tmp_path: Path) -> None:
         out, _ = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)
         if attacker is not None:
             token.close()
             attacker.close()
@@ -102,11 +116,15 @@ def test_distributed_mission_with_bad_input(tmp_path: Path) -> None:
         assert "dropped bad path message" in log and "Traceback" not in log
 
     # the same scene and seed in lockstep: the same order of magnitude of every figure
+    import tomllib
+
     from sim_agents.lockstep import LockstepConfig, run_lockstep
     from sim_agents.scenes import Scene
 
-    lock = run_lockstep(Scene.load(tmp_path / mission / "scene"), LockstepConfig(robots=4, seed=1), "ls").metrics
-    for key in ("t_c_min", "d_c_m"):
+    sim = tomllib.loads(LIGHT_CONFIG)["sim"]
+    lock = run_lockstep(Scene.load(tmp_path / mission / "scene"), LockstepConfig(robots=4, seed=1, sim=sim),
+                        "ls").metrics
+    for key in ("t_c_min", "d_c_m", "o_comp"):
         ratio = metrics[key] / lock[key]
         assert 0.2 < ratio < 5.0, (key, metrics[key], lock[key])
     assert lock["explored_fraction"] >= 0.95

@@ -69,10 +69,12 @@ def test_reconstruction_tasks_raise_object_completeness() -> None:
 
 
 @pytest.mark.slow
-def test_medium_apartment_is_explored_by_four_robots() -> None:
-    scene = generate_scene("medium", 2)
-    result = run_lockstep(scene, LockstepConfig(robots=4, seed=2), "medium", None, max_sim_s=3600)
+def test_generated_apartment_is_explored_and_reconstructed_by_four_robots() -> None:
+    """A whole generated apartment (small, to keep the suite short; the medium bar is benchmarked)."""
+    scene = generate_scene("small", 2)
+    result = run_lockstep(scene, LockstepConfig(robots=4, seed=2), "apartment", None, max_sim_s=3600)
     m = result.metrics
     assert m["terminated"], m["end_reason"]
     assert m["explored_fraction"] >= 0.95
     assert m["t_lb"] < 0.5 and all(r["tasks_done"] > 0 for r in m["robots"])
+    assert m["o_comp"] > 40 and m["reconstruction"]["assessments"] > 0
