@@ -17,7 +17,7 @@ from .errors import UsageError
 
 METHODS = ("ours", "dong", "nbo1", "nbo4", "nosw-3e1r", "nosw-2e2r", "nosw-1e3r", "nore", "noex", "noflow")
 ASSIGNER_NAMES = ("mdmtsp", "nearest")
-DEFAULT_ASSIGNER = "nearest"
+DEFAULT_ASSIGNER = "mdmtsp"
 
 
 class _Parser(argparse.ArgumentParser):

@@ -13,7 +13,7 @@ from protocol import keys
 class MissionParams:
     mission_id: str = "mission"
     method: str = "ours"
-    assigner: str = "nearest"
+    assigner: str = "mdmtsp"
     robot_ids: tuple[str, ...] = ()
     """The mission's roster. When given, anything from another robot id is rejected as unknown."""
     expected_robots: int = 0

@@ -58,8 +58,11 @@ def test_outputs_on_disk(tmp_path: Path) -> None:
 def test_reconstruction_tasks_raise_object_completeness() -> None:
     """The reconstructor mode at work: the same mission with and without reconstruction tasks."""
     scene = two_room_scene(samples_per_object=1000)
-    ours = run_lockstep(scene, LockstepConfig(robots=2, seed=0), "ours", None).metrics
-    nore = run_lockstep(scene, LockstepConfig(robots=2, seed=0, method="nore"), "nore", None).metrics
+    # the geometric completer is the stricter judge on this tiny scene (the learned one, which appends
+    # the scan to its prediction, finds its three objects complete from the explorers' views alone)
+    mission = {"completer": "geometric"}
+    ours = run_lockstep(scene, LockstepConfig(robots=2, seed=0, mission=mission), "ours", None).metrics
+    nore = run_lockstep(scene, LockstepConfig(robots=2, seed=0, method="nore", mission=mission), "nore", None).metrics
     assert ours["terminated"] and nore["terminated"]
     assert ours["reconstruction"]["assessments"] > 0 and nore["reconstruction"]["assessments"] == 0
     assert sum(r["mode_switches"] for r in ours["robots"]) > 0
