@@ -94,8 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--method", choices=METHODS, default="ours")
     run.add_argument("--assigner", choices=ASSIGNER_NAMES, default=DEFAULT_ASSIGNER,
                      help=f"task assignment each planning round (default {DEFAULT_ASSIGNER})")
-    run.add_argument("--time-scale", type=_positive_float, default=10.0,
-                     help="simulated seconds per wall second in distributed runs (default 10)")
+    run.add_argument("--time-scale", type=_positive_float, default=5.0,
+                     help="simulated seconds per wall second in distributed runs (default 5)")
     run.add_argument("--out", default="out", metavar="DIR", help="missions are written to DIR/<mission-id>/")
     run.add_argument("--mission-id", default=None)
     run.add_argument("--api-port", type=_port, default=8000)
