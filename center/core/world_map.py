@@ -18,26 +18,16 @@ from scipy import ndimage
 from protocol import DepthFrame, LidarScan
 
 from ..mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from ..mapping.segmentation import frame_points_grid
 from ..planning.grid_paths import PlanningGrid
 from .params import MissionParams
 
 
 def depth_frame_points(frame: DepthFrame, stride: int) -> tuple[np.ndarray, np.ndarray]:
     """Back-project a depth frame to world points (N, 3); returns (camera position, points)."""
-    depth = frame.depth[::stride, ::stride].astype(np.float64) * frame.depth_unit
-    h, w = depth.shape
-    k = frame.intrinsics
-    v, u = np.mgrid[0:h, 0:w]
-    u = u * stride
-    v = v * stride
-    valid = (depth > max(frame.min_range, 1e-6)) & (depth <= frame.max_range)
-    z = depth[valid]
-    x = (u[valid] - k.cx) / k.fx * z
-    y = (v[valid] - k.cy) / k.fy * z
-    cam = np.stack([x, y, z], axis=1)
+    grid = frame_points_grid(frame, stride).reshape(-1, 3)
     pose = np.asarray(frame.camera_pose, dtype=np.float64)
-    world = cam @ pose[:3, :3].T + pose[:3, 3]
-    return pose[:3, 3].copy(), world
+    return pose[:3, 3].copy(), grid[np.isfinite(grid[:, 2])]
 
 
 @dataclass
