@@ -71,15 +71,55 @@ def method_params(method: str) -> dict[str, Any]:
     return method_overrides(method)
 
 
-def run_lockstep(
+@dataclass
+class LockstepWorld:
+    """One mission assembled on an in-memory bus and a virtual clock, stepped in a fixed order.
+
+    ``run_lockstep`` drives it to the end; tests step it by hand to look at the mission mid-way.
+    """
+
+    core: MissionCore
+    service: CenterService
+    nodes: list[AgentNode]
+    drivers: list[SimDriver]
+    bus: InMemoryBus
+    clock: VirtualClock
+    dt: float
+    t: float = 0.0
+    steps: int = 0
+    paths: list[Any] = field(default_factory=list)
+    """Every task path the center published, in order."""
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.steps += 1
+            self.t = self.steps * self.dt
+            self.clock.advance(self.dt)
+            for node in self.nodes:
+                node.step(self.t, self.dt)
+            self.service.pump()
+            self.service.tick()
+
+    def run_until_done(self, max_sim_s: float, progress: Progress | None = None) -> None:
+        while not self.core.done and self.t < max_sim_s:
+            self.step()
+            if progress is not None and self.steps % 25 == 0:
+                progress(self.core)
+
+    def close(self) -> None:
+        for node in self.nodes:
+            node.close()
+        self.service.close()
+
+
+def build_lockstep(
     scene: Scene,
     config: LockstepConfig,
     mission_id: str = "lockstep",
-    out_dir: Path | None = None,
-    progress: Progress | None = None,
+    events: EventLog | None = None,
     max_sim_s: float = 7200.0,
-) -> LockstepResult:
-    """Run one mission to its end; write the report into ``out_dir`` if given."""
+) -> LockstepWorld:
+    """The center, the agents and their simulated bodies of one mission, wired and started."""
     if len(scene.start_poses) < config.robots:
         raise ValueError(f"scene {scene.name} has {len(scene.start_poses)} start poses, {config.robots} robots asked")
     params = MissionParams.from_dict({
@@ -89,12 +129,6 @@ def run_lockstep(
     })
     sim_params = SimParams.from_dict(config.sim) if config.sim else SimParams()
     agent_params = AgentParams.from_dict(config.agent) if config.agent else AgentParams()
-    close_sink = None
-    events = EventLog()
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "events.jsonl").unlink(missing_ok=True)
-        events.sink, close_sink = jsonl_sink(str(out_dir / "events.jsonl"))
     core = MissionCore(params, planner=ExplorationPlanner(params, config.exploration), events=events,
                        reconstruction=config.reconstruction)
     truth = reachable_free_area(scene, robot_radius=sim_params.body.radius)
@@ -105,38 +139,44 @@ def run_lockstep(
     clock = VirtualClock()
     service = CenterService(core, bus.endpoint(), clock.now)
     service.start()
-
-    drivers: list[SimDriver] = []
+    world = LockstepWorld(core, service, [], [], bus, clock, config.dt)
+    service.path_listeners.append(world.paths.append)
 
     def others(i: int) -> Callable[[], np.ndarray]:
         def bodies() -> np.ndarray:
-            return np.array([(*d.pose()[:2], d.robot_radius) for j, d in enumerate(drivers) if j != i])
+            return np.array([(*d.pose()[:2], d.robot_radius) for j, d in enumerate(world.drivers) if j != i])
 
         return bodies
 
-    nodes = []
     for i in range(config.robots):
         pose = tuple(float(v) for v in scene.start_poses[i])
         driver = SimDriver(scene, pose, sim_params, seed=config.seed * 1000 + i, other_bodies=others(i))
-        drivers.append(driver)
+        world.drivers.append(driver)
         node = AgentNode(mission_id, f"r{i}", driver, bus.endpoint(), agent_params)
         node.start()
-        nodes.append(node)
+        world.nodes.append(node)
+    return world
 
+
+def run_lockstep(
+    scene: Scene,
+    config: LockstepConfig,
+    mission_id: str = "lockstep",
+    out_dir: Path | None = None,
+    progress: Progress | None = None,
+    max_sim_s: float = 7200.0,
+) -> LockstepResult:
+    """Run one mission to its end; write the report into ``out_dir`` if given."""
+    close_sink = None
+    events = EventLog()
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "events.jsonl").unlink(missing_ok=True)
+        events.sink, close_sink = jsonl_sink(str(out_dir / "events.jsonl"))
+    world = build_lockstep(scene, config, mission_id, events, max_sim_s)
+    core = world.core
     t0 = time.perf_counter()
-    t = 0.0
-    steps = 0
-    hard_stop = max_sim_s + 60.0
-    while not core.done and t < hard_stop:
-        steps += 1
-        t = steps * config.dt
-        clock.advance(config.dt)
-        for node in nodes:
-            node.step(t, config.dt)
-        service.pump()
-        service.tick()
-        if progress is not None and steps % 25 == 0:
-            progress(core)
+    world.run_until_done(max_sim_s + 60.0, progress)
     if not core.done:
         core.abort("lockstep time limit")
     if progress is not None:
@@ -149,7 +189,5 @@ def run_lockstep(
         write_report(core, out_dir, metrics)
     if close_sink is not None:
         close_sink()
-    for node in nodes:
-        node.close()
-    service.close()
-    return LockstepResult(metrics, core, out_dir, wall, steps)
+    world.close()
+    return LockstepResult(metrics, core, out_dir, wall, world.steps)
