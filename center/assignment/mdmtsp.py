@@ -32,13 +32,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from protocol import Mode
 
+from ..params_mapping import params_from_mapping
 from .base import Assignment, AssignmentProblem
 from .tsp import TSPParams, solve_tsp
 
@@ -91,11 +92,7 @@ class MDMTSPParams:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> MDMTSPParams:
         """Build from a config mapping; unknown keys are an error (typos must not pass silently)."""
-        known = {f.name for f in fields(cls)}
-        unknown = set(data) - known
-        if unknown:
-            raise ValueError(f"unknown MDMTSP parameters: {sorted(unknown)}")
-        return cls(**data)
+        return params_from_mapping(cls, data, "MDMTSP")
 
 
 def capacity_energy(new_counts: np.ndarray, remaining: np.ndarray) -> float:

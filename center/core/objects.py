@@ -9,7 +9,7 @@ proposes reconstruction tasks for the incomplete ones; finished tasks feed the v
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,19 +24,15 @@ from ..mapping.body_mask import body_mask
 from ..mapping.instances import ObjectMap
 from ..mapping.segmentation import GeometricSegmenter, GroundTruthSegmenter, Segmenter
 from ..mapping.tsdf import TSDFMap
+from ..params_mapping import params_from_mapping
 from .params import MissionParams
 
 log = logging.getLogger(__name__)
 
 
 def reconstruction_params(mission: MissionParams, overrides: dict[str, Any] | None) -> ReconstructionParams:
-    data = dict(overrides or {})
-    known = {f.name for f in fields(ReconstructionParams)}
-    unknown = set(data) - known
-    if unknown:
-        raise ValueError(f"unknown reconstruction parameters: {sorted(unknown)}")
-    data.setdefault("robot_radius_m", mission.robot_radius_m)
-    return ReconstructionParams(**data)
+    data = {"robot_radius_m": mission.robot_radius_m, **(overrides or {})}
+    return params_from_mapping(ReconstructionParams, data, "reconstruction")
 
 
 def make_segmenter(name: str) -> Segmenter:

@@ -8,6 +8,8 @@ from typing import Any
 
 from protocol import keys
 
+from ..params_mapping import params_from_mapping
+
 
 @dataclass(frozen=True)
 class MissionParams:
@@ -79,11 +81,7 @@ class MissionParams:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> MissionParams:
-        known = {f.name for f in fields(cls)}
-        unknown = set(data) - known
-        if unknown:
-            raise ValueError(f"unknown mission parameters: {sorted(unknown)}")
-        return cls(**data)
+        return params_from_mapping(cls, data, "mission")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -14,6 +14,7 @@ from ..assignment import Assigner, AssignmentProblem, RobotSlot, TaskSlot
 from ..generation.exploration import generate_exploration_tasks
 from ..generation.exploration_params import ExplorationParams
 from ..generation.frontiers import extract_frontier_cells
+from ..params_mapping import params_from_mapping
 from .params import MissionParams
 from .robots import RobotRecord
 from .world_map import MapSnapshot
@@ -42,14 +43,9 @@ class PlanOutcome:
 def exploration_params(mission: MissionParams, overrides: dict[str, Any] | ExplorationParams | None) -> ExplorationParams:
     if isinstance(overrides, ExplorationParams):
         return overrides
-    data = dict(overrides or {})
-    known = {f.name for f in fields(ExplorationParams)}
-    unknown = set(data) - known
-    if unknown:
-        raise ValueError(f"unknown exploration parameters: {sorted(unknown)}")
-    data.setdefault("robot_radius_m", mission.robot_radius_m)
-    data.setdefault("coarse_resolution_m", mission.planning_resolution_m)
-    return ExplorationParams(**data)
+    data = {"robot_radius_m": mission.robot_radius_m, "coarse_resolution_m": mission.planning_resolution_m,
+            **(overrides or {})}
+    return params_from_mapping(ExplorationParams, data, "exploration")
 
 
 class ExplorationPlanner:
