@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from center.mapping.raycast2d import sample_segments
+from center.mapping.raycast2d import cell_to_xy, sample_segments, xy_to_cell
 
 __all__ = ["UNKNOWN", "FREE", "OCCUPIED", "OccupancyParams", "OccupancyGrid"]
 
@@ -136,15 +136,11 @@ class OccupancyGrid:
     def world_to_cell(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(..., 2) world xy -> (iy, ix) int64 arrays (may be out of bounds; see in_bounds)."""
         xy = np.asarray(xy, dtype=np.float64)
-        ix = np.floor((xy[..., 0] - self.origin_x) / self.resolution).astype(np.int64)
-        iy = np.floor((xy[..., 1] - self.origin_y) / self.resolution).astype(np.int64)
-        return iy, ix
+        return xy_to_cell(xy[..., 0], xy[..., 1], self.origin_x, self.origin_y, self.resolution)
 
     def cell_to_world(self, iy: np.ndarray, ix: np.ndarray) -> np.ndarray:
         """Cell indices -> (..., 2) world xy of the cell centres."""
-        x = self.origin_x + (np.asarray(ix, dtype=np.float64) + 0.5) * self.resolution
-        y = self.origin_y + (np.asarray(iy, dtype=np.float64) + 0.5) * self.resolution
-        return np.stack([x, y], axis=-1)
+        return cell_to_xy(iy, ix, self.origin_x, self.origin_y, self.resolution)
 
     def in_bounds(self, iy: np.ndarray, ix: np.ndarray) -> np.ndarray:
         h, w = self.shape

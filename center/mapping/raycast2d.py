@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SegmentSamples", "sample_segments", "xy_to_cell"]
+__all__ = ["SegmentSamples", "cell_to_xy", "sample_segments", "xy_to_cell"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,3 +99,12 @@ def xy_to_cell(
     ix = np.floor((np.asarray(x) - origin_x) / resolution).astype(np.int64)
     iy = np.floor((np.asarray(y) - origin_y) / resolution).astype(np.int64)
     return iy, ix
+
+
+def cell_to_xy(
+    iy: np.ndarray, ix: np.ndarray, origin_x: float, origin_y: float, resolution: float
+) -> np.ndarray:
+    """Integer cells (iy, ix) -> (..., 2) world xy of their centres (inverse of :func:`xy_to_cell`)."""
+    x = origin_x + (np.asarray(ix, dtype=np.float64) + 0.5) * resolution
+    y = origin_y + (np.asarray(iy, dtype=np.float64) + 0.5) * resolution
+    return np.stack([x, y], axis=-1)
