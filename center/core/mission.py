@@ -374,13 +374,13 @@ class MissionCore:
             robot.planned_key = (robot.revision, robot.task_index)
         self._last_plan_time = self.now
         self._scans_since_plan = 0
-        updates: dict[str, TaskPath] = {}
+        changed: set[str] = set()  # robots whose path gets a new revision
         discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
         snapshot = self.map.snapshot(discs)
         if self.params.prune_stale_tasks:
             for robot in active:
                 if self._prune_stale(robot, snapshot):
-                    updates[robot.id] = None  # type: ignore[assignment]
+                    changed.add(robot.id)
         hungry = {r.id for r in active if self._hungry(r)}
         recon = self.objects.plan(snapshot.planning, snapshot.grid)
         outcome: PlanOutcome = self.planner.plan(
@@ -405,9 +405,9 @@ class MissionCore:
                     self._task_targets[task.id] = planned.targets
                 robot.path.append(task)
                 assigned += 1
-            updates[robot.id] = None  # type: ignore[assignment]
+            changed.add(robot.id)
         out = []
-        for rid in sorted(updates):
+        for rid in sorted(changed):
             robot = self.robots[rid]
             robot.revision += 1
             out.append(self._path_message(robot))

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from protocol import DepthFrame, Task, TaskKind
+from protocol import DepthFrame, Task
 
 from ..generation.reconstruction import ObjectObservation, generate_reconstruction_tasks
 from ..generation.reconstruction_params import ReconstructionParams
@@ -236,7 +236,3 @@ class ObjectReconstruction:
             self.map.save_ply(s.instance, path)
             written[f"object_{s.instance}"] = path
         return written
-
-
-def is_reconstruction(task: Task) -> bool:
-    return task.kind is TaskKind.RECONSTRUCTION
