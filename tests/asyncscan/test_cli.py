@@ -88,3 +88,21 @@ def test_progress_bar_is_shown(tmp_path: Path) -> None:
                   "--mission-id", "bar")
     assert result.returncode == 0
     assert "explored" in result.stderr and "tasks" in result.stderr and "%" in result.stderr
+
+
+BENCHDATA = Path(__file__).resolve().parents[2].parent / "shared" / "benchdata"
+
+
+@pytest.mark.skipif(not BENCHDATA.is_dir(), reason="shared/benchdata is not beside the checkout")
+def test_solve_commands_print_the_contract_json() -> None:
+    tsp = _run("solve", "tsp", str(BENCHDATA / "tsplib" / "eil51.tsp"), "--time-limit", "0.2")
+    assert tsp.returncode == 0, tsp.stderr
+    out = json.loads(tsp.stdout)
+    assert sorted(out["tour"]) == list(range(51)) and out["cost"] <= 426 * 1.02
+    md = _run("solve", "mdmtsp", str(BENCHDATA / "mdmtsp" / "DAT" / "Barreto" / "Min27-5-f.dat"), "--time-limit", "0.3")
+    assert md.returncode == 0, md.stderr
+    tours = json.loads(md.stdout)["tours"]
+    assert [t[0] for t in tours] == [0, 1, 2, 3, 4]
+    assert sorted(c for t in tours for c in t[1:]) == list(range(5, 5 + 27))
+    bad = _run("solve", "tsp", "/nonexistent.tsp")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
