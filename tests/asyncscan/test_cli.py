@@ -90,16 +90,12 @@ def test_progress_bar_is_shown(tmp_path: Path) -> None:
     assert "explored" in result.stderr and "tasks" in result.stderr and "%" in result.stderr
 
 
-BENCHDATA = Path(__file__).resolve().parents[2].parent / "shared" / "benchdata"
-
-
-@pytest.mark.skipif(not BENCHDATA.is_dir(), reason="shared/benchdata is not beside the checkout")
-def test_solve_commands_print_the_contract_json() -> None:
-    tsp = _run("solve", "tsp", str(BENCHDATA / "tsplib" / "eil51.tsp"), "--time-limit", "0.2")
+def test_solve_commands_print_the_contract_json(benchdata: Path) -> None:
+    tsp = _run("solve", "tsp", str(benchdata / "tsplib" / "eil51.tsp"), "--time-limit", "0.2")
     assert tsp.returncode == 0, tsp.stderr
     out = json.loads(tsp.stdout)
     assert sorted(out["tour"]) == list(range(51)) and out["cost"] <= 426 * 1.02
-    md = _run("solve", "mdmtsp", str(BENCHDATA / "mdmtsp" / "DAT" / "Barreto" / "Min27-5-f.dat"), "--time-limit", "0.3")
+    md = _run("solve", "mdmtsp", str(benchdata / "mdmtsp" / "DAT" / "Barreto" / "Min27-5-f.dat"), "--time-limit", "0.3")
     assert md.returncode == 0, md.stderr
     tours = json.loads(md.stdout)["tours"]
     assert [t[0] for t in tours] == [0, 1, 2, 3, 4]
