@@ -210,7 +210,7 @@ class AgentCore:
                     if prog.views:
                         self._emit_hand(now, prog.views.pop(0), task.id)
                     else:
-                        self._emit_depth(now, "head", prog.tilts.pop(0), task.id)
+                        self._emit_depth(now, self._camera(), prog.tilts.pop(0), task.id)
                     prog.until += self.params.frame_time_s
                 if prog.tilts or prog.views or now < prog.until:
                     return
@@ -219,7 +219,7 @@ class AgentCore:
             return
 
     def _start_task(self, task: Task, now: float) -> None:
-        wanted = task.kind.mode
+        wanted = task.run_mode
         if wanted is not self.mode:
             duration = self.driver.set_mode(wanted)
             self.mode = wanted
@@ -268,7 +268,7 @@ class AgentCore:
         step = 2 * math.pi / self.params.turnaround_frames
         prog = self._progress
         while prog.next_turn_frame_angle <= self._turn_accum + 1e-6 and prog.next_turn_frame_angle < 2 * math.pi:
-            self._emit_depth(now, "head", 0.0, self.current_task().id if self.current_task() else None)
+            self._emit_depth(now, self._camera(), 0.0, self.current_task().id if self.current_task() else None)
             prog.next_turn_frame_angle += step
 
     def _finish_task(self, task: Task, ok: bool, now: float) -> None:
@@ -295,7 +295,12 @@ class AgentCore:
                 self._next_hand = now + self.params.hand_period_s
                 self._emit_hand(now, self._tracking_view(task.target, task.viewpoint), task.id)
         elif phase is Phase.MOVING and now >= self._next_depth:
-            self._emit_depth(now, "head", 0.0, task.id if task else None)
+            self._emit_depth(now, self._camera(), 0.0, task.id if task else None)
+
+    def _camera(self) -> str:
+        """The sensor of the current mode: the head camera for an explorer, the hand camera (held at
+        its default pose) for a reconstructor running a non-reconstruction task (e.g. NoEx's exploration)."""
+        return "hand" if self.mode is Mode.RECONSTRUCTOR else "head"
 
     def _next_seq(self) -> int:
         self._seq += 1

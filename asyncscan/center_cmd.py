@@ -9,7 +9,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from center.core.methods import AVAILABLE_METHODS, method_overrides
+from center.core.methods import AVAILABLE_METHODS, method_overrides, unavailable
 
 from .errors import UsageError
 from .lifecycle import watch_parent
@@ -50,7 +50,7 @@ def center_command(args: argparse.Namespace) -> int:
         raise UsageError("--resume is not available yet: mission persistence has not landed")
     settings = settings_from_args(args)
     if settings.method not in AVAILABLE_METHODS:
-        raise UsageError(f"method {settings.method!r} is not available yet (available: " + ", ".join(AVAILABLE_METHODS) + ")")
+        raise UsageError(unavailable(settings.method))
     for key, value in method_overrides(settings.method).items():
         settings.mission_params.setdefault(key, value)
     if args.assigner:

@@ -16,7 +16,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from center.core.methods import AVAILABLE_METHODS, method_overrides
+from center.core.methods import AVAILABLE_METHODS, method_overrides, unavailable
 
 from .config import load_toml
 from .errors import UsageError
@@ -63,7 +63,7 @@ def _summary_line(metrics: dict[str, Any], out_dir: Path) -> str:
 def run_command(args: argparse.Namespace) -> int:
     config = _load_run_config(args.config)
     if args.method not in AVAILABLE_METHODS:
-        raise UsageError(f"method {args.method!r} is not available yet (available: " + ", ".join(AVAILABLE_METHODS) + ")")
+        raise UsageError(unavailable(args.method))
     scene = _scene(args)
     if len(scene.start_poses) < args.robots:
         raise UsageError(f"the scene has {len(scene.start_poses)} start poses, fewer than --robots {args.robots}")

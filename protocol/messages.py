@@ -11,15 +11,22 @@ import math
 from enum import StrEnum
 from typing import Annotated, Literal
 
+import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from .arrays import ArrayField
 from .keys import ID_PATTERN
 from .version import PROTOCOL_VERSION
 
+MAX_LIDAR_BEAMS = 8192
+"""Beams in one planar scan (a 0.05 degree, 360 degree lidar has 7200)."""
+MAX_INSTANCE_ID = 32767
+"""Largest instance id in a depth frame's mask: the center keeps instance labels in 15 bits."""
+
 RobotId = Annotated[str, Field(pattern=f"^{ID_PATTERN}$")]
 MissionId = Annotated[str, Field(pattern=f"^{ID_PATTERN}$")]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+TaskId = Annotated[str, Field(min_length=1, max_length=64)]
 NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 SimTime = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
@@ -91,6 +98,13 @@ class Task(WireModel):
     viewpoint: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] | None = None
     target: tuple[FiniteFloat, FiniteFloat, FiniteFloat] | None = None
     route: list[tuple[FiniteFloat, FiniteFloat]] = Field(default_factory=list, max_length=20_000)
+    mode: Mode | None = None
+    """The mode to run it in; None = the kind's own (exploration: explorer, reconstruction: reconstructor).
+    Set by methods that freeze modes, e.g. NoEx runs exploration tasks with reconstructor properties."""
+
+    @property
+    def run_mode(self) -> Mode:
+        return self.mode if self.mode is not None else self.kind.mode
 
 
 class TaskPath(Message):
@@ -118,7 +132,7 @@ class RobotStatus(Message):
     path_revision: Annotated[int, Field(ge=-1)] = -1
     task_index: Annotated[int, Field(ge=0)] = 0
     """Number of tasks of the current path that are finished (done or failed), in path order."""
-    failed_task_ids: list[str] = Field(default_factory=list, max_length=256)
+    failed_task_ids: list[TaskId] = Field(default_factory=list, max_length=256)
     distance_m: NonNegFloat = 0.0
     busy_s: NonNegFloat = 0.0
     idle_s: NonNegFloat = 0.0
@@ -143,6 +157,10 @@ class LidarScan(Message):
     def _same_length(self) -> LidarScan:
         if self.angles.shape != self.ranges.shape:
             raise ValueError(f"angles {self.angles.shape} and ranges {self.ranges.shape} differ")
+        if self.angles.size > MAX_LIDAR_BEAMS:
+            raise ValueError(f"{self.angles.size} beams exceed {MAX_LIDAR_BEAMS}")
+        if not np.isfinite(self.angles).all():  # an inf angle has no direction: the ray cast fails
+            raise ValueError("beam angles must be finite")
         return self
 
 
@@ -176,15 +194,18 @@ class DepthFrame(Message):
     """Per-pixel instance ids from the robot's segmenter (-1 none, 0 structure, >= 1 objects)."""
     instance_categories: dict[int, Annotated[str, Field(max_length=64)]] | None = Field(default=None, max_length=1024)
     """Category of each instance id present in ``instance`` (what Mask R-CNN's class head gives)."""
-    task_id: str | None = None
+    task_id: TaskId | None = None
 
     @model_validator(mode="after")
     def _shapes_match(self) -> DepthFrame:
         want = (self.intrinsics.height, self.intrinsics.width)
         if self.depth.shape != want:
             raise ValueError(f"depth shape {self.depth.shape} does not match intrinsics {want}")
-        if self.instance is not None and self.instance.shape != want:
-            raise ValueError(f"instance shape {self.instance.shape} does not match depth {want}")
+        if self.instance is not None:
+            if self.instance.shape != want:
+                raise ValueError(f"instance shape {self.instance.shape} does not match depth {want}")
+            if self.instance.size and not (-1 <= self.instance.min() and self.instance.max() <= MAX_INSTANCE_ID):
+                raise ValueError(f"instance ids must be in [-1, {MAX_INSTANCE_ID}]")
         return self
 
 

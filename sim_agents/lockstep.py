@@ -165,10 +165,17 @@ def run_lockstep(
     out_dir: Path | None = None,
     progress: Progress | None = None,
     max_sim_s: float = 7200.0,
+    event_listener: Callable[[dict[str, Any]], None] | None = None,
 ) -> LockstepResult:
-    """Run one mission to its end; write the report into ``out_dir`` if given."""
+    """Run one mission to its end; write the report into ``out_dir`` if given.
+
+    ``event_listener`` gets every mission event as it is emitted (the experiment figures are drawn from
+    them; the in-memory log only keeps the most recent ones).
+    """
     close_sink = None
     events = EventLog()
+    if event_listener is not None:
+        events.listeners.append(event_listener)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "events.jsonl").unlink(missing_ok=True)

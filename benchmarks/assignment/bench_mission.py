@@ -38,13 +38,13 @@ def metrics(p: AssignmentProblem, a: Assignment) -> tuple[float, float, float, i
         nodes = [i] + [r + t for t in tour]
         length = float(p.cost[nodes[:-1], nodes[1:]].sum())
         e_d += length
-        span = max(span, length / rb.speeds[p.tasks[tour[0]].kind.mode])
+        span = max(span, length / rb.speeds[p.tasks[tour[0]].run_mode])
     return e_d, capacity_energy(counts, [rb.remaining for rb in p.robots]), span, int(counts.sum())
 
 
 def ortools_assign(p: AssignmentProblem, budget: float) -> Assignment | None:
     r, t = len(p.robots), len(p.tasks)
-    is_exp = np.array([x.kind.mode == Mode.EXPLORER for x in p.tasks])
+    is_exp = np.array([x.run_mode == Mode.EXPLORER for x in p.tasks])
     flags = initial_modes([rb.mode for rb in p.robots], int(is_exp.sum()), int((~is_exp).sum()),
                           np.random.default_rng(0))
     n = r + t + r  # robots, tasks, one free end node per robot

@@ -1,15 +1,18 @@
 """Task assignment: the ``Assigner`` interface and its implementations."""
 
+from .balanced import BalancedAssigner
 from .base import Assigner, Assignment, AssignmentProblem, RobotSlot, TaskSlot
 from .greedy import GreedyModeAssigner
 from .mdmtsp import MDMTSPAssigner, MDMTSPParams
+from .nbo import NextBestObjectAssigner
 from .nearest import NearestRobotAssigner
 
-ASSIGNERS = {"nearest": NearestRobotAssigner, "greedy": GreedyModeAssigner, "mdmtsp": MDMTSPAssigner}
+ASSIGNERS = {"nearest": NearestRobotAssigner, "greedy": GreedyModeAssigner, "mdmtsp": MDMTSPAssigner,
+             "balanced": BalancedAssigner, "nbo": NextBestObjectAssigner}
 
 
 def make_assigner(name: str) -> Assigner:
-    """The assigner registered under ``name`` (``nearest``, ``greedy`` or ``mdmtsp``)."""
+    """The assigner registered under ``name`` (see ``ASSIGNERS``)."""
     try:
         return ASSIGNERS[name]()
     except KeyError:
@@ -17,6 +20,6 @@ def make_assigner(name: str) -> Assigner:
 
 
 __all__ = [
-    "ASSIGNERS", "Assigner", "Assignment", "AssignmentProblem", "GreedyModeAssigner", "MDMTSPAssigner",
-    "MDMTSPParams", "NearestRobotAssigner", "RobotSlot", "TaskSlot", "make_assigner",
+    "ASSIGNERS", "Assigner", "Assignment", "AssignmentProblem", "BalancedAssigner", "GreedyModeAssigner", "MDMTSPAssigner",
+    "MDMTSPParams", "NearestRobotAssigner", "NextBestObjectAssigner", "RobotSlot", "TaskSlot", "make_assigner",
 ]

@@ -30,6 +30,11 @@ class RobotSlot:
 class TaskSlot:
     kind: TaskKind
     xy: np.ndarray  # (2,)
+    mode: Mode | None = None  # the mode it runs in when a method overrides the kind's own
+
+    @property
+    def run_mode(self) -> Mode:
+        return self.mode if self.mode is not None else self.kind.mode
 
 
 @dataclass(frozen=True)

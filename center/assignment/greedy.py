@@ -28,7 +28,7 @@ class GreedyModeAssigner:
         if r == 0 or not problem.tasks:
             return Assignment(tours)
         cost = np.asarray(problem.cost, dtype=np.float64)
-        is_exp = np.array([t.kind.mode == Mode.EXPLORER for t in problem.tasks])
+        is_exp = np.array([t.run_mode == Mode.EXPLORER for t in problem.tasks])
         flags = initial_modes([rb.mode for rb in problem.robots], int(is_exp.sum()), int((~is_exp).sum()),
                               np.random.default_rng(self.seed))
         unassigned = np.ones(len(problem.tasks), dtype=bool)

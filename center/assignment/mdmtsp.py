@@ -147,7 +147,7 @@ class _Evaluator:
         big = (float(self.d_tt[fin].max()) if fin.any() else 1.0) * 10.0 + 1.0
         self.d_tt_f = np.where(fin, self.d_tt, big)
         self.big = big
-        self.is_exp_task = np.array([problem.tasks[i].kind.mode == Mode.EXPLORER for i in self.task_idx], dtype=bool)
+        self.is_exp_task = np.array([problem.tasks[i].run_mode == Mode.EXPLORER for i in self.task_idx], dtype=bool)
         self.remaining = np.array([rb.remaining for rb in problem.robots], dtype=np.float64)
         self.speed = {
             m: np.array([max(float(rb.speeds.get(m, 1.0)), 1e-6) for rb in problem.robots]) for m in Mode

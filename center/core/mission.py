@@ -160,17 +160,22 @@ class MissionCore:
             robot.lost = False
             self.events.emit(self.now, "robot_back", robot=robot.id)
             robot.planned_key = None
-        before = robot.task_index
+        before, mode_before = robot.task_index, robot.mode
         if not robot.apply_status(status):
             self.counters.stale += 1
             return
+        if robot.mode is not mode_before:  # the Gantt chart of modes (paper Fig. 9) is read off these
+            self.events.emit(self.now, "mode_switched", robot=robot.id, mode=str(robot.mode),
+                             previous=str(mode_before))
         for task in robot.path[before : robot.task_index]:
             self._task_finished(robot, task)
         if robot.is_idle():
             if robot.idle_since is None:
                 robot.idle_since = status.sim_time
-        else:
+                self.events.emit(self.now, "robot_idle", robot=robot.id)
+        elif robot.idle_since is not None:
             robot.idle_since = None
+            self.events.emit(self.now, "robot_busy", robot=robot.id)
 
     def _join(self, status: RobotStatus) -> RobotRecord:
         robot = RobotRecord(
@@ -186,7 +191,9 @@ class MissionCore:
             self.events.emit(self.now, "mission_started", mission=self.params.mission_id)
         self.events.emit(self.now, "robot_joined", robot=robot.id, x=robot.x, y=robot.y)
         # every robot first turns around in place once (paper section 3)
-        turn = Task(id=self._new_task_id(), kind=TaskKind.TURNAROUND, x=robot.x, y=robot.y, theta=robot.theta)
+        role = self.role_of(robot.id)
+        turn = Task(id=self._new_task_id(), kind=TaskKind.TURNAROUND, x=robot.x, y=robot.y, theta=robot.theta,
+                    mode=role if role is Mode.RECONSTRUCTOR else None)
         self._pending_paths.add(robot.id)
         robot.path = [turn]
         robot.revision = 0
@@ -310,6 +317,26 @@ class MissionCore:
         self.end_reason = reason
         self.events.emit(self.now, "mission_finished", reason=reason)
 
+    def role_of(self, robot_id: str) -> Mode | None:
+        """The frozen mode of a robot (``fixed``: NoSw; ``reconstructor``: NoEx), None when it switches.
+
+        ``fixed`` splits the roster (or, without one, the robots in join order) by ``explorer_share``.
+        """
+        policy = self.params.mode_policy
+        if policy == "reconstructor":
+            return Mode.RECONSTRUCTOR
+        if policy != "fixed":
+            return None
+        order = list(self.params.robot_ids) or list(self.robots)
+        if robot_id not in order:
+            order.append(robot_id)
+        n = max(len(order), self.params.expected_robots)
+        share = self.params.explorer_share
+        explorers = max(1, round(share * n))
+        if share < 1:
+            explorers = min(explorers, n - 1)  # a frozen split keeps at least one reconstructor
+        return Mode.EXPLORER if order.index(robot_id) < explorers else Mode.RECONSTRUCTOR
+
     def _hungry(self, robot: RobotRecord) -> bool:
         if robot.lost or robot.acked_revision < robot.revision:
             return False
@@ -386,6 +413,7 @@ class MissionCore:
         outcome: PlanOutcome = self.planner.plan(
             snapshot, active, hungry, self._attempt_points(), self._pending_points(active),
             self.params.tasks_per_robot * len(active), self.assigner, recon,
+            self._roles(active) if self.params.mode_policy == "fixed" else None,
         )
         generated = len(outcome.tasks)
         assigned = 0
@@ -398,7 +426,7 @@ class MissionCore:
                             theta=planned.theta, route=[tuple(p) for p in planned.route],
                             viewpoint=planned.viewpoint, target=planned.target, target_instance=planned.instance,
                             z=planned.viewpoint[2] if planned.viewpoint else None,
-                            phi=planned.viewpoint[4] if planned.viewpoint else None)
+                            phi=planned.viewpoint[4] if planned.viewpoint else None, mode=planned.mode)
                 if planned.kind is TaskKind.RECONSTRUCTION:
                     self.objects.task_created(task)
                 else:
@@ -419,6 +447,9 @@ class MissionCore:
                          assigned=assigned, frontiers=outcome.frontier_count, final_check=final_check,
                          robots=sorted(hungry))
         return out, generated
+
+    def _roles(self, robots: list[RobotRecord]) -> dict[str, Mode]:
+        return {r.id: self.role_of(r.id) or Mode.EXPLORER for r in robots}
 
     def _prune_stale(self, robot: RobotRecord, snapshot: Any) -> bool:
         """Withdraw unstarted exploration tasks whose frontiers are already explored."""

@@ -6,9 +6,13 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from protocol import keys
 
 from ..params_mapping import params_from_mapping
+
+MODE_POLICIES = ("switch", "fixed", "reconstructor")
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,19 @@ class MissionParams:
     hole_max_m2: float = 0.5
     """Unknown holes up to this size inside free space (e.g. other robots' lidar shadows) count as free."""
     body_mask_margin_m: float = 0.15
+    mode_policy: str = "switch"
+    """``switch``: a robot takes the mode of the task it runs (ours). ``fixed``: modes frozen per robot
+    (NoSw): the first ``explorer_share`` of the roster only explore, the others only reconstruct.
+    ``reconstructor``: every task runs with reconstructor properties (NoEx)."""
+    explorer_share: float = 0.5
+    """``fixed`` policy: share of the roster in explorer mode (rounded, at least one robot)."""
+    reconstructor_view_range_m: float = 1.5
+    reconstructor_fov_deg: float = 69.0
+    """What exploration viewpoints may assume of the camera when robots explore as reconstructors (NoEx)."""
+    region_centres: tuple[float, ...] = ()
+    """Flattened (x, y) centres of a pre-split scene (NBO x4): only tasks in the Voronoi cell of centre
+    ``region_index`` are generated. Empty: the whole scene."""
+    region_index: int = 0
 
     def __post_init__(self) -> None:
         keys.check_id(self.mission_id, "mission id")
@@ -78,6 +95,15 @@ class MissionParams:
             raise ValueError("tasks_per_robot and depth_stride must be >= 1")
         if self.explorer_speed <= 0 or self.reconstructor_speed <= 0:
             raise ValueError("speeds must be > 0")
+        if self.mode_policy not in MODE_POLICIES:
+            raise ValueError(f"mode_policy must be one of {', '.join(MODE_POLICIES)}, got {self.mode_policy!r}")
+        if not 0 < self.explorer_share <= 1:
+            raise ValueError(f"explorer_share must be in (0, 1], got {self.explorer_share}")
+        centres = self.region_centres
+        if len(centres) % 2 or not all(isinstance(c, int | float) and math.isfinite(c) for c in centres):
+            raise ValueError("region_centres must be finite (x, y) pairs, flattened")
+        if centres and not 0 <= self.region_index < len(centres) // 2:
+            raise ValueError(f"region_index {self.region_index} out of range for {len(centres) // 2} regions")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> MissionParams:
@@ -85,3 +111,12 @@ class MissionParams:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    def region_of(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) bool: points inside this mission's region (all True without regions)."""
+        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if not self.region_centres:
+            return np.ones(len(pts), dtype=bool)
+        c = np.asarray(self.region_centres, dtype=np.float64).reshape(-1, 2)
+        d = np.linalg.norm(pts[:, None, :] - c[None, :, :], axis=2)
+        return np.argmin(d, axis=1) == self.region_index

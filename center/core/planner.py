@@ -31,6 +31,7 @@ class PlannedTask:
     viewpoint: tuple[float, float, float, float, float] | None = None  # reconstruction: the camera pose
     target: tuple[float, float, float] | None = None  # reconstruction: the surface point looked at
     instance: int | None = None  # reconstruction: the object
+    mode: Mode | None = None  # the mode to run it in, when the method overrides the kind's own
 
 
 @dataclass(frozen=True)
@@ -43,8 +44,12 @@ class PlanOutcome:
 def exploration_params(mission: MissionParams, overrides: dict[str, Any] | ExplorationParams | None) -> ExplorationParams:
     if isinstance(overrides, ExplorationParams):
         return overrides
-    data = {"robot_radius_m": mission.robot_radius_m, "coarse_resolution_m": mission.planning_resolution_m,
-            **(overrides or {})}
+    data: dict[str, Any] = {"robot_radius_m": mission.robot_radius_m,
+                            "coarse_resolution_m": mission.planning_resolution_m}
+    if mission.mode_policy == "reconstructor":  # NoEx explores with the hand camera's short, narrow view
+        data.update(max_view_dist_m=mission.reconstructor_view_range_m, fov_deg=mission.reconstructor_fov_deg,
+                    min_view_dist_m=min(0.3, mission.reconstructor_view_range_m / 2))
+    data.update(overrides or {})
     return params_from_mapping(ExplorationParams, data, "exploration")
 
 
@@ -105,8 +110,14 @@ class ExplorationPlanner:
         max_tasks: int,
         assigner: Assigner,
         recon: list[Any] | None = None,
+        roles: dict[str, Mode] | None = None,
     ) -> PlanOutcome:
-        """Exploration tasks for this round plus the given reconstruction tasks, assigned together."""
+        """Exploration tasks for this round plus the given reconstruction tasks, assigned together.
+
+        ``roles`` (frozen modes, NoSw): exploration tasks go only to explorers and reconstruction tasks
+        only to reconstructors, as two assignment problems. Tasks outside the mission's region (NBO x4)
+        are not generated.
+        """
         r_blk = self.params.frontier_attempt_radius_m
         discs = [np.column_stack([p, np.full(len(p), r_blk)]) for p in (attempts, pending) if len(p)]
         blocked = np.vstack(discs) if discs else None
@@ -121,10 +132,32 @@ class ExplorationPlanner:
         for r in recon or []:
             generated.append(PlannedTask(TaskKind.RECONSTRUCTION, r.x, r.y, r.theta, np.zeros((0, 2)),
                                          np.zeros((0, 2)), r.viewpoint, r.target, r.instance))
+        if self.params.region_centres and generated:
+            where = np.array([t.target[:2] if t.target is not None else (t.x, t.y) for t in generated])
+            inside = self.params.region_of(where)
+            generated = [t for t, ok in zip(generated, inside, strict=True) if ok]
+        if self.params.mode_policy == "reconstructor":
+            generated = [replace(t, mode=Mode.RECONSTRUCTOR) for t in generated]
         appended: dict[str, list[PlannedTask]] = {}
         if not generated:
             return PlanOutcome([], appended, len(result.frontier_points))
-        speeds = {Mode.EXPLORER: self.params.explorer_speed, Mode.RECONSTRUCTOR: self.params.reconstructor_speed}
+        if roles is None:
+            groups = [(robots, list(range(len(generated))))]
+        else:
+            groups = [([r for r in robots if roles.get(r.id, Mode.EXPLORER) is mode],
+                       [j for j, t in enumerate(generated) if t.kind.mode is mode])
+                      for mode in (Mode.EXPLORER, Mode.RECONSTRUCTOR)]
+        for members, task_ids in groups:
+            if members and task_ids:
+                self._assign(snapshot, members, hungry, [generated[j] for j in task_ids], assigner, appended)
+        return PlanOutcome(generated, appended, len(result.frontier_points))
+
+    def _assign(self, snapshot: MapSnapshot, robots: list[RobotRecord], hungry: set[str],
+                generated: list[PlannedTask], assigner: Assigner, appended: dict[str, list[PlannedTask]]) -> None:
+        """One assignment problem: these robots, these tasks; routed chains go into ``appended``."""
+        recon_speed = self.params.reconstructor_speed
+        explorer_speed = recon_speed if self.params.mode_policy == "reconstructor" else self.params.explorer_speed
+        speeds = {Mode.EXPLORER: explorer_speed, Mode.RECONSTRUCTOR: recon_speed}
         slots, ends = [], []
         for robot in robots:
             end, mode = robot.end_point()
@@ -133,7 +166,7 @@ class ExplorationPlanner:
         task_xy = np.array([[t.x, t.y] for t in generated])
         nodes = np.vstack([np.asarray(ends).reshape(-1, 2), task_xy])
         cost = snapshot.planning.cost_matrix(nodes)
-        problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y])) for t in generated], cost)
+        problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y]), t.mode) for t in generated], cost)
         assignment = assigner.assign(problem)
         for slot in slots:
             prev = slot.xy
@@ -147,4 +180,3 @@ class ExplorationPlanner:
                 prev = np.array([task.x, task.y])
             if chain:
                 appended[slot.id] = chain
-        return PlanOutcome(generated, appended, len(result.frontier_points))

@@ -50,7 +50,7 @@ class RobotRecord:
         """Where its path ends (and in which mode): the start of anything appended to it."""
         if self.remaining > 0:
             last = self.path[-1]
-            return np.array([last.x, last.y]), last.kind.mode
+            return np.array([last.x, last.y]), last.run_mode
         return np.array([self.x, self.y]), self.mode
 
     def apply_status(self, status: RobotStatus) -> bool:

@@ -33,7 +33,7 @@ def test_every_option_has_a_default() -> None:
     ["run", "--seed", "minus-one"],
     ["run", "--time-scale", "nan"],
     ["run", "--method", "magic"],
-    ["run", "--method", "dong"],  # a known method that has not landed yet
+    ["run", "--method", "nbo4"],  # an experiment harness, not one mission
     ["run", "--scene", "/nonexistent/scene"],
     ["run", "--config", "/nonexistent.toml"],
     ["center", "--api-host", "0.0.0.0"],  # public bind without a token
