@@ -18,6 +18,7 @@ from .core.mission import MissionCore, MissionState
 from .core.params import MissionParams
 from .core.planner import ExplorationPlanner
 from .core.views import mission_view
+from .monitor import MonitorFeed, map_grid, monitor_snapshot
 from .report import render_map_png, write_report
 from .service import CenterService
 from .settings import CenterSettings
@@ -49,6 +50,7 @@ class ServiceBackend:
         self.service = service
         self.core = service.core
         self.extra_metrics = extra_metrics if extra_metrics is not None else {}
+        self.feed = MonitorFeed(self.core.events)
 
     def mission_view(self) -> dict[str, Any]:
         with self.service.lock:
@@ -67,6 +69,14 @@ class ServiceBackend:
     def objects(self) -> list[dict[str, Any]]:
         with self.service.lock:
             return self.core.objects.views()
+
+    def monitor_snapshot(self, events_after: int = 0, trail_from: dict[str, int] | None = None) -> dict[str, Any]:
+        with self.service.lock:
+            return monitor_snapshot(self.core, self.feed, events_after, trail_from)
+
+    def map_grid(self) -> dict[str, Any]:
+        with self.service.lock:
+            return map_grid(self.core)
 
     def command(self, action: str) -> str:
         return self.service.command(action)

@@ -8,8 +8,10 @@ VENV="${ASYNCSCAN_VENV:-.venv}"
 need_apt=()
 dpkg -s libusb-1.0-0 >/dev/null 2>&1 || need_apt+=(libusb-1.0-0)
 dpkg -s libgomp1 >/dev/null 2>&1 || need_apt+=(libgomp1)
-if [ "${ASYNCSCAN_BROWSER:-0}" = "1" ]; then
+# headless Chromium and its WebDriver for the web monitor's browser test (ASYNCSCAN_BROWSER=0 skips them)
+if [ "${ASYNCSCAN_BROWSER:-1}" != "0" ]; then
   dpkg -s chromium >/dev/null 2>&1 || need_apt+=(chromium)
+  dpkg -s chromium-driver >/dev/null 2>&1 || need_apt+=(chromium-driver)
 fi
 if [ ${#need_apt[@]} -gt 0 ]; then
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from pydantic import BaseModel
 
 
@@ -98,3 +100,91 @@ class ObjectOut(BaseModel):
 
 class CommandOut(BaseModel):
     state: str
+
+
+class MapGridOut(BaseModel):
+    """The known part of the occupancy grid, compact enough to fetch every few seconds."""
+
+    width: int
+    height: int
+    resolution: float
+    """Metres per cell."""
+    origin_x: float
+    """World x of the lower-left corner of cell (0, 0)."""
+    origin_y: float
+    version: int
+    """Grows with every scan fused; the live stream's ``map_version`` says when to fetch again."""
+    cells: str
+    """base64 of ``height * width`` uint8, row-major, row 0 at the lowest y: 0 unknown, 1 free, 2 occupied."""
+
+
+class LiveTaskOut(BaseModel):
+    id: str
+    kind: str
+    x: float
+    y: float
+    theta: float = 0.0
+    route: list[tuple[float, float]] = []
+    """Waypoints from the previous task (or the robot) to this one."""
+
+
+class DoneTaskOut(BaseModel):
+    id: str
+    kind: str
+    x: float
+    y: float
+    failed: bool = False
+
+
+class LiveRobotOut(BaseModel):
+    id: str
+    x: float
+    y: float
+    theta: float
+    mode: str
+    state: str
+    lost: bool
+    path_revision: int
+    tasks_done: int
+    tasks_failed: int
+    tasks_total: int
+    queued: list[LiveTaskOut]
+    """The task in progress first, then the ones waiting."""
+    distance_m: float
+    mode_switches: int
+    trail_from: int
+    """Index of the first trail point sent; 0 means the whole trail (replace, don't append)."""
+    trail: list[tuple[float, float]]
+    trail_len: int
+    done: list[DoneTaskOut] = []
+    """Finished tasks, sent once to a new client (later ones arrive as ``task_done`` events)."""
+
+
+class MonitorSnapshotOut(BaseModel):
+    """One frame of ``GET /events``: the mission now, plus what happened since the client's last frame."""
+
+    seq: int
+    """Number of the newest event sent (the SSE ``id``)."""
+    mission_id: str
+    state: str
+    method: str
+    sim_time_s: float
+    started_at_s: float | None
+    mission_time_s: float
+    explored_fraction: float | None
+    explored_m2: float
+    """Known free floor area of the map."""
+    map_version: int
+    tasks_done: int
+    tasks_total: int
+    distance_m: float
+    planning_rounds: int
+    latency_ms_median: float | None
+    messages_received: int
+    messages_rejected: int
+    end_reason: str | None
+    robots: list[LiveRobotOut]
+    modes: dict[str, list[tuple[float, str]]]
+    """Per robot, (sim time, explorer | reconstructor | lost) at every change: the Gantt chart of modes."""
+    events: list[dict[str, Any]]
+    """Mission events (as in events.jsonl, plus ``seq``) after the client's last frame."""

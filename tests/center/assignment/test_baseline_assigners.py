@@ -1,0 +1,74 @@
+"""The baselines' assigners: Dong's capacity-balanced allocation + TSP, Liu's next-best-object order."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from center.assignment import AssignmentProblem, BalancedAssigner, NextBestObjectAssigner, RobotSlot, TaskSlot
+from center.assignment.tsp import path_length
+from protocol import Mode, TaskKind
+
+SPEEDS = {Mode.EXPLORER: 0.6, Mode.RECONSTRUCTOR: 0.2}
+
+
+def _problem(robot_xy: np.ndarray, task_xy: np.ndarray, kinds: list[TaskKind] | None = None) -> AssignmentProblem:
+    kinds = kinds or [TaskKind.EXPLORATION] * len(task_xy)
+    pts = np.vstack([robot_xy, task_xy])
+    cost = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    robots = [RobotSlot(f"r{i}", xy, Mode.EXPLORER, 0, True, SPEEDS) for i, xy in enumerate(robot_xy)]
+    return AssignmentProblem(robots, [TaskSlot(k, xy) for k, xy in zip(kinds, task_xy, strict=True)], cost)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 5), st.integers(0, 25), st.integers(0, 10_000))
+def test_balanced_gives_every_task_once_within_capacity(n_robots: int, n_tasks: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    problem = _problem(rng.random((n_robots, 2)) * 10, rng.random((n_tasks, 2)) * 10)
+    tours = BalancedAssigner().assign(problem).tours
+    flat = [t for tour in tours.values() for t in tour]
+    assert sorted(flat) == list(range(n_tasks))
+    cap = math.ceil(n_tasks / n_robots) if n_tasks else 0
+    assert all(len(tour) <= cap for tour in tours.values())
+
+
+def test_balanced_splits_a_cluster_the_nearest_robot_would_take_alone() -> None:
+    # eight tasks next to r0, r1 far away: a nearest-robot rule gives r0 all eight; balance gives 4 + 4
+    robots = np.array([[0.0, 0.0], [20.0, 0.0]])
+    tasks = np.column_stack([np.linspace(1, 3, 8), np.zeros(8)])
+    tours = BalancedAssigner().assign(_problem(robots, tasks)).tours
+    assert len(tours["r0"]) == len(tours["r1"]) == 4
+    assert set(tours["r0"]) == {0, 1, 2, 3}  # the cheaper half goes to the nearer robot
+
+
+def test_balanced_orders_each_share_as_a_short_open_path() -> None:
+    robots = np.array([[0.0, 0.0]])
+    tasks = np.array([[3.0, 0.0], [1.0, 0.0], [4.0, 0.0], [2.0, 0.0]])
+    problem = _problem(robots, tasks)
+    tour = BalancedAssigner().assign(problem).tours["r0"]
+    assert tour == [1, 3, 0, 2]
+    assert math.isclose(path_length(problem.cost, [0] + [1 + t for t in tour]), 4.0)
+
+
+def test_balanced_drops_unreachable_tasks() -> None:
+    problem = _problem(np.array([[0.0, 0.0], [1.0, 1.0]]), np.array([[1.0, 0.0], [2.0, 0.0]]))
+    cost = problem.cost.copy()
+    cost[:, 3] = cost[3, :] = np.inf
+    cost[3, 3] = 0.0
+    tours = BalancedAssigner().assign(AssignmentProblem(problem.robots, problem.tasks, cost)).tours
+    assert sorted(t for tour in tours.values() for t in tour) == [0]
+
+
+def test_nbo_takes_objects_first_then_nearest_views() -> None:
+    robots = np.array([[0.0, 0.0]])
+    tasks = np.array([[1.0, 0.0], [5.0, 0.0], [2.0, 0.0], [9.0, 0.0]])
+    kinds = [TaskKind.EXPLORATION, TaskKind.RECONSTRUCTION, TaskKind.EXPLORATION, TaskKind.RECONSTRUCTION]
+    tour = NextBestObjectAssigner().assign(_problem(robots, tasks, kinds)).tours["r0"]
+    assert tour == [1, 3, 2, 0]  # both objects (nearest first), then the views nearest from there
+
+
+def test_nbo_with_no_tasks_or_robots() -> None:
+    assert NextBestObjectAssigner().assign(_problem(np.array([[0.0, 0.0]]), np.zeros((0, 2)))).tours == {"r0": []}

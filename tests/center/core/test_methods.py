@@ -1,0 +1,87 @@
+"""Methods as configurations: frozen modes (NoSw), reconstructor properties everywhere (NoEx), regions
+(NBO x4), and the registry's errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from center.core.methods import METHODS, method_overrides, unavailable
+from center.core.mission import MissionCore
+from center.core.params import MissionParams
+from protocol import Mode, TaskKind
+
+
+def test_every_method_is_valid_mission_params() -> None:
+    for name, overrides in METHODS.items():
+        assert MissionParams(mission_id="m", method=name, **overrides).method == name
+
+
+def test_unknown_and_harness_only_methods_explain_themselves() -> None:
+    with pytest.raises(ValueError, match="unknown method 'magic'"):
+        method_overrides("magic")
+    assert "asyncscan bench" in unavailable("nbo4")
+
+
+@pytest.mark.parametrize(("share", "roles"), [
+    (0.75, "EEER"), (0.5, "EERR"), (0.25, "ERRR"), (0.1, "ERRR"), (0.99, "EEER"),
+])
+def test_fixed_roles_split_the_roster(share: float, roles: str) -> None:
+    ids = ("r0", "r1", "r2", "r3")
+    core = MissionCore(MissionParams(mission_id="m", mode_policy="fixed", explorer_share=share, robot_ids=ids))
+    got = "".join("E" if core.role_of(r) is Mode.EXPLORER else "R" for r in ids)
+    assert got == roles
+
+
+def test_switching_policy_has_no_roles() -> None:
+    assert MissionCore(MissionParams(mission_id="m")).role_of("r0") is None
+    assert MissionCore(MissionParams(mission_id="m", mode_policy="reconstructor")).role_of("r0") is Mode.RECONSTRUCTOR
+
+
+@pytest.mark.parametrize("bad", [
+    {"mode_policy": "chaos"}, {"explorer_share": 0.0}, {"explorer_share": 1.5},
+    {"region_centres": (1.0, 2.0, 3.0)}, {"region_centres": (0.0, 0.0, 1.0, 1.0), "region_index": 2},
+    {"region_centres": (float("nan"), 0.0)},
+])
+def test_bad_method_parameters_are_refused(bad: dict) -> None:
+    with pytest.raises(ValueError):
+        MissionParams(mission_id="m", **bad)
+
+
+def test_region_of_is_the_voronoi_cell_of_its_centre() -> None:
+    p = MissionParams(mission_id="m", region_centres=(0.0, 0.0, 10.0, 0.0), region_index=1)
+    assert p.region_of(np.array([[1.0, 5.0], [6.0, -3.0], [4.9, 0.0]])).tolist() == [False, True, False]
+    assert MissionParams(mission_id="m").region_of(np.zeros((3, 2))).all()
+
+
+def _tasks(world) -> list:
+    return [t for r in world.core.robots.values() for t in r.path]
+
+
+def test_frozen_modes_keep_each_robot_to_its_kind(mini_mission) -> None:
+    mm = mini_mission(robots=2, mode_policy="fixed", explorer_share=0.5)
+    mm.run_until_done(900.0)
+    assert mm.core.done
+    r0, r1 = mm.core.robots["r0"], mm.core.robots["r1"]
+    assert {t.kind for t in r0.path} <= {TaskKind.TURNAROUND, TaskKind.EXPLORATION}
+    assert {t.kind for t in r1.path} <= {TaskKind.TURNAROUND, TaskKind.RECONSTRUCTION}
+    assert any(t.kind is TaskKind.EXPLORATION for t in r0.path)
+    assert r0.mode_switches == 0
+
+
+def test_noex_runs_every_task_as_a_reconstructor(mini_mission) -> None:
+    mm = mini_mission(robots=2, mode_policy="reconstructor")
+    mm.step(400)
+    tasks = _tasks(mm)
+    assert any(t.kind is TaskKind.EXPLORATION for t in tasks)
+    assert all(t.run_mode is Mode.RECONSTRUCTOR for t in tasks)
+    assert all(r.mode is Mode.RECONSTRUCTOR for r in mm.core.robots.values())
+    assert all(d.body.mode == "reconstructor" for d in mm.drivers)  # the bodies switched, not only the labels
+
+
+def test_a_region_mission_only_gets_tasks_in_its_region(mini_mission) -> None:
+    centres = (2.0, 2.5, 6.0, 2.5)  # the two rooms, split at the doorway (x = 4)
+    mm = mini_mission(robots=1, region_centres=centres, region_index=0)
+    mm.run_until_done(900.0)
+    planned = [t for t in _tasks(mm) if t.kind is not TaskKind.TURNAROUND]
+    assert planned and all(t.x < 4.0 for t in planned)
