@@ -4,7 +4,8 @@
 
 Prints O-Comp / O-RMS (and T-C, D-C, explored share, wall time) per seed for ``ours`` and ``nore``
 (exploration tasks only), then the mean difference — the bar is ``ours`` ≥ ``nore`` + 15 points of
-O-Comp with O-RMS no worse.
+O-Comp with O-RMS no worse. Also the scene's O-Comp ceiling (``sim_agents.evaluation.observable_share``:
+what any camera a robot could hold sees) and the share of the nore-to-ceiling gap that ours closes.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import time
 
 import numpy as np
 
+from sim_agents.evaluation import observable_share
 from sim_agents.lockstep import LockstepConfig, run_lockstep
 from sim_agents.scenes import generate_scene
 
@@ -24,16 +26,22 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--robots", type=int, default=4)
     ap.add_argument("--assigner", default="mdmtsp")
+    ap.add_argument("--completeness-test", default=None, choices=["mean_score", "coverage"])
     args = ap.parse_args()
+    recon = {} if args.completeness_test is None else {"completeness_test": args.completeness_test}
     print(f"lockstep {args.size}, {args.robots} robots, assigner {args.assigner}; O-Comp tau = 5 cm")
     print(f"{'seed':>4} {'method':>6} {'term':>5} {'explored':>8} {'O-Comp %':>8} {'O-RMS m':>8} {'T-C min':>7} "
           f"{'D-C m':>6} {'T-LB':>5} {'recon tasks':>11} {'switches':>8} {'wall s':>6}")
     res: dict[str, list[dict]] = {"ours": [], "nore": []}
+    ceilings = []
     for seed in args.seeds:
         scene = generate_scene(args.size, seed)
+        ceilings.append(float(np.mean(list(observable_share(scene).values()))))
+        print(f"{seed:>4} O-Comp ceiling (oracle cameras) {ceilings[-1]:.2f} %", flush=True)
         for method in ("ours", "nore"):
             t0 = time.perf_counter()
-            cfg = LockstepConfig(robots=args.robots, seed=seed, method=method, mission={"assigner": args.assigner})
+            cfg = LockstepConfig(robots=args.robots, seed=seed, method=method, mission={"assigner": args.assigner},
+                                 reconstruction=recon)
             r = run_lockstep(scene, cfg, f"{method}{seed}", None, max_sim_s=3600)
             m = r.metrics
             res[method].append(m)
@@ -46,6 +54,10 @@ def main() -> None:
     orms = {k: np.mean([m["o_rms"] for m in v]) for k, v in res.items()}
     print(f"mean O-Comp: ours {oc['ours']:.2f} vs nore {oc['nore']:.2f} (+{oc['ours'] - oc['nore']:.2f} points); "
           f"mean O-RMS: ours {orms['ours']:.4f} vs nore {orms['nore']:.4f} m")
+    ceiling = float(np.mean(ceilings))
+    room = ceiling - oc["nore"]
+    closed = 100.0 * (oc["ours"] - oc["nore"]) / room if room > 0 else float("nan")
+    print(f"mean ceiling {ceiling:.2f} %: nore leaves {room:.2f} points, ours closes {closed:.0f} % of them")
 
 
 if __name__ == "__main__":

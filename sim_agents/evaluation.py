@@ -26,3 +26,50 @@ def reachable_free_area(scene: Scene, resolution: float = 0.05, robot_radius: fl
     objects = {int(i): np.asarray(p, dtype=np.float64) for i, p in scene.gt_samples.items()}
     categories = {int(o.instance_id): o.category for o in scene.objects}
     return GroundTruthArea(mask, (float(gt.origin[0]), float(gt.origin[1])), float(resolution), objects, categories)
+
+
+def observable_share(scene: Scene, tau: float = 0.05, heights: tuple[float, ...] = (0.35, 0.7, 1.05, 1.4),
+                     spacing: float = 0.3, max_range: float = 3.0, samples: int = 1000, reach: float = 2.5,
+                     robot_radius: float = 0.3, seed: int = 0) -> dict[int, float]:
+    """The O-Comp ceiling: per object, the share (%) of its ground-truth samples that any camera a robot
+    could hold sees, counted like O-Comp (within ``tau`` of a visible sample).
+
+    Oracle cameras stand on a ``spacing`` grid over the reachable floor within ``reach`` of the object, at
+    each of ``heights`` (the arm's and the head's range), and see a sample when the ray to it meets nothing
+    first and it is within ``max_range``. Faces resting on the floor, against walls or inside other
+    objects are never seen, so no method can score above this; it tells how much room a scene leaves.
+    """
+    import open3d as o3d
+    from scipy.spatial import cKDTree
+
+    area = reachable_free_area(scene, robot_radius=robot_radius)
+    cells = area.cell_centres()
+    if len(cells) == 0:
+        return {int(i): 0.0 for i in scene.gt_samples}
+    keys = np.floor(cells / spacing).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    cells = cells[np.sort(first)]
+    rc = scene.raycasting_scene()
+    rng = np.random.default_rng(seed)
+    out: dict[int, float] = {}
+    for inst, full in sorted(scene.gt_samples.items()):
+        full = np.asarray(full, dtype=np.float32).reshape(-1, 3)
+        if len(full) == 0:
+            out[int(inst)] = 0.0
+            continue
+        q = full[rng.choice(len(full), min(samples, len(full)), replace=False)]
+        lo, hi = q.min(axis=0), q.max(axis=0)
+        near = cells[np.all((cells > lo[:2] - reach) & (cells < hi[:2] + reach), axis=1)]
+        cams = np.concatenate([np.column_stack([near, np.full(len(near), h)]) for h in heights]).astype(np.float32)
+        seen = np.zeros(len(q), dtype=bool)
+        for c0 in range(0, len(cams), 200):
+            c = cams[c0 : c0 + 200]
+            d = q[None] - c[:, None]
+            dist = np.linalg.norm(d, axis=2)
+            rays = np.concatenate([np.broadcast_to(c[:, None], d.shape), d / np.maximum(dist, 1e-9)[..., None]], axis=2)
+            t = rc.cast_rays(o3d.core.Tensor(rays.reshape(-1, 6).astype(np.float32)))["t_hit"].numpy()
+            t = t.reshape(dist.shape)
+            seen |= ((t >= dist - 0.01) & (dist <= max_range)).any(axis=0)
+        covered = cKDTree(q[seen]).query(full, k=1)[0] <= tau if seen.any() else np.zeros(len(full), dtype=bool)
+        out[int(inst)] = float(100.0 * covered.mean())
+    return out

@@ -535,7 +535,8 @@ def generate_reconstruction_tasks(
         if isinstance(sc, str):
             verdicts[id(o)] = ObjectAssessment(int(o.instance), o.category, 1.0, False, n_pts, 0, 0.0, sc)
             continue
-        complete = sc.mean_score < p.tau
+        incomplete_share = sc.mean_score if p.completeness_test == "mean_score" else 1.0 - sc.completeness
+        complete = incomplete_share < p.tau
         reason = "complete" if complete else "incomplete"
         if not complete and history is not None and history.no_more_tasks(o.instance):
             reason = "given_up"

@@ -23,6 +23,12 @@ class ReconstructionParams:
             points are drawn with weights 1 / (points in their ``sample_voxel_m`` voxel),
             so parts scanned from close by (dense) do not dominate P.
         tau: an object whose mean normalised incompleteness is below tau is complete.
+        completeness_test: "mean_score" (the paper: mean normalised score < tau) or
+            "coverage": complete when the share of C farther than the dead band from the
+            scan is below tau.  Why the second: normalising by the max makes the mean
+            score small whenever a few predicted points lie far off, so objects with half
+            their predicted surface unseen still pass; the share of unseen predicted
+            surface is an absolute measure.  Objects are ranked by mean score either way.
         observed_tol_m, observed_tol_factor: dead band subtracted from S_c(q) before
             normalisation: max(observed_tol_m, factor * median nearest-neighbour spacing
             of P).  Why: with the literal formula a *fully* observed object still gets
@@ -78,6 +84,7 @@ class ReconstructionParams:
 
     n_samples: int = 2048
     tau: float = 0.2
+    completeness_test: str = "mean_score"
     observed_tol_m: float = 0.02
     observed_tol_factor: float = 3.0
     score_norm_floor_m: float = 0.05
@@ -121,6 +128,8 @@ class ReconstructionParams:
     apex_exclusion_radius_m: float = 0.25
 
     def __post_init__(self) -> None:
+        if self.completeness_test not in ("mean_score", "coverage"):
+            raise ValueError(f"completeness_test must be 'mean_score' or 'coverage', got {self.completeness_test!r}")
         positive = {
             "tau": self.tau,
             "sample_voxel_m": self.sample_voxel_m,

@@ -1,0 +1,58 @@
+"""``run_method``: the harness-level methods (NBO x1 divided by the fleet, NBO x4 on isolated regions)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim_agents.experiments import EXPERIMENT_METHODS, run_method
+from sim_agents.experiments.methods import split_regions
+from sim_agents.scenes import Scene, two_room_scene
+
+SMALL = {"sim": {"head_camera": {"width": 96, "height": 72}, "hand_camera": {"width": 96, "height": 72}}}
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    return two_room_scene(samples_per_object=300)
+
+
+def test_every_paper_method_is_runnable() -> None:
+    paper = {"ours", "dong", "nbo1", "nbo4", "nosw-3e1r", "nosw-2e2r", "nosw-1e3r", "nore", "noex", "noflow"}
+    assert paper <= set(EXPERIMENT_METHODS)
+
+
+def test_unknown_method_and_bad_fleet_are_refused(scene: Scene) -> None:
+    with pytest.raises(ValueError, match="unknown method"):
+        run_method(scene, "magic")
+    with pytest.raises(ValueError, match="robots"):
+        run_method(scene, "ours", robots=0)
+
+
+def test_regions_cover_the_floor_and_each_start_lies_in_its_own(scene: Scene) -> None:
+    centres, poses = split_regions(scene, 2, seed=0)
+    assert centres.shape == (2, 2) and poses.shape == (2, 3)
+    owner = np.argmin(np.linalg.norm(poses[:, None, :2] - centres[None], axis=2), axis=1)
+    assert owner.tolist() == [0, 1]
+    assert abs(centres[0, 0] - centres[1, 0]) > 2.0  # the two rooms, not two halves of one
+    gt = scene.ground_truth()
+    ij = gt.world_to_cell(poses[:, :2])
+    assert gt.reachable[ij[:, 0], ij[:, 1]].all()
+
+
+def test_nbo4_runs_isolated_regions_and_merges_them(scene: Scene) -> None:
+    run = run_method(scene, "nbo4", robots=2, seed=0, overrides=SMALL, max_sim_s=900)
+    m = run.metrics
+    assert m["terminated"] and m["robots_count"] == 2 and len(m["regions"]) == 2
+    assert sorted(run.trails) == ["r0", "r1"]
+    assert m["t_c_min"] == pytest.approx(max(r["t_c_min"] for r in m["regions"]))
+    assert m["d_c_m"] == pytest.approx(sum(r["distance_m"] for r in m["robots"]))
+    assert m["explored_fraction"] > max(r["explored_fraction"] for r in m["regions"])  # the union
+    assert 0.0 <= m["t_lb"] < 1.0 and m["o_comp"] > 0.0
+
+
+def test_nbo1_is_one_robot_with_time_and_distance_shared_by_the_fleet(scene: Scene) -> None:
+    run = run_method(scene, "nbo1", robots=4, seed=0, overrides=SMALL, max_sim_s=900)
+    m = run.metrics
+    assert m["divided_by"] == 4 and list(run.trails) == ["r0"]
+    assert m["d_c_m"] == pytest.approx(m["robots"][0]["distance_m"] / 4)
