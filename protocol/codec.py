@@ -6,6 +6,7 @@ msgpack syntax, protocol version, schema — and raises only ``ProtocolError``.
 
 from __future__ import annotations
 
+import math
 import zlib
 from typing import Any, TypeVar, overload
 
@@ -56,7 +57,7 @@ def _ext_hook(code: int, data: bytes) -> Any:
         raise ProtocolError("msgpack", f"array dtype {dtype_str!r} not allowed")
     if not isinstance(shape, list) or len(shape) > 4 or not all(isinstance(s, int) and s >= 0 for s in shape):
         raise ProtocolError("msgpack", f"bad array shape {shape!r}")
-    count = int(np.prod(shape)) if shape else 1
+    count = math.prod(shape)  # exact: np.prod wraps around in int64 ([2**32, 2**32] -> 0)
     if count > MAX_ARRAY_ELEMENTS:
         raise ProtocolError("size", f"array of {count} elements exceeds {MAX_ARRAY_ELEMENTS}")
     dtype = np.dtype(dtype_str)

@@ -116,6 +116,9 @@ class TaskPath(Message):
     revision: Annotated[int, Field(ge=0)]
     tasks: list[Task] = Field(max_length=5_000)
     sim_time: SimTime = 0.0
+    finished: Annotated[int, Field(ge=0)] = 0
+    """Tasks at the head of ``tasks`` the center already counts as finished: an agent that restarted (and
+    forgot what it did) skips them instead of doing them twice."""
 
 
 class RobotStatus(Message):
@@ -215,6 +218,9 @@ class RobotSummary(WireModel):
     tasks_total: int
     tasks_done: int
     lost: bool = False
+    scan_seq: int = -1
+    """Highest scan sequence number the center has accepted (and stored) from this robot: the agent's
+    acknowledgement; it re-sends what it buffered above it."""
 
 
 class MissionSummary(Message):
