@@ -1,0 +1,95 @@
+"""``asyncscan bench``: the paper's experiments (Tables 1-3, fleet sweep, orderings, figures) in lockstep.
+
+Runs a suite of ``sim_agents.experiments.suite`` over a process pool into ``--out`` (default
+``out/bench/<date>/``), resuming what is already there, then writes the tables and figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+from datetime import date
+from pathlib import Path
+from typing import Any
+
+from .errors import UsageError
+
+
+def add_bench_command(sub: Any, count: Any, seed: Any, positive_float: Any) -> None:
+    """The ``bench`` subparser (``count``/``seed``/``positive_float`` are the CLI's argument types)."""
+    from sim_agents.experiments.suite import ALL_METHODS, FIXTURE, SIZES, SUITES
+
+    bench = sub.add_parser("bench", help="the paper's experiments: tables, orderings and figures")
+    bench.add_argument("--suite", choices=tuple(SUITES), default="quick",
+                       help="; ".join(f"{s.name}: {s.description}" for s in SUITES.values()))
+    bench.add_argument("--out", default=None, metavar="DIR",
+                       help="output folder (default out/bench/<date>/); an existing one is resumed")
+    bench.add_argument("--jobs", type=count, default=None, help="parallel runs (default: the CPU count)")
+    bench.add_argument("--methods", nargs="+", choices=ALL_METHODS, default=None, metavar="METHOD",
+                       help=f"only these methods (of {', '.join(ALL_METHODS)})")
+    bench.add_argument("--sizes", nargs="+", choices=(*SIZES, FIXTURE), default=None, metavar="SIZE",
+                       help="only these size classes (small, medium, large; fixture = the two-room test scene)")
+    bench.add_argument("--seeds", nargs="+", type=seed, default=None, metavar="N", help="these seeds")
+    bench.add_argument("--robots", nargs="+", type=count, default=None, metavar="N",
+                       help="robot counts of the main matrix (the tables use the first)")
+    bench.add_argument("--fleet-robots", nargs="+", type=count, default=None, metavar="N",
+                       help="robot counts of the fleet sweep")
+    bench.add_argument("--no-fleet", action="store_true", help="skip the fleet sweep")
+    bench.add_argument("--max-sim-minutes", type=positive_float, default=None,
+                       help="simulated time limit per run (default: the suite's)")
+    bench.add_argument("--no-progress", action="store_true", help="no progress bar")
+    bench.add_argument("--report-only", action="store_true",
+                       help="run nothing: rewrite the tables and figures from the runs already in --out")
+
+
+def bench_command(args: argparse.Namespace) -> int:
+    from sim_agents.experiments.report import write_bench_report
+    from sim_agents.experiments.suite import (
+        SUITES,
+        SuiteResult,
+        available_methods,
+        load_records,
+        run_suite,
+        suite_summary,
+    )
+
+    suite = SUITES[args.suite]
+    try:
+        suite = suite.narrowed(methods=args.methods, sizes=args.sizes, seeds=args.seeds, robots=args.robots,
+                               fleet_robots=() if args.no_fleet else args.fleet_robots,
+                               max_sim_s=None if args.max_sim_minutes is None else 60.0 * args.max_sim_minutes)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    out = Path(args.out) if args.out else Path("out") / "bench" / date.today().isoformat()
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is not a folder")
+    available = available_methods()
+    if not any(m in available for m in suite.methods):
+        raise UsageError("none of the methods " + ", ".join(suite.methods) + " is available in this build "
+                         "(available: " + ", ".join(available) + ")")
+    if args.report_only:
+        keys = {s.key for s in suite.runs()}
+        records = [r for r in load_records(out, suite.config_tag()) if r["key"] in keys]
+        result = SuiteResult(out, suite, records, 0, len(records), (), 0.0)
+    else:
+        result = run_suite(suite, out, jobs=args.jobs, progress=not args.no_progress)
+    written = write_bench_report(out, suite, result.records, available)
+    for line in suite_summary(result):
+        print(line)
+    print(_headline(out))
+    print(f"results in {out}/: " + ", ".join(sorted({p.name for p in written if p.parent == out}))
+          + (f"; figures in {out}/figures/" if any(p.parent.name == "figures" for p in written) else ""))
+    return 1 if result.failed else 0
+
+
+def _headline(out: Path) -> str:
+    """The orderings summary, one line."""
+    import json
+
+    path = out / "orderings.json"
+    if not path.exists():
+        return ""
+    data = json.loads(path.read_text())
+    counts: dict[str, int] = {}
+    for item in data:
+        counts[item["verdict"]] = counts.get(item["verdict"], 0) + 1
+    return "orderings: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())) + " (see orderings.md)"

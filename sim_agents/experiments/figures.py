@@ -1,0 +1,273 @@
+"""The experiment figures (matplotlib, Agg): the mode Gantt chart (Fig. 9), path plots (Figs. 10-11), fleet plot.
+
+Everything is drawn from what a run saved: its mission events (modes, idle/busy, planning rounds), its
+robot trails and its tasks; the floor plan under the paths comes from the scene generator's ground truth.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch, Rectangle  # noqa: E402
+
+MODE_COLOURS = {"explorer": "#d62728", "reconstructor": "#1f77b4"}
+"""As in the paper's Figure 9: explorer red, reconstructor blue."""
+ROBOT_COLOURS = plt.get_cmap("tab10").colors + plt.get_cmap("Dark2").colors
+TASK_MARKERS = {"exploration": "^", "reconstruction": "s", "turnaround": "o"}
+
+
+# ---------------------------------------------------------------------------- timelines from events
+@dataclass
+class RobotTimeline:
+    """One robot's modes and idle spans over the mission (simulated seconds)."""
+
+    robot: str
+    modes: list[tuple[float, float, str]] = field(default_factory=list)
+    idle: list[tuple[float, float]] = field(default_factory=list)
+    switches: list[float] = field(default_factory=list)
+
+
+@dataclass
+class Timeline:
+    start: float
+    end: float
+    robots: dict[str, RobotTimeline]
+    planning: list[float]
+
+
+def _kind(value: Any) -> str:
+    """'TaskKind.EXPLORATION' / 'exploration' -> 'exploration'."""
+    return str(value).rsplit(".", 1)[-1].lower()
+
+
+def timeline(events: Sequence[dict[str, Any]], initial_mode: str = "explorer") -> Timeline:
+    """Modes, idle spans and planning rounds from a run's events.
+
+    A robot's first mode is the ``mode`` of its ``robot_joined`` event if any, else the ``previous`` of its
+    first ``mode_switched``, else ``initial_mode``. A robot is idle from ``robot_idle`` to its next
+    ``robot_busy`` (or the mission's end).
+    """
+    events = sorted(events, key=lambda e: float(e.get("t", 0.0)))
+    start = next((float(e["t"]) for e in events if e["type"] == "mission_started"),
+                 float(events[0]["t"]) if events else 0.0)
+    end = next((float(e["t"]) for e in reversed(events) if e["type"] == "mission_finished"),
+               float(events[-1]["t"]) if events else 0.0)
+    first_mode: dict[str, str] = {}
+    joined: dict[str, float] = {}
+    for e in events:
+        r = e.get("robot")
+        if e["type"] == "robot_joined" and r is not None:
+            joined.setdefault(r, float(e["t"]))
+            if e.get("mode"):
+                first_mode.setdefault(r, str(e["mode"]))
+        elif e["type"] == "mode_switched" and r is not None and e.get("previous"):
+            first_mode.setdefault(r, str(e["previous"]))
+    robots = sorted({e["robot"] for e in events if isinstance(e.get("robot"), str)}, key=_robot_order)
+    out = {r: RobotTimeline(r) for r in robots}
+    mode = {r: first_mode.get(r, initial_mode) for r in robots}
+    since = {r: joined.get(r, start) for r in robots}
+    idle_since: dict[str, float] = {}
+    planning = []
+    for e in events:
+        t, r, kind = float(e["t"]), e.get("robot"), e["type"]
+        if kind == "planning_round":
+            planning.append(t)
+        if r not in out:
+            continue
+        if kind == "mode_switched":
+            if t > since[r]:
+                out[r].modes.append((since[r], t, mode[r]))
+            mode[r], since[r] = str(e.get("mode", mode[r])), t
+            out[r].switches.append(t)
+        elif kind == "robot_idle":
+            idle_since.setdefault(r, t)
+        elif kind == "robot_busy" and r in idle_since:
+            t0 = idle_since.pop(r)
+            if t > t0:
+                out[r].idle.append((t0, t))
+    for r in robots:
+        if end > since[r]:
+            out[r].modes.append((since[r], end, mode[r]))
+        if r in idle_since and end > idle_since[r]:
+            out[r].idle.append((idle_since[r], end))
+    return Timeline(start, end, out, planning)
+
+
+def _robot_order(rid: str) -> tuple[int, str]:
+    digits = "".join(c for c in rid if c.isdigit())
+    return (int(digits) if digits else 0, rid)
+
+
+# ---------------------------------------------------------------------------- Gantt chart (Fig. 9)
+def gantt_chart(panels: Sequence[tuple[str, Sequence[dict[str, Any]]]], path: Path, title: str = "") -> Path:
+    """One Gantt panel per (label, events), stacked on one time axis (minutes).
+
+    Bars: the robot's mode (explorer red, reconstructor blue); hatched black: idle (waiting for tasks);
+    dotted vertical lines: planning rounds (task generation and assignment); black ticks: mode switches.
+    """
+    lines = [timeline(ev) for _, ev in panels]
+    n_rows = [max(1, len(tl.robots)) for tl in lines]
+    t_max = max((tl.end for tl in lines), default=1.0) / 60.0
+    fig_h = 1.2 + sum(0.38 * n + 0.9 for n in n_rows)
+    fig, axes = plt.subplots(len(panels), 1, figsize=(11, fig_h), sharex=True, squeeze=False,
+                             gridspec_kw={"height_ratios": n_rows}, layout="constrained")
+    for ax, (label, _), tl in zip(axes[:, 0], panels, lines, strict=True):
+        robots = list(tl.robots)
+        for row, rid in enumerate(robots):
+            y = len(robots) - 1 - row
+            rt = tl.robots[rid]
+            for t0, t1, mode in rt.modes:
+                ax.barh(y, (t1 - t0) / 60, left=t0 / 60, height=0.62, color=MODE_COLOURS.get(mode, "#999999"),
+                        edgecolor="none")
+            for t0, t1 in rt.idle:
+                ax.barh(y, (t1 - t0) / 60, left=t0 / 60, height=0.62, color="white", edgecolor="black",
+                        hatch="////", linewidth=0.0)
+            for t in rt.switches:
+                ax.plot([t / 60, t / 60], [y - 0.36, y + 0.36], color="black", lw=1.2)
+        for t in tl.planning:
+            ax.axvline(t / 60, color="black", ls=":", lw=0.8, alpha=0.75)
+        ax.set_yticks(range(len(robots)), list(reversed(robots)))
+        ax.set_ylim(-0.6, len(robots) - 0.4)
+        idle = sum(t1 - t0 for rt in tl.robots.values() for t0, t1 in rt.idle)
+        busy = sum(max(tl.end - tl.start, 0.0) for _ in tl.robots) or 1.0
+        ax.set_ylabel(label, fontsize=11, fontweight="bold")
+        ax.set_title(f"{label}: T-C {tl.end / 60:.1f} min, {len(tl.planning)} planning rounds, "
+                     f"idle {100 * idle / busy:.1f} % of robot-time", fontsize=9, loc="left")
+        ax.set_xlim(0, t_max * 1.01)
+        ax.grid(axis="x", alpha=0.25)
+    axes[-1, 0].set_xlabel("mission time [min]")
+    handles = [Patch(color=MODE_COLOURS["explorer"], label="explorer"),
+               Patch(color=MODE_COLOURS["reconstructor"], label="reconstructor"),
+               Patch(facecolor="white", edgecolor="black", hatch="////", label="idle (waiting)"),
+               Line2D([], [], color="black", ls=":", label="planning round"),
+               Line2D([], [], color="black", lw=1.2, label="mode switch")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=5, fontsize=9, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- path plots (Figs. 10-11)
+def draw_floor(ax: Any, scene: Any) -> None:
+    """The scene's floor plan from its ground truth: free floor light, walls and furniture grey, objects
+    outlined, start poses as black circles."""
+    grid = scene.ground_truth()
+    h, w = grid.free.shape
+    extent = (grid.origin[0], grid.origin[0] + w * grid.resolution,
+              grid.origin[1], grid.origin[1] + h * grid.resolution)
+    image = np.ones((h, w, 3))
+    image[~grid.free] = (0.55, 0.55, 0.55)
+    image[grid.free] = (0.97, 0.97, 0.97)
+    image[grid.free & ~grid.reachable & ~grid.robot_free] = (0.92, 0.92, 0.92)
+    ax.imshow(image, origin="lower", extent=extent, interpolation="nearest", zorder=0)
+    for obj in scene.objects:
+        ax.add_patch(Rectangle((obj.bbox_min[0], obj.bbox_min[1]), obj.size[0], obj.size[1], facecolor="#c8b9a6",
+                               edgecolor="#5a4a3a", linewidth=0.6, alpha=0.8, zorder=1))
+
+
+def path_plot(panels: Sequence[tuple[str, dict[str, Any]]], scene: Any, path: Path, title: str = "") -> Path:
+    """One panel per (label, run detail with ``trails`` and ``tasks``) on the scene's floor plan.
+
+    Per robot colour: its trail and its tasks (▲ exploration, ■ reconstruction, ● turn-around; filled when
+    done, hollow when not reached, a red × when failed); a black circle at each robot's start.
+    """
+    lo, hi = scene.bounds()
+    span = np.maximum(hi[:2] - lo[:2], 1e-6)
+    cols = min(len(panels), 3) or 1
+    rows = math.ceil(len(panels) / cols) or 1
+    panel_w = 6.0 if cols > 1 else 8.0
+    panel_h = (panel_w - 0.7) * span[1] / span[0] + 0.9
+    fig, axes = plt.subplots(rows, cols, figsize=(panel_w * cols, panel_h * rows + 1.0), squeeze=False,
+                             layout="constrained")
+    robot_ids: list[str] = []
+    for ax, (label, detail) in zip(axes.ravel(), panels, strict=False):
+        draw_floor(ax, scene)
+        trails = detail.get("trails") or {}
+        tasks = detail.get("tasks") or []
+        ids = sorted(set(trails) | {t["robot"] for t in tasks}, key=_robot_order)
+        robot_ids = ids if len(ids) > len(robot_ids) else robot_ids
+        for rid in ids:
+            colour = ROBOT_COLOURS[_robot_order(rid)[0] % len(ROBOT_COLOURS)]
+            trail = np.asarray([(p[1], p[2]) for p in trails.get(rid, [])], dtype=float).reshape(-1, 2)
+            if len(trail):
+                ax.plot(trail[:, 0], trail[:, 1], "-", color=colour, lw=1.5, alpha=0.9, zorder=3)
+                ax.plot(trail[0, 0], trail[0, 1], "o", ms=9, mfc="none", mec="black", mew=1.5, zorder=5)
+            failed = {e.get("task") for e in detail.get("events", []) if e.get("type") == "task_failed"}
+            for task in (t for t in tasks if t["robot"] == rid):
+                kind = _kind(task["kind"])
+                marker = TASK_MARKERS.get(kind, "D")
+                ms = 4.5 if kind == "turnaround" else 6.5
+                ax.plot(task["x"], task["y"], marker, ms=ms, mec=colour, mew=1.2,
+                        mfc=colour if task.get("done") else "white", zorder=4)
+                if task["id"] in failed:
+                    ax.plot(task["x"], task["y"], "x", ms=7, color="red", mew=1.6, zorder=6)
+        m = detail.get("metrics") or {}
+        stats = (f"T-C {m['t_c_min']:.1f} min, D-C {m['d_c_m']:.0f} m, O-Comp {m['o_comp']:.1f} %"
+                 if all(k in m for k in ("t_c_min", "d_c_m", "o_comp")) else "")
+        ax.set_title(f"{label}" + (f"\n{stats}" if stats else ""), fontsize=10)
+        ax.set_xlim(lo[0] - 0.3, hi[0] + 0.3)
+        ax.set_ylim(lo[1] - 0.3, hi[1] + 0.3)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[len(panels):]:
+        ax.axis("off")
+    handles = [Line2D([], [], color=ROBOT_COLOURS[_robot_order(r)[0] % len(ROBOT_COLOURS)], lw=2, label=r)
+               for r in robot_ids]
+    handles += [Line2D([], [], marker="^", ls="", color="k", mfc="k", label="exploration task (done)"),
+                Line2D([], [], marker="s", ls="", color="k", mfc="k", label="reconstruction task (done)"),
+                Line2D([], [], marker="s", ls="", color="k", mfc="white", label="not reached"),
+                Line2D([], [], marker="x", ls="", color="red", label="failed"),
+                Line2D([], [], marker="o", ls="", mfc="none", mec="k", ms=9, label="start")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 9), fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- fleet plot
+def fleet_plot(series: dict[str, tuple[list[int], list[float], list[float]]], path: Path, size: str,
+               ylabel: str = "T-C [min]", seeds: str = "seeds") -> Path:
+    """Mean ± std of a metric against the robot count, one line per method (log2 robot axis)."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    styles = {"ours": ("#2ca02c", "o"), "noflow": ("#9467bd", "s"), "dong": ("#ff7f0e", "^")}
+    from .suite import METHOD_LABELS
+
+    counts: set[int] = set()
+    for k, (method, (xs, ms, ss)) in enumerate(series.items()):
+        if not xs:
+            continue
+        colour, marker = styles.get(method, (None, "d"))
+        dodge = 2.0 ** (0.03 * (k - (len(series) - 1) / 2))  # keep the error bars apart
+        ax.errorbar([x * dodge for x in xs], ms, yerr=ss, marker=marker, color=colour, capsize=3, lw=1.6,
+                    label=METHOD_LABELS.get(method, method))
+        counts |= set(xs)
+    if counts:
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(sorted(counts), [str(c) for c in sorted(counts)])
+        ax.legend()
+    else:
+        ax.text(0.5, 0.5, "no fleet runs", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel("robots")
+    ax.set_ylabel(ylabel)
+    ax.set_title(f"Mission time vs fleet size ({size} scenes; mean ± std over {seeds})", fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _save(fig: Any, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight", pad_inches=0.15)
+    plt.close(fig)
+    return path

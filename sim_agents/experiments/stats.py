@@ -1,0 +1,256 @@
+"""The issue's orderings, tested: paired one-sided t-tests over seeds, with the Wilcoxon signed-rank as a check.
+
+Runs are paired by (size class, seed, robot count): the same scene and mission seed under two methods.
+Each claim is tested per size class and pooled over the size classes. A claim "in every size class" holds
+when it holds in each size class; any other claim is judged on the pooled pairs. A test *holds* when its
+one-sided t-test gives p < ``ALPHA``; "not significant" means the means are ordered as claimed but p is not
+below ``ALPHA`` (few seeds); "no" means the means are ordered the other way (or equal).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from .suite import METHOD_LABELS
+
+ALPHA = 0.05
+
+
+@dataclass(frozen=True)
+class Claim:
+    """``metric(a) <relation> factor * metric(b)``, or ``metric(a) <relation> threshold`` when ``b`` is None."""
+
+    id: str
+    text: str
+    metric: str
+    a: str
+    b: str | None
+    relation: str  # "less" | "greater"
+    factor: float = 1.0
+    threshold: float | None = None
+    every_size: bool = False
+
+    def __post_init__(self) -> None:
+        if self.relation not in ("less", "greater"):
+            raise ValueError("relation must be 'less' or 'greater'")
+        if (self.b is None) == (self.threshold is None):
+            raise ValueError("a claim compares with a method or a threshold, not both")
+
+
+CLAIMS: tuple[Claim, ...] = (
+    Claim("dong-tc", "Ours below Dong in T-C, in every size class", "t_c_min", "ours", "dong", "less",
+          every_size=True),
+    Claim("dong-tlb", "Ours below Dong in T-LB, in every size class", "t_lb", "ours", "dong", "less",
+          every_size=True),
+    Claim("dong-ocomp", "Ours above Dong in O-Comp, in every size class", "o_comp", "ours", "dong", "greater",
+          every_size=True),
+    Claim("nbo1-tc", "Ours below NBO×1 in T-C", "t_c_min", "ours", "nbo1", "less"),
+    Claim("nbo1-dc", "Ours below NBO×1 in D-C", "d_c_m", "ours", "nbo1", "less"),
+    Claim("nbo4-tc", "Ours below NBO×4 in T-C", "t_c_min", "ours", "nbo4", "less"),
+    Claim("nbo4-dc", "Ours below NBO×4 in D-C", "d_c_m", "ours", "nbo4", "less"),
+    Claim("noflow-tc", "NoFlow above Ours in T-C", "t_c_min", "noflow", "ours", "greater"),
+    Claim("noex-tc", "NoEx above Ours in T-C", "t_c_min", "noex", "ours", "greater"),
+    Claim("ours-tlb", "Ours' T-LB ≤ 0.05 (beyond the paper)", "t_lb", "ours", None, "less", threshold=0.05),
+    Claim("dong-tc25", "Ours' T-C at least 25 % below Dong's, in every size class (beyond the paper)", "t_c_min",
+          "ours", "dong", "less", factor=0.75, every_size=True),
+)
+
+
+@dataclass
+class ClaimTest:
+    """One claim on one scope (a size class or 'all')."""
+
+    claim: str
+    scope: str
+    n: int
+    mean_a: float = math.nan
+    mean_b: float = math.nan
+    """The comparison value: mean of factor * b, or the threshold."""
+    mean_diff: float = math.nan
+    t_p: float = math.nan
+    wilcoxon_p: float = math.nan
+    holds: str = "n/a"
+    note: str = ""
+    pairs: list[tuple[int, float, float]] = field(default_factory=list)
+    """(seed, a, comparison value) per pair."""
+
+
+def paired_values(records: Iterable[dict[str, Any]], claim: Claim, sizes: Sequence[str],
+                  robots: int) -> list[tuple[int, float, float]]:
+    """(seed, metric of a, factor * metric of b or the threshold) for each paired run on ``sizes``."""
+    by_key: dict[tuple[str, str, int], float] = {}
+    for r in records:
+        if r.get("status") != "ok" or r["robots"] != robots or r["size"] not in sizes:
+            continue
+        v = r["metrics"].get(claim.metric)
+        if v is not None and math.isfinite(float(v)):
+            by_key[(r["method"], r["size"], r["seed"])] = float(v)
+    out = []
+    for (method, size, seed), va in sorted(by_key.items(), key=lambda kv: (kv[0][1], kv[0][2])):
+        if method != claim.a:
+            continue
+        if claim.b is None:
+            out.append((seed, va, float(claim.threshold)))  # type: ignore[arg-type]
+        elif (claim.b, size, seed) in by_key:
+            out.append((seed, va, claim.factor * by_key[(claim.b, size, seed)]))
+    return out
+
+
+def one_sided_tests(a: np.ndarray, b: np.ndarray, relation: str) -> tuple[float, float, str]:
+    """(t-test p, Wilcoxon p, note) for H1: a < b (``less``) or a > b (``greater``), paired."""
+    d = a - b
+    note = ""
+    if len(d) < 2:
+        return math.nan, math.nan, "one pair: no test"
+    if np.allclose(d, d[0], rtol=0.0, atol=1e-12):  # no spread: the t statistic is undefined
+        right = d[0] < 0 if relation == "less" else d[0] > 0
+        t_p = 0.0 if right else 1.0
+        note = "constant difference"
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            t_p = float(stats.ttest_rel(a, b, alternative=relation).pvalue)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            w_p = float(stats.wilcoxon(a, b, alternative=relation).pvalue)
+    except ValueError:  # every difference zero
+        w_p = math.nan
+    return t_p, w_p, note
+
+
+def _verdict(mean_diff: float, p: float, relation: str, n: int) -> str:
+    if n == 0:
+        return "n/a"
+    ordered = mean_diff < 0 if relation == "less" else mean_diff > 0
+    if not ordered:
+        return "no"
+    if n < 2 or not math.isfinite(p):
+        return "not significant"
+    return "yes" if p < ALPHA else "not significant"
+
+
+def check_claim(records: Sequence[dict[str, Any]], claim: Claim, scope: str, sizes: Sequence[str], robots: int,
+               available: Iterable[str]) -> ClaimTest:
+    """One claim on the runs of ``sizes`` (named ``scope`` in the report)."""
+    available = set(available)
+    missing = [m for m in (claim.a, claim.b) if m is not None and m not in available]
+    if missing:
+        return ClaimTest(claim.id, scope, 0, note=", ".join(METHOD_LABELS.get(m, m) for m in missing)
+                          + " not available in this build")
+    pairs = paired_values(records, claim, sizes, robots)
+    if not pairs:
+        return ClaimTest(claim.id, scope, 0, note="no paired runs")
+    a = np.array([p[1] for p in pairs])
+    b = np.array([p[2] for p in pairs])
+    t_p, w_p, note = one_sided_tests(a, b, claim.relation)
+    diff = float(np.mean(a - b))
+    return ClaimTest(claim.id, scope, len(pairs), float(a.mean()), float(b.mean()), diff, t_p, w_p,
+                      _verdict(diff, t_p, claim.relation, len(pairs)), note, pairs)
+
+
+@dataclass
+class ClaimReport:
+    claim: Claim
+    verdict: str
+    results: list[ClaimTest]
+
+
+def evaluate(records: Sequence[dict[str, Any]], sizes: Sequence[str], robots: int, available: Iterable[str],
+             claims: Sequence[Claim] = CLAIMS) -> list[ClaimReport]:
+    """Every claim per size class and pooled, with its verdict (see the module docstring)."""
+    available = tuple(available)
+    reports = []
+    for claim in claims:
+        per_size = [check_claim(records, claim, s, (s,), robots, available) for s in sizes]
+        pooled = check_claim(records, claim, "all", tuple(sizes), robots, available) if len(sizes) > 1 else None
+        results = per_size + ([pooled] if pooled else [])
+        if claim.every_size:
+            verdicts = [r.holds for r in per_size]
+            if "no" in verdicts:
+                verdict = "no"
+            elif all(v == "yes" for v in verdicts):
+                verdict = "yes"
+            elif "n/a" in verdicts:
+                verdict = "n/a"
+            else:
+                verdict = "not significant"
+        else:
+            verdict = (pooled or per_size[0]).holds
+        reports.append(ClaimReport(claim, verdict, results))
+    return reports
+
+
+def _num(v: float, digits: int = 3) -> str:
+    if not math.isfinite(v):
+        return "–"
+    return f"{v:.{digits}g}" if abs(v) < 1e-3 and v != 0 else f"{v:.{digits}f}"
+
+
+def _p(v: float) -> str:
+    if not math.isfinite(v):
+        return "–"
+    return "< 0.001" if v < 1e-3 else f"{v:.3f}"
+
+
+def orderings_markdown(reports: Sequence[ClaimReport], robots: int) -> str:
+    lines = ["# Orderings (the issue's bar)", "",
+             f"Runs with {robots} robots, paired by (size class, seed). Test: paired t-test over seeds "
+             "(`scipy.stats.ttest_rel`, one-sided), the Wilcoxon signed-rank test (`scipy.stats.wilcoxon`, "
+             "one-sided) as a check; a threshold claim uses the one-sample form against the threshold. "
+             f"holds = yes when the t-test's p < {ALPHA}; 'not significant' = the means are ordered as claimed "
+             "but p ≥ {ALPHA}; 'no' = the means are not ordered as claimed. A claim 'in every size class' holds "
+             "when it holds in each; the others are judged on all size classes pooled. (With n pairs the "
+             "Wilcoxon p cannot go below 1/2^n: it needs n ≥ 5 to reach 0.05.)".replace("{ALPHA}", str(ALPHA)),
+             "", "## Summary", "", "| Claim | holds | n (pooled) |", "|---|---|---|"]
+    for rep in reports:
+        n = rep.results[-1].n
+        lines.append(f"| {rep.claim.text} | **{rep.verdict}** | {n} |")
+    lines += ["", "## Per size class", "",
+              "| Claim | scenes | test | n | mean A | mean B | mean A − B | t-test p | Wilcoxon p | holds | note |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for rep in reports:
+        c = rep.claim
+        test = ("one-sample t, " if c.b is None else "paired t, ") + ("A < B" if c.relation == "less" else "A > B")
+        a = METHOD_LABELS.get(c.a, c.a)
+        b = (f"{c.threshold}" if c.b is None else
+             (f"{c.factor:g}·{METHOD_LABELS.get(c.b, c.b)}" if c.factor != 1 else METHOD_LABELS.get(c.b, c.b)))
+        for r in rep.results:
+            lines.append(f"| {c.text} (A = {a}, B = {b}) | {r.scope} | {test} | {r.n} | {_num(r.mean_a)} | "
+                         f"{_num(r.mean_b)} | {_num(r.mean_diff)} | {_p(r.t_p)} | {_p(r.wilcoxon_p)} | {r.holds} | "
+                         f"{r.note} |")
+    failing = [rep for rep in reports if rep.verdict != "yes"]
+    lines += ["", "## Where an ordering does not hold", ""]
+    if not failing:
+        lines.append("Every ordering holds.")
+    for rep in failing:
+        lines.append(f"- **{rep.claim.text}**: {rep.verdict}"
+                     + (f" ({'; '.join(sorted({r.note for r in rep.results if r.note}))})"
+                        if any(r.note for r in rep.results) else "")
+                     + ". Why: _to be written_.")
+    return "\n".join(lines) + "\n"
+
+
+def write_orderings(reports: Sequence[ClaimReport], out_dir: Path, robots: int) -> list[Path]:
+    """``orderings.md`` and ``orderings.json`` (every test with its pairs)."""
+    out_dir = Path(out_dir)
+    md = out_dir / "orderings.md"
+    md.write_text(orderings_markdown(reports, robots), encoding="utf-8")
+    js = out_dir / "orderings.json"
+    data = [{"claim": asdict(rep.claim), "verdict": rep.verdict, "results": [_clean(asdict(r)) for r in rep.results]}
+            for rep in reports]
+    js.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    return [md, js]
+
+
+def _clean(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}

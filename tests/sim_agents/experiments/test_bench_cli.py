@@ -1,0 +1,63 @@
+"""``asyncscan bench`` end to end: the smoke suite writes every output, and a second call resumes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from asyncscan.cli import main
+
+
+def _bench(*args: str, timeout: float = 150) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "asyncscan", "bench", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.mark.parametrize("argv", [
+    ["--suite", "nope"],
+    ["--jobs", "0"],
+    ["--seeds", "-1"],
+    ["--methods", "magic"],
+    ["--sizes", "huge"],
+    ["--robots", "two"],
+])
+def test_bad_arguments_are_one_line_and_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", *argv])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "error" in err
+
+
+def test_out_that_is_a_file_is_a_usage_error(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "file"
+    target.write_text("x")
+    assert main(["bench", "--suite", "smoke", "--out", str(target)]) == 2
+    assert capsys.readouterr().err.strip().endswith("is not a folder")
+
+
+def test_smoke_suite_writes_everything_and_resumes(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "bench"
+    first = _bench("--suite", "smoke", "--out", str(out), "--jobs", "2", "--no-progress")
+    assert first.returncode == 0, first.stderr[-2000:]
+    assert "4 runs ok, 0 failed, 4 run now, 0 resumed" in first.stdout
+    for name in ("table1", "table2", "table3", "runs"):
+        assert (out / f"{name}.md").read_text().startswith("# ")
+        assert (out / f"{name}.csv").read_text().count("\n") >= 2
+    assert "ttest_rel" in (out / "orderings.md").read_text()
+    records = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert sorted(r["key"] for r in records) == ["noflow_fixture_s0_r2", "noflow_fixture_s1_r2",
+                                                 "ours_fixture_s0_r2", "ours_fixture_s1_r2"]
+    assert all(r["status"] == "ok" and r["metrics"]["terminated"] and r["wall_s"] > 0 for r in records)
+    assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(f"{r['key']}.json.gz" for r in records)
+    figures = sorted(p.name for p in (out / "figures").iterdir())
+    assert figures == ["gantt_ours_noflow_fixture_s0.png", "paths_fixture_s0.png"]
+    table3 = (out / "table3.md").read_text()
+    assert "| fixture | NoFlow |" in table3 and "not run in this suite" in table3  # smoke runs 2 methods
+
+    assert main(["bench", "--suite", "smoke", "--out", str(out), "--no-progress"]) == 0  # in-process: no pool
+    assert "0 run now, 4 resumed" in capsys.readouterr().out
+    assert len((out / "runs.jsonl").read_text().splitlines()) == 4  # nothing re-run

@@ -1,0 +1,79 @@
+"""The orderings: paired one-sided tests over seeds, verdicts per size class and pooled."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats as sps
+
+from sim_agents.experiments import stats
+
+from .conftest import record
+
+ALL = ("ours", "dong", "noflow", "noex", "nbo1", "nbo4")
+
+
+def _by_id(reports):
+    return {r.claim.id: r for r in reports}
+
+
+def test_clear_orderings_hold(ours_vs_dong) -> None:
+    reports = _by_id(stats.evaluate(ours_vs_dong, ("small", "medium"), 4, ALL))
+    for cid in ("dong-tc", "dong-tlb", "dong-ocomp", "dong-tc25", "ours-tlb"):
+        assert reports[cid].verdict == "yes", cid
+        assert [r.scope for r in reports[cid].results] == ["small", "medium", "all"]
+    small = reports["dong-tc"].results[0]
+    assert small.n == 5  # the failed Dong run of seed 5 has no pair
+    expected = sps.ttest_rel([10, 11, 12, 13, 14], [20, 22, 24, 26, 28], alternative="less").pvalue
+    assert math.isclose(small.t_p, expected)
+    assert math.isclose(small.wilcoxon_p, 1 / 32)  # every difference negative: the exact minimum for n = 5
+    assert reports["noflow-tc"].verdict == "n/a"  # no NoFlow runs
+
+
+def test_a_reversed_ordering_does_not_hold() -> None:
+    recs = [record(m, "small", s, t_c_min=tc + 0.1 * s) for s in range(4) for m, tc in (("ours", 20.0), ("noflow", 15.0))]
+    rep = _by_id(stats.evaluate(recs, ("small",), 4, ALL))["noflow-tc"]
+    assert rep.verdict == "no" and rep.results[0].mean_diff < 0 and rep.results[0].t_p > 0.5
+
+
+def test_every_size_class_must_hold() -> None:
+    rng = np.random.default_rng(0)
+    recs = []
+    for s in range(4):
+        recs.append(record("ours", "small", s, t_c_min=10.0 + rng.normal()))
+        recs.append(record("dong", "small", s, t_c_min=20.0 + rng.normal()))
+        recs.append(record("ours", "large", s, t_c_min=30.0 + rng.normal()))  # slower than Dong on large
+        recs.append(record("dong", "large", s, t_c_min=25.0 + rng.normal()))
+    rep = _by_id(stats.evaluate(recs, ("small", "large"), 4, ALL))["dong-tc"]
+    assert [r.holds for r in rep.results[:2]] == ["yes", "no"]
+    assert rep.verdict == "no"
+
+
+def test_few_seeds_are_not_significant() -> None:
+    recs = [record("ours", "small", 0, t_c_min=10.0), record("dong", "small", 0, t_c_min=11.0),
+            record("ours", "small", 1, t_c_min=12.0), record("dong", "small", 1, t_c_min=11.5)]
+    res = _by_id(stats.evaluate(recs, ("small",), 4, ALL))["dong-tc"].results[0]
+    assert res.n == 2 and res.mean_diff < 0 and res.holds == "not significant"
+
+
+def test_constant_difference_has_a_p_value() -> None:
+    t_p, w_p, note = stats.one_sided_tests(np.array([1.0, 2.0, 3.0]), np.array([2.0, 3.0, 4.0]), "less")
+    assert t_p == 0.0 and note == "constant difference" and math.isclose(w_p, 0.125)
+    t_p, w_p, _ = stats.one_sided_tests(np.array([1.0, 2.0]), np.array([1.0, 2.0]), "less")
+    assert t_p == 1.0 and (math.isnan(w_p) or w_p == 1.0)  # scipy versions differ on all-zero differences
+
+
+def test_unavailable_method_is_reported_not_failed(ours_vs_dong) -> None:
+    rep = _by_id(stats.evaluate(ours_vs_dong, ("small",), 4, ("ours", "dong")))["nbo4-tc"]
+    assert rep.verdict == "n/a" and "NBO×4 not available in this build" in rep.results[0].note
+
+
+def test_orderings_report(tmp_path, ours_vs_dong) -> None:
+    reports = stats.evaluate(ours_vs_dong, ("small", "medium"), 4, ALL)
+    md, js = stats.write_orderings(reports, tmp_path, 4)
+    text = md.read_text()
+    assert "ttest_rel" in text and "wilcoxon" in text
+    assert "| Ours below Dong in T-C, in every size class | **yes** | 10 |" in text
+    assert "- **NoFlow above Ours in T-C**: n/a (no paired runs)" in text
+    assert js.read_text().count('"verdict"') == len(stats.CLAIMS)

@@ -1,0 +1,61 @@
+"""The suites' run matrices, start poses for big fleets, the run records and their resume bookkeeping."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sim_agents.experiments import suite as S
+from sim_agents.scenes import two_room_scene
+
+
+def test_paper_suite_lists_every_method_and_the_fleet() -> None:
+    paper = S.SUITES["paper"]
+    runs = paper.runs()
+    assert {r.method for r in runs} == set(S.ALL_METHODS)
+    main = 10 * 3 * 5  # methods x sizes x seeds at 4 robots
+    fleet_extra = 3 * 3 * 3  # ours/noflow/dong x seeds 0-2 x {2, 8, 16} robots (4 robots are main runs)
+    assert len(runs) == len({r.key for r in runs}) == main + fleet_extra
+    assert runs[0].size == "large" and runs[0].robots == 4  # the slowest first
+    assert paper.start_poses_needed() == {"small": 4, "medium": 16, "large": 4}
+
+
+def test_narrowing_a_suite() -> None:
+    s = S.SUITES["paper"].narrowed(methods=["ours", "dong"], sizes=["small"], seeds=[3], fleet_robots=[2])
+    assert s.fleet_methods == ("ours", "dong") and s.fleet_size == "small" and s.fleet_seeds == (3,)
+    assert {r.key for r in s.runs()} == {"ours_small_s3_r4", "dong_small_s3_r4", "ours_small_s3_r2",
+                                         "dong_small_s3_r2"}
+    assert not S.SUITES["paper"].narrowed(fleet_robots=()).has_fleet
+    with pytest.raises(ValueError, match="unknown method"):
+        S.Suite("x", "", methods=("magic",))
+    assert S.SUITES["quick"].config_tag() != S.SUITES["smoke"].config_tag()
+
+
+def test_extra_start_poses_keep_the_first_ones() -> None:
+    scene = two_room_scene(samples_per_object=50)
+    poses = S.extend_start_poses(scene, 14, seed=0)
+    assert poses.shape == (14, 3)
+    np.testing.assert_array_equal(poses[:8], scene.start_poses)
+    grid = scene.ground_truth()
+    assert grid.is_collision_free(poses[:, :2]).all() and grid.is_reachable(poses[:, :2]).all()
+    gaps = np.linalg.norm(poses[:, None, :2] - poses[None, :, :2], axis=2) + 99 * np.eye(14)
+    assert gaps.min() >= 2 * grid.robot_radius + 0.1 - 1e-9
+    with pytest.raises(ValueError, match="cannot fit"):
+        S.extend_start_poses(scene, 500, seed=0)
+
+
+def test_a_failing_run_is_a_record(tmp_path) -> None:
+    rec = S.execute_run(S.RunSpec("ours", S.FIXTURE, 0, 9), {}, 60.0, str(tmp_path), 0, "cfg")
+    assert rec["status"] == "failed" and "start poses" in rec["error"] and rec["config"] == "cfg"
+    json.dumps(rec)  # a runs.jsonl line
+
+
+def test_latest_record_wins_and_torn_lines_are_skipped(tmp_path) -> None:
+    lines = [{"key": "a", "status": "failed", "config": "c1"}, {"key": "a", "status": "ok", "config": "c1"},
+             {"key": "b", "status": "ok", "config": "c2"}]
+    (tmp_path / "runs.jsonl").write_text("\n".join(json.dumps(x) for x in lines) + '\n{"key": "c", "sta')
+    assert [r["status"] for r in S.load_records(tmp_path, "c1")] == ["ok"]
+    assert {r["key"] for r in S.load_records(tmp_path)} == {"a", "b"}
+    assert S.load_detail(tmp_path, {"detail": "missing.json.gz"}) is None
