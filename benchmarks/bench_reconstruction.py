@@ -1,6 +1,7 @@
 """Reconstruction quality: the same lockstep missions with and without reconstruction tasks.
 
     .venv/bin/python benchmarks/bench_reconstruction.py --size medium --seeds 0 1 2 [--assigner mdmtsp]
+        [--config configs/thorough-reconstruction.toml]
 
 Prints O-Comp / O-RMS (and T-C, D-C, explored share, wall time) per seed for ``ours`` and ``nore``
 (exploration tasks only), then the mean difference — the bar is ``ours`` ≥ ``nore`` + 15 points of
@@ -15,6 +16,7 @@ import time
 
 import numpy as np
 
+from asyncscan.config import load_toml
 from sim_agents.evaluation import observable_share
 from sim_agents.lockstep import LockstepConfig, run_lockstep
 from sim_agents.scenes import generate_scene
@@ -26,9 +28,12 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--robots", type=int, default=4)
     ap.add_argument("--assigner", default="mdmtsp")
-    ap.add_argument("--completeness-test", default=None, choices=["mean_score", "coverage"])
+    ap.add_argument("--config", default=None, help="a TOML with [mission] / [reconstruction] tables, e.g. "
+                    "configs/thorough-reconstruction.toml")
     args = ap.parse_args()
-    recon = {} if args.completeness_test is None else {"completeness_test": args.completeness_test}
+    cfg_file = load_toml(args.config, ("mission", "reconstruction"))
+    recon = cfg_file.get("reconstruction", {})
+    mission = {"assigner": args.assigner, **cfg_file.get("mission", {})}
     print(f"lockstep {args.size}, {args.robots} robots, assigner {args.assigner}; O-Comp tau = 5 cm")
     print(f"{'seed':>4} {'method':>6} {'term':>5} {'explored':>8} {'O-Comp %':>8} {'O-RMS m':>8} {'T-C min':>7} "
           f"{'D-C m':>6} {'T-LB':>5} {'recon tasks':>11} {'switches':>8} {'wall s':>6}")
@@ -40,7 +45,7 @@ def main() -> None:
         print(f"{seed:>4} O-Comp ceiling (oracle cameras) {ceilings[-1]:.2f} %", flush=True)
         for method in ("ours", "nore"):
             t0 = time.perf_counter()
-            cfg = LockstepConfig(robots=args.robots, seed=seed, method=method, mission={"assigner": args.assigner},
+            cfg = LockstepConfig(robots=args.robots, seed=seed, method=method, mission=mission,
                                  reconstruction=recon)
             r = run_lockstep(scene, cfg, f"{method}{seed}", None, max_sim_s=3600)
             m = r.metrics

@@ -202,6 +202,30 @@ def _p(v: float) -> str:
     return "< 0.001" if v < 1e-3 else f"{v:.3f}"
 
 
+WHY: dict[str, str] = {
+    "dong-tc": "our Dong runs exploration tasks only (as the issue defines it: frontier tasks, one sensor "
+               "setup), so it never spends time on slow reconstruction scans; Ours' extra time is its "
+               "reconstruction tasks (compare NoRe, the same exploration without them, and Ours' O-Comp gain)",
+    "dong-tc25": "see 'Ours below Dong in T-C': the two do different amounts of work",
+    "dong-tlb": "Ours' idle time is mostly the tail of the mission, when the last queues are single slow "
+                "reconstruction scans that cannot be split (work stealing splits queues of two or more)",
+    "ours-tlb": "the remaining idle time is the mission's tail: the last robots finish single tasks the others "
+                "cannot share, and every robot waits for the end check",
+    "dong-ocomp": "on scenes whose objects the head camera already sees from many exploration viewpoints, "
+                  "exploration alone comes close to the O-Comp ceiling (sim_agents.evaluation.observable_share), "
+                  "which leaves reconstruction tasks little to add",
+    "nbo1-tc": "NBO×1's time is divided by the fleet size (as in the paper); one robot explores each room "
+               "once without the coordination overhead (mode switches, assignment detours) of a fleet",
+    "nbo1-dc": "NBO×1's distance is divided by the fleet size: one robot walks each corridor once, a fleet "
+               "walks its corridors once per robot",
+    "nbo4-tc": "an isolated robot only explores its own region, which on small scenes is little",
+    "nbo4-dc": "an isolated robot only explores its own region, which on small scenes is little",
+    "noflow-tc": "with few robots and short missions the synchronous rounds rarely leave a robot waiting long",
+    "noex-tc": "with small scenes the hand camera's short range still covers the rooms quickly",
+}
+"""The mechanism behind each claim when it fails in our runs (the report cites it; BENCHMARKS.md has the data)."""
+
+
 def orderings_markdown(reports: Sequence[ClaimReport], robots: int) -> str:
     lines = ["# Orderings (the issue's bar)", "",
              f"Runs with {robots} robots, paired by (size class, seed). Test: paired t-test over seeds "
@@ -236,7 +260,7 @@ def orderings_markdown(reports: Sequence[ClaimReport], robots: int) -> str:
         lines.append(f"- **{rep.claim.text}**: {rep.verdict}"
                      + (f" ({'; '.join(sorted({r.note for r in rep.results if r.note}))})"
                         if any(r.note for r in rep.results) else "")
-                     + ". Why: _to be written_.")
+                     + f". Why: {WHY.get(rep.claim.id, 'not analysed yet')}.")
     return "\n".join(lines) + "\n"
 
 

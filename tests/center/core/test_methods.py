@@ -10,6 +10,24 @@ from center.core.methods import METHODS, method_overrides, unavailable
 from center.core.mission import MissionCore
 from center.core.params import MissionParams
 from protocol import Mode, TaskKind
+from sim_agents.lockstep import LockstepConfig, LockstepWorld, build_lockstep
+from sim_agents.scenes import Scene
+
+SMALL = {"head_camera": {"width": 96, "height": 72}, "hand_camera": {"width": 96, "height": 72}}
+
+
+@pytest.fixture
+def small_mission(two_rooms: Scene):
+    """Like ``mini_mission`` with small depth images: these tests look at task kinds and modes only."""
+    worlds: list[LockstepWorld] = []
+
+    def build(robots: int = 2, **params) -> LockstepWorld:
+        worlds.append(build_lockstep(two_rooms, LockstepConfig(robots=robots, mission=params, sim=SMALL), "m"))
+        return worlds[-1]
+
+    yield build
+    for world in worlds:
+        world.close()
 
 
 def test_every_method_is_valid_mission_params() -> None:
@@ -58,8 +76,8 @@ def _tasks(world) -> list:
     return [t for r in world.core.robots.values() for t in r.path]
 
 
-def test_frozen_modes_keep_each_robot_to_its_kind(mini_mission) -> None:
-    mm = mini_mission(robots=2, mode_policy="fixed", explorer_share=0.5)
+def test_frozen_modes_keep_each_robot_to_its_kind(small_mission) -> None:
+    mm = small_mission(robots=2, mode_policy="fixed", explorer_share=0.5)
     mm.run_until_done(900.0)
     assert mm.core.done
     r0, r1 = mm.core.robots["r0"], mm.core.robots["r1"]
@@ -69,8 +87,8 @@ def test_frozen_modes_keep_each_robot_to_its_kind(mini_mission) -> None:
     assert r0.mode_switches == 0
 
 
-def test_noex_runs_every_task_as_a_reconstructor(mini_mission) -> None:
-    mm = mini_mission(robots=2, mode_policy="reconstructor")
+def test_noex_runs_every_task_as_a_reconstructor(small_mission) -> None:
+    mm = small_mission(robots=2, mode_policy="reconstructor")
     mm.step(400)
     tasks = _tasks(mm)
     assert any(t.kind is TaskKind.EXPLORATION for t in tasks)
@@ -79,9 +97,56 @@ def test_noex_runs_every_task_as_a_reconstructor(mini_mission) -> None:
     assert all(d.body.mode == "reconstructor" for d in mm.drivers)  # the bodies switched, not only the labels
 
 
-def test_a_region_mission_only_gets_tasks_in_its_region(mini_mission) -> None:
+def test_a_region_mission_only_gets_tasks_in_its_region(small_mission) -> None:
     centres = (2.0, 2.5, 6.0, 2.5)  # the two rooms, split at the doorway (x = 4)
-    mm = mini_mission(robots=1, region_centres=centres, region_index=0)
+    mm = small_mission(robots=1, region_centres=centres, region_index=0)
     mm.run_until_done(900.0)
     planned = [t for t in _tasks(mm) if t.kind is not TaskKind.TURNAROUND]
     assert planned and all(t.x < 4.0 for t in planned)
+
+
+class _StraightPlanner:
+    """Stands in for the planner's rerouting only: straight routes, every task reachable."""
+
+    def reroute(self, snapshot, robot, start, rest):
+        return list(rest)
+
+
+def _core_with_queue(queue: int, **params) -> MissionCore:
+    from protocol import Pose2D, RobotState, RobotStatus, Task
+
+    core = MissionCore(MissionParams(mission_id="m", **params), planner=_StraightPlanner())  # type: ignore[arg-type]
+    for i, rid in enumerate(("r0", "r1")):
+        core.handle_status(RobotStatus(mission_id="m", robot_id=rid, seq=1, sim_time=0.0,
+                                       pose=Pose2D(x=float(10 * i), y=0.0, theta=0.0), mode=Mode.EXPLORER,
+                                       state=RobotState.IDLE))
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    r0.path = [Task(id=f"t{k}", kind=TaskKind.EXPLORATION, x=float(k), y=0.0, theta=0.0) for k in range(1 + queue)]
+    r0.task_index = 0
+    r1.path, r1.task_index = [], 0
+    for r in (r0, r1):
+        r.acked_revision = r.revision
+    return core
+
+
+def test_an_idle_robot_takes_the_tail_of_the_longest_queue() -> None:
+    core = _core_with_queue(5)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    changed = core._steal_for_idle([r0, r1], {"r1"}, None, set())
+    assert changed == {"r0", "r1"}
+    assert [t.id for t in r0.path] == ["t0", "t1", "t2", "t3"]  # in progress + half of the 5 queued
+    assert [t.id for t in r1.path] == ["t5", "t4"]  # the tail, from its end nearer to r1 (x = 10)
+    assert core.planning.tasks_stolen == 2
+    assert any(e["type"] == "tasks_stolen" for e in core.events.recent)
+
+
+def test_short_queues_frozen_roles_and_busy_robots_are_left_alone() -> None:
+    core = _core_with_queue(1)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == set()  # one queued task: nothing to split
+    core = _core_with_queue(5)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, {"r1"}) == set()  # it got new tasks this round
+    core = _core_with_queue(5, mode_policy="fixed", explorer_share=0.5, robot_ids=("r0", "r1"))
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == set()  # a reconstructor takes no exploration

@@ -1,0 +1,27 @@
+"""Every TOML under configs/ is a valid ``--config`` for ``asyncscan run``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from asyncscan.config import load_toml
+from center.core.objects import reconstruction_params
+from center.core.params import MissionParams
+
+CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
+def test_shipped_config_loads_into_the_parameters(path: Path) -> None:
+    data = load_toml(str(path), ("mission", "exploration", "reconstruction", "agent", "sim"))
+    mission = MissionParams.from_dict({"mission_id": "m", **data.get("mission", {})})
+    reconstruction_params(mission, data.get("reconstruction"))
+
+
+def test_the_thorough_profile_switches_both_tests() -> None:
+    data = load_toml(str(CONFIGS[[p.name for p in CONFIGS].index("thorough-reconstruction.toml")]),
+                     ("mission", "reconstruction"))
+    assert data["reconstruction"]["completeness_test"] == "coverage"
+    assert data["mission"]["recon_history_gain"] == "surface"
