@@ -5,8 +5,8 @@
 
 Prints O-Comp / O-RMS (and T-C, D-C, explored share, wall time) per seed for ``ours`` and ``nore``
 (exploration tasks only), then the mean difference — the bar is ``ours`` ≥ ``nore`` + 15 points of
-O-Comp with O-RMS no worse. Also the scene's O-Comp ceiling (``sim_agents.evaluation.observable_share``:
-what any camera a robot could hold sees) and the share of the nore-to-ceiling gap that ours closes.
+O-Comp with O-RMS no worse. Also what a coarse grid of oracle cameras sees of the objects
+(``sim_agents.evaluation.observable_share``, a lower bound of the observable share).
 """
 
 from __future__ import annotations
@@ -38,11 +38,11 @@ def main() -> None:
     print(f"{'seed':>4} {'method':>6} {'term':>5} {'explored':>8} {'O-Comp %':>8} {'O-RMS m':>8} {'T-C min':>7} "
           f"{'D-C m':>6} {'T-LB':>5} {'recon tasks':>11} {'switches':>8} {'wall s':>6}")
     res: dict[str, list[dict]] = {"ours": [], "nore": []}
-    ceilings = []
+    oracle = []
     for seed in args.seeds:
         scene = generate_scene(args.size, seed)
-        ceilings.append(float(np.mean(list(observable_share(scene).values()))))
-        print(f"{seed:>4} O-Comp ceiling (oracle cameras) {ceilings[-1]:.2f} %", flush=True)
+        oracle.append(float(np.mean(list(observable_share(scene).values()))))
+        print(f"{seed:>4} O-Comp of an oracle camera grid {oracle[-1]:.2f} %", flush=True)
         for method in ("ours", "nore"):
             t0 = time.perf_counter()
             cfg = LockstepConfig(robots=args.robots, seed=seed, method=method, mission=mission,
@@ -59,10 +59,7 @@ def main() -> None:
     orms = {k: np.mean([m["o_rms"] for m in v]) for k, v in res.items()}
     print(f"mean O-Comp: ours {oc['ours']:.2f} vs nore {oc['nore']:.2f} (+{oc['ours'] - oc['nore']:.2f} points); "
           f"mean O-RMS: ours {orms['ours']:.4f} vs nore {orms['nore']:.4f} m")
-    ceiling = float(np.mean(ceilings))
-    room = ceiling - oc["nore"]
-    closed = 100.0 * (oc["ours"] - oc["nore"]) / room if room > 0 else float("nan")
-    print(f"mean ceiling {ceiling:.2f} %: nore leaves {room:.2f} points, ours closes {closed:.0f} % of them")
+    print(f"mean O-Comp of the oracle camera grid {float(np.mean(oracle)):.2f} % (a lower bound of the observable)")
 
 
 if __name__ == "__main__":

@@ -30,14 +30,16 @@ def reachable_free_area(scene: Scene, resolution: float = 0.05, robot_radius: fl
 
 def observable_share(scene: Scene, tau: float = 0.05, heights: tuple[float, ...] = (0.35, 0.7, 1.05, 1.4),
                      spacing: float = 0.3, max_range: float = 3.0, samples: int = 1000, reach: float = 2.5,
-                     robot_radius: float = 0.3, seed: int = 0) -> dict[int, float]:
-    """The O-Comp ceiling: per object, the share (%) of its ground-truth samples that any camera a robot
-    could hold sees, counted like O-Comp (within ``tau`` of a visible sample).
+                     robot_radius: float = 0.3, arm_reach: float = 1.0, seed: int = 0) -> dict[int, float]:
+    """What a coarse grid of oracle cameras sees of each object, counted like O-Comp (share in %, within
+    ``tau`` of a visible sample): a *lower bound* of how much of an object any robot could observe.
 
-    Oracle cameras stand on a ``spacing`` grid over the reachable floor within ``reach`` of the object, at
-    each of ``heights`` (the arm's and the head's range), and see a sample when the ray to it meets nothing
-    first and it is within ``max_range``. Faces resting on the floor, against walls or inside other
-    objects are never seen, so no method can score above this; it tells how much room a scene leaves.
+    Oracle cameras stand on a ``spacing`` grid of free space within ``arm_reach`` of the reachable floor
+    (the arm holds the hand camera over furniture too) and within ``reach`` of the object, at each of
+    ``heights``, and see a sample when the ray to it meets nothing first and it is within ``max_range``.
+    Faces resting on the floor, against walls or inside other objects are never seen. Robots that scan
+    from many more poses than this grid (the thorough reconstruction profile) score above it, so it is
+    no ceiling; it shows how much of a scene is plainly in view.
     """
     import open3d as o3d
     from scipy.spatial import cKDTree
@@ -46,10 +48,15 @@ def observable_share(scene: Scene, tau: float = 0.05, heights: tuple[float, ...]
     cells = area.cell_centres()
     if len(cells) == 0:
         return {int(i): 0.0 for i in scene.gt_samples}
-    keys = np.floor(cells / spacing).astype(np.int64)
-    _, first = np.unique(keys, axis=0, return_index=True)
-    cells = cells[np.sort(first)]
+    lo, hi = cells.min(axis=0) - arm_reach, cells.max(axis=0) + arm_reach
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0], spacing), np.arange(lo[1], hi[1], spacing))
+    grid = np.column_stack([gx.ravel(), gy.ravel()])
+    grid = grid[cKDTree(cells).query(grid, k=1)[0] <= arm_reach]
     rc = scene.raycasting_scene()
+    all_cams = np.concatenate([np.column_stack([grid, np.full(len(grid), h)]) for h in heights]).astype(np.float32)
+    pts = o3d.core.Tensor(all_cams)
+    free = (rc.compute_occupancy(pts).numpy() < 0.5) & (rc.compute_distance(pts).numpy() > 0.05)
+    all_cams = all_cams[free]
     rng = np.random.default_rng(seed)
     out: dict[int, float] = {}
     for inst, full in sorted(scene.gt_samples.items()):
@@ -59,8 +66,7 @@ def observable_share(scene: Scene, tau: float = 0.05, heights: tuple[float, ...]
             continue
         q = full[rng.choice(len(full), min(samples, len(full)), replace=False)]
         lo, hi = q.min(axis=0), q.max(axis=0)
-        near = cells[np.all((cells > lo[:2] - reach) & (cells < hi[:2] + reach), axis=1)]
-        cams = np.concatenate([np.column_stack([near, np.full(len(near), h)]) for h in heights]).astype(np.float32)
+        cams = all_cams[np.all((all_cams[:, :2] > lo[:2] - reach) & (all_cams[:, :2] < hi[:2] + reach), axis=1)]
         seen = np.zeros(len(q), dtype=bool)
         for c0 in range(0, len(cams), 200):
             c = cams[c0 : c0 + 200]

@@ -211,9 +211,10 @@ WHY: dict[str, str] = {
                 "reconstruction scans that cannot be split (work stealing splits queues of two or more)",
     "ours-tlb": "the remaining idle time is the mission's tail: the last robots finish single tasks the others "
                 "cannot share, and every robot waits for the end check",
-    "dong-ocomp": "on scenes whose objects the head camera already sees from many exploration viewpoints, "
-                  "exploration alone comes close to the O-Comp ceiling (sim_agents.evaluation.observable_share), "
-                  "which leaves reconstruction tasks little to add",
+    "dong-ocomp": "the head camera sees most of each object from the many exploration viewpoints, and the "
+                  "paper's completeness test (mean max-normalised score < 0.2) passes most objects after "
+                  "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
+                  "makes more, at several times the T-C)",
     "nbo1-tc": "NBO×1's time is divided by the fleet size (as in the paper); one robot explores each room "
                "once without the coordination overhead (mode switches, assignment detours) of a fleet",
     "nbo1-dc": "NBO×1's distance is divided by the fleet size: one robot walks each corridor once, a fleet "

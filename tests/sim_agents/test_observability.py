@@ -1,4 +1,4 @@
-"""The O-Comp ceiling: what any camera a robot could hold sees of each object."""
+"""What a grid of oracle cameras sees of each object (a lower bound of the observable share)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ def two_rooms_scene() -> Scene:
     return two_room_scene(samples_per_object=600)
 
 
-def test_faces_no_camera_reaches_cap_the_ceiling(two_rooms_scene: Scene) -> None:
+def test_hidden_faces_keep_the_oracle_share_below_100(two_rooms_scene: Scene) -> None:
     share = observable_share(two_rooms_scene, samples=300)
     assert set(share) == set(two_rooms_scene.gt_samples)
     values = np.array(list(share.values()))
