@@ -22,28 +22,49 @@ class CenterSettings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="ASYNCSCAN_", extra="forbid")
 
     mission_id: str = Field(default="mission", pattern=f"^{ID_PATTERN}$")
+    """The mission id: a key chunk of every Zenoh key, the same on the center and every robot."""
     method: str = "ours"
+    """Method: ours, noflow or nore (the paper's other baselines are accepted names, not yet available)."""
     zenoh_mode: str = "peer"
+    """Zenoh session mode: peer, client (of a router) or router."""
     listen: list[str] = Field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
+    """Zenoh endpoints to listen on (peer/router mode)."""
     connect: list[str] = Field(default_factory=list)
+    """Zenoh endpoints to connect to (a router, or peers)."""
     zenoh_config: Path | None = None
+    """A Zenoh JSON5 file (TLS, access control); explicit endpoints override its own."""
     api_host: str = "127.0.0.1"
+    """REST API bind address; a non-loopback one needs ``api_token``."""
     api_port: int = Field(default=8000, ge=0, le=65535)
+    """REST API port."""
     api_token: str | None = None
+    """Bearer token of the calls that change the mission (pause, resume, abort)."""
     api_enabled: bool = True
+    """Serve the REST API and the web monitor."""
     data_dir: Path = Path("out")
+    """Missions are written to ``data_dir/<mission id>/``."""
+    persist: bool = True
+    """Keep the mission store (every accepted scan, task paths, robots, events) for ``--resume``."""
+    durable_store: bool = False
+    """fsync the store at every commit (survives a power cut; the default survives a crashed process)."""
     expected_robots: int = Field(default=0, ge=0)
+    """The mission may not end before this many robots joined (0: no minimum)."""
     robot_ids: list[str] = Field(default_factory=list)
     """The roster: when given, messages from any other robot id are rejected (and counted)."""
     time_scale: float = Field(default=1.0, gt=0.0, le=1000.0)
+    """Simulated seconds per wall second (1 with real robots)."""
     epoch: float | None = None
     """Wall-clock time (unix seconds) that is simulated time 0, shared by every process of a run."""
     ground_truth: Path | None = None
     """An ``.npz`` of the reachable free area, for the explored-fraction figure (simulation only)."""
     max_mission_s: float = Field(default=7200.0, gt=0.0)
+    """The mission is stopped after this much simulated time."""
     mission_params: dict[str, Any] = Field(default_factory=dict)
+    """The ``[mission]`` table (``center/core/params.py``)."""
     exploration_params: dict[str, Any] = Field(default_factory=dict)
+    """The ``[exploration]`` table (``center/generation/exploration_params.py``)."""
     reconstruction_params: dict[str, Any] = Field(default_factory=dict)
+    """The ``[reconstruction]`` table (``center/generation/reconstruction_params.py``)."""
 
     @field_validator("api_host")
     @classmethod

@@ -130,6 +130,11 @@ class DiffDriveBody:
         return self._busy_s > 0.0 or bool(self._queue)
 
     @property
+    def motion_queued(self) -> bool:
+        """True while motion is queued (running, or waiting for a mode switch to end)."""
+        return bool(self._queue)
+
+    @property
     def switching_remaining_s(self) -> float:
         return self._busy_s
 

@@ -73,7 +73,7 @@ class SimDriver:
 
     def motion_status(self) -> MotionStatus:
         if self.body.switching_remaining_s > 0:
-            return MotionStatus.SWITCHING if not self.body.busy else MotionStatus.MOVING
+            return MotionStatus.MOVING if self.body.motion_queued else MotionStatus.SWITCHING
         if self.body.busy:
             return MotionStatus.MOVING
         if self.body.last_outcome == "blocked":
@@ -129,6 +129,8 @@ class SimDriver:
         return self._reading("hand", spec, pose, bx, by, btheta)
 
     def scan_depth(self, sensor: str, tilt: float = 0.0) -> DepthReading:
+        if sensor not in ("head", "hand"):
+            raise ValueError(f"unknown sensor {sensor!r}: use 'head' or 'hand'")
         x, y, theta = self.body.pose
         if sensor == "hand":
             spec = self.params.hand_camera

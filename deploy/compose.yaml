@@ -1,16 +1,24 @@
-# asyncscan simulation on one host: a Zenoh router, the center and four simulated robots.
+# asyncscan simulation on one host: a Zenoh router (the upstream zenohd image), the center with its
+# REST API, and N simulated robots (AGENTS, default 4).
 #
-#   export ASYNCSCAN_API_TOKEN=$(python3 -c 'import secrets; print(secrets.token_urlsafe(32))')
-#   docker compose -f deploy/docker-compose.yml up --build
+#   cp deploy/.env.example deploy/.env      # then put a long random ASYNCSCAN_API_TOKEN in it
+#   docker compose -f deploy/compose.yaml up --build
+#   AGENTS=6 docker compose -f deploy/compose.yaml up      # six robots
 #   curl -H "Authorization: Bearer $ASYNCSCAN_API_TOKEN" http://127.0.0.1:8000/mission
 #
-# Variables (shell environment or deploy/.env): ASYNCSCAN_API_TOKEN (required), SEED (scene seed,
-# default 0), TIME_SCALE (simulated seconds per wall second, default 5), MISSION (mission id, default
-# sim). See deploy/README.md.
+# Variables (shell environment or deploy/.env, see .env.example): ASYNCSCAN_API_TOKEN (required),
+# AGENTS (robots, 1..8: the medium scene has 8 start poses; default 4), SEED (scene seed, default 0),
+# TIME_SCALE (simulated seconds per wall second, default 5), MISSION (mission id, default sim),
+# ZENOH_IMAGE (the zenohd image, default eclipse/zenoh:1.10.2, the version of the Python package).
+#
+# Compose has no loops, so the robots are one service with AGENTS replicas running the same command:
+# each replica starts with `--robot-id auto` and claims the lowest free id r0, r1, ... of the mission
+# over Zenoh liveliness tokens (agent/robot_id.py); its number k picks the scene's start pose k and
+# offsets its noise seed. The replicas share the Zenoh user "fleet" (zenoh/compose/fleet.json5).
 #
 # No --epoch is passed: each process takes its own start time as simulated t = 0, so the robots'
-# clocks lag the center's by their start-up delay (a few seconds x TIME_SCALE). README.md shows how
-# to share one epoch.
+# clocks lag the center's by their start-up delay (a few seconds x TIME_SCALE); deploy/README.md
+# shows how to share one epoch.
 name: asyncscan
 
 x-asyncscan: &asyncscan
@@ -24,23 +32,9 @@ x-asyncscan: &asyncscan
   stop_grace_period: 15s
   networks: [scan]
 
-x-agent: &agent
-  <<: *asyncscan
-  restart: on-failure
-  volumes:
-    - scene:/data:ro
-    - ./zenoh/compose:/etc/asyncscan/zenoh:ro
-  depends_on:
-    scene:
-      condition: service_completed_successfully
-    zenoh-router:
-      condition: service_started
-    center:
-      condition: service_healthy
-
 services:
   zenoh-router:
-    image: eclipse/zenoh:1.1.0
+    image: ${ZENOH_IMAGE:-eclipse/zenoh:1.10.2}
     init: true
     restart: unless-stopped
     # The image's entrypoint runs zenohd with these arguments.
@@ -82,7 +76,7 @@ services:
       - --data-dir
       - /var/lib/asyncscan/out
       - --expected-robots
-      - "4"
+      - ${AGENTS:-4}
       - --time-scale
       - ${TIME_SCALE:-5}
     environment:
@@ -108,29 +102,25 @@ services:
       retries: 5
       start_period: 60s
 
-  agent-r0:
-    <<: *agent
-    command: [agent, --robot-id, r0, --mission-id, "${MISSION:-sim}", --driver, sim, --mode, client,
-              --connect, tcp/zenoh-router:7447, --zenoh-config, /etc/asyncscan/zenoh/r0.json5,
-              --scene, /data/scene, --start-index, "0", --seed, "0", --time-scale, "${TIME_SCALE:-5}"]
-
-  agent-r1:
-    <<: *agent
-    command: [agent, --robot-id, r1, --mission-id, "${MISSION:-sim}", --driver, sim, --mode, client,
-              --connect, tcp/zenoh-router:7447, --zenoh-config, /etc/asyncscan/zenoh/r1.json5,
-              --scene, /data/scene, --start-index, "1", --seed, "1", --time-scale, "${TIME_SCALE:-5}"]
-
-  agent-r2:
-    <<: *agent
-    command: [agent, --robot-id, r2, --mission-id, "${MISSION:-sim}", --driver, sim, --mode, client,
-              --connect, tcp/zenoh-router:7447, --zenoh-config, /etc/asyncscan/zenoh/r2.json5,
-              --scene, /data/scene, --start-index, "2", --seed, "2", --time-scale, "${TIME_SCALE:-5}"]
-
-  agent-r3:
-    <<: *agent
-    command: [agent, --robot-id, r3, --mission-id, "${MISSION:-sim}", --driver, sim, --mode, client,
-              --connect, tcp/zenoh-router:7447, --zenoh-config, /etc/asyncscan/zenoh/r3.json5,
-              --scene, /data/scene, --start-index, "3", --seed, "3", --time-scale, "${TIME_SCALE:-5}"]
+  agent:
+    <<: *asyncscan
+    # Exit 2 (e.g. more replicas than start poses) is not worth many retries.
+    restart: on-failure:3
+    deploy:
+      replicas: ${AGENTS:-4}
+    command: [agent, --robot-id, auto, --mission-id, "${MISSION:-sim}", --driver, sim, --mode, client,
+              --connect, tcp/zenoh-router:7447, --zenoh-config, /etc/asyncscan/zenoh/fleet.json5,
+              --scene, /data/scene, --seed, "${SEED:-0}", --time-scale, "${TIME_SCALE:-5}"]
+    volumes:
+      - scene:/data:ro
+      - ./zenoh/compose:/etc/asyncscan/zenoh:ro
+    depends_on:
+      scene:
+        condition: service_completed_successfully
+      zenoh-router:
+        condition: service_started
+      center:
+        condition: service_healthy
 
 volumes:
   scene:

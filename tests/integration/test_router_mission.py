@@ -1,0 +1,118 @@
+"""A mission through ``asyncscan router``: the center and two agents are Zenoh clients of it, no zenohd.
+
+Every process is a real subprocess on pinned loopback ports, as a deployment without zenohd runs it: the
+router first, then the center (``--mode client``), then two agents with ``--robot-id auto`` (the scheme
+the compose file's replicas use), which must claim ``r0`` and ``r1``. The mission must end by itself,
+and SIGINT must stop the router cleanly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sim_agents.evaluation import reachable_free_area
+from sim_agents.scenes import two_room_scene
+
+pytestmark = pytest.mark.slow
+
+LIGHT_CONFIG = """
+[sim.head_camera]
+width = 160
+height = 120
+[sim.hand_camera]
+width = 160
+height = 120
+"""
+PY = [sys.executable, "-m", "asyncscan"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _wait_for_line(proc: subprocess.Popen[str], needle: str, timeout_s: float) -> str:
+    """Read stdout until a line contains ``needle`` (the router prints where it listens)."""
+    deadline = time.monotonic() + timeout_s
+    assert proc.stdout is not None
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if needle in line:
+            return line
+        if not line and proc.poll() is not None:
+            break
+    raise AssertionError(f"{needle!r} not printed by {proc.args}")
+
+
+def _stop(proc: subprocess.Popen[str], timeout_s: float = 15.0) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        return proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        return proc.wait()
+
+
+@pytest.fixture
+def two_room_dir(tmp_path: Path) -> Path:
+    """The tiny two-room scene on disk, with its reachable free area for the explored figure."""
+    scene = two_room_scene(samples_per_object=200)
+    scene.save(tmp_path / "scene")
+    reachable_free_area(scene).save(tmp_path / "ground_truth.npz")
+    return tmp_path / "scene"
+
+
+def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -> None:
+    zport, aport = _free_port(), _free_port()
+    endpoint = f"tcp/127.0.0.1:{zport}"
+    mission = "routed"
+    config = tmp_path / "light.toml"
+    config.write_text(LIGHT_CONFIG)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    popen = {"env": env, "start_new_session": True, "text": True}
+    router = subprocess.Popen([*PY, "router", "--listen", endpoint], stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, **popen)
+    procs: list[subprocess.Popen[str]] = []
+    try:
+        line = _wait_for_line(router, "listening on", 30)
+        assert endpoint in line, line
+        epoch = time.time() + 3.0
+        common = ["--mode", "client", "--connect", endpoint, "--time-scale", "6", "--epoch", repr(epoch)]
+        center = subprocess.Popen(
+            [*PY, "center", "--mission-id", mission, *common, "--api-port", str(aport), "--data-dir", str(tmp_path),
+             "--expected-robots", "2", "--robot-ids", "r0,r1", "--max-sim-minutes", "15",
+             "--ground-truth", str(tmp_path / "ground_truth.npz")],
+            stdout=open(tmp_path / "center.log", "w"), stderr=subprocess.STDOUT, **popen)  # noqa: SIM115
+        procs.append(center)
+        for i in range(2):
+            procs.append(subprocess.Popen(
+                [*PY, "agent", "--robot-id", "auto", "--mission-id", mission, *common, "--scene", str(two_room_dir),
+                 "--seed", "1", "--config", str(config)],
+                stdout=open(tmp_path / f"agent{i}.log", "w"), stderr=subprocess.STDOUT, **popen))  # noqa: SIM115
+        center.wait(timeout=150)
+    finally:
+        for p in procs[1:] + procs[:1]:
+            _stop(p)
+        router_rc = _stop(router)
+    center_log = (tmp_path / "center.log").read_text()
+    assert center.returncode == 0, center_log[-3000:]
+    metrics = json.loads((tmp_path / mission / "metrics.json").read_text())
+    assert metrics["terminated"], metrics.get("end_reason")
+    assert metrics["explored_fraction"] >= 0.9
+    assert {r["id"] for r in metrics["robots"]} == {"r0", "r1"}
+    claimed = sorted(line.split()[-1] for i in range(2)
+                     for line in (tmp_path / f"agent{i}.log").read_text().splitlines() if "claimed robot id" in line)
+    assert claimed == ["r0", "r1"]
+    assert router_rc == 0
+    assert "Traceback" not in center_log
