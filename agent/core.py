@@ -144,11 +144,13 @@ class AgentCore:
         self.path = list(path.tasks)
         self.revision = path.revision
         self.stats.paths_received += 1
-        # finished tasks form a prefix of every revision the center sends; recompute it by id
+        # finished tasks form a prefix of every revision the center sends; recompute it by id, and skip
+        # what the center already counts as finished (this process may have restarted and forgotten it)
         index = 0
         while index < len(self.path) and self.path[index].id in self.finished_ids:
             index += 1
-        self.index = index
+        self.index = max(index, min(path.finished, len(self.path)))
+        self.finished_ids.update(t.id for t in self.path[: self.index])
         new_current = self.current_task()
         if current is not None and (new_current is None or new_current.id != current.id):
             # the task in progress was withdrawn (e.g. its frontier got explored by someone else)
@@ -305,6 +307,16 @@ class AgentCore:
     def _next_seq(self) -> int:
         self._seq += 1
         return self._seq
+
+    @property
+    def last_scan_seq(self) -> int:
+        """Sequence number of the latest scan sent (0: none yet)."""
+        return self._seq
+
+    def resume_numbering(self, last_seq: int) -> None:
+        """Number scans after ``last_seq`` (what a restarted agent learns from its buffer or the center),
+        so the center's duplicate filter never mistakes them for re-sends."""
+        self._seq = max(self._seq, int(last_seq))
 
     def _emit_lidar(self, now: float) -> None:
         reading: LidarReading = self.driver.scan_lidar()

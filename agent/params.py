@@ -28,6 +28,21 @@ class AgentParams:
     recon_spread_deg: float = 12.0
     """Rotation about the target's vertical axis between neighbouring reconstruction frames."""
     send_instance_masks: bool = True
+    ack_period_s: float = 5.0
+    """How often the agent asks the center's state queryable which of its scans are stored (its ack)."""
+    center_silence_s: float = 30.0
+    """No answer from the center for this long (simulated seconds): treat it as gone and buffer scans."""
+    resend_after_s: float = 15.0
+    """A scan sent this long ago and still not acknowledged is sent again (the center drops duplicates)."""
+    flush_rate_hz: float = 20.0
+    """Buffered scans sent per simulated second after the center is back (on top of the live stream)."""
+    inflight_max: int = 512
+    """Scans sent but not yet acknowledged that are kept for a re-send."""
+    buffer_max_mb: float = 512.0
+    """Bound of the on-disk scan buffer; beyond it the oldest scans are dropped (and counted)."""
+    buffer_max_scans: int = 100_000
+    query_timeout_s: float = 2.0
+    """Wall seconds to wait for the center's state queryable."""
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -15,7 +15,8 @@ from .errors import UsageError
 from .lifecycle import watch_parent
 
 
-def settings_from_args(args: argparse.Namespace) -> Any:
+def settings_from_args(args: argparse.Namespace, base: dict[str, Any] | None = None) -> Any:
+    """Settings from the flags (and ``--config``); ``base`` (a resumed mission's stored settings) under them."""
     from center.settings import CenterSettings
 
     overrides: dict[str, Any] = {
@@ -32,6 +33,10 @@ def settings_from_args(args: argparse.Namespace) -> Any:
         overrides["api_enabled"] = False
     overrides = {k: v for k, v in overrides.items() if v is not None}
     try:
+        if base is not None:
+            if args.config:
+                raise UsageError("--resume takes the stored settings; leave out --config")
+            return CenterSettings(**{**base, **overrides})
         if args.config:
             if not Path(args.config).is_file():
                 raise UsageError(f"config file not found: {args.config}")
@@ -46,9 +51,23 @@ def settings_from_args(args: argparse.Namespace) -> Any:
 
 
 def center_command(args: argparse.Namespace) -> int:
+    from center.persistence import ResumeError, StoreError
+
+    base = None
     if args.resume:
-        raise UsageError("--resume is not available yet: mission persistence has not landed")
-    settings = settings_from_args(args)
+        from center.runtime import stored_settings
+        from protocol import ProtocolError, keys
+
+        if args.mission_id and args.mission_id != args.resume:
+            raise UsageError(f"--mission-id {args.mission_id} and --resume {args.resume} differ")
+        try:
+            keys.check_id(args.resume, "mission id")
+            data_dir = Path(args.data_dir) if args.data_dir else Path("out")
+            base = stored_settings(data_dir, args.resume)
+        except (ProtocolError, ResumeError, StoreError, OSError) as exc:
+            raise UsageError(str(getattr(exc, "detail", exc))) from None
+        args.mission_id = args.resume
+    settings = settings_from_args(args, base)
     if settings.method not in AVAILABLE_METHODS:
         raise UsageError(unavailable(settings.method))
     for key, value in method_overrides(settings.method).items():
@@ -58,8 +77,8 @@ def center_command(args: argparse.Namespace) -> int:
     from center.runtime import CenterRuntime
 
     try:
-        runtime = CenterRuntime(settings)
-    except ValueError as exc:
+        runtime = CenterRuntime(settings, resume=bool(args.resume))
+    except (ValueError, ResumeError, StoreError) as exc:
         raise UsageError(str(exc)) from None
 
     def stop(signum: int, frame: Any) -> None:

@@ -1,4 +1,4 @@
-"""``asyncscan`` command line: run, center, agent, scene. Flag parsing lives here only.
+"""``asyncscan`` command line: run, center, agent, scene, solve, bench. Flag parsing lives here only.
 
 Exit codes (DESIGN.md): 0 success, 1 failed mission, 2 bad arguments or configuration (one line on
 stderr).
@@ -126,20 +126,29 @@ def build_parser() -> argparse.ArgumentParser:
                         help="stop when the launching process dies (asyncscan run uses it)")
 
     agent = sub.add_parser("agent", help="the robot-side agent process")
-    agent.add_argument("--robot-id", required=True)
-    agent.add_argument("--mission-id", default="mission")
-    agent.add_argument("--driver", choices=("sim", "ros2"), default="sim")
+    agent.add_argument("--robot-id", required=True,
+                       help="this robot's id; 'auto' claims the lowest free r0, r1, ... of the mission "
+                            "(its number k is then the default --start-index and is added to --seed)")
+    agent.add_argument("--mission-id", default="mission", help="the same as the center's")
+    agent.add_argument("--driver", choices=("sim", "ros2"), default="sim",
+                       help="sim: a simulated body in --scene; ros2: a Nav2 robot (needs a sourced ROS 2)")
     _add_zenoh_flags(agent, [], ["tcp/127.0.0.1:7447"])
     agent.add_argument("--scene", default=None, metavar="DIR", help="scene folder (sim driver)")
     agent.add_argument("--start-index", type=int, default=None, help="which of the scene's start poses")
-    agent.add_argument("--start-pose", default=None, metavar="X,Y,THETA")
-    agent.add_argument("--seed", type=_seed, default=0)
-    agent.add_argument("--time-scale", type=_positive_float, default=1.0)
-    agent.add_argument("--epoch", type=float, default=None)
-    agent.add_argument("--config", default=None, metavar="FILE", help="TOML with [agent] and [sim] tables")
+    agent.add_argument("--start-pose", default=None, metavar="X,Y,THETA", help="sim driver: instead of --start-index")
+    agent.add_argument("--seed", type=_seed, default=0, help="sim driver: sensor noise seed")
+    agent.add_argument("--time-scale", type=_positive_float, default=1.0,
+                       help="simulated seconds per wall second (1 on a real robot)")
+    agent.add_argument("--epoch", type=float, default=None, help="unix time of simulated t = 0 (default: now)")
+    agent.add_argument("--config", default=None, metavar="FILE", help="TOML with [agent], [sim] and [ros2] tables")
+    agent.add_argument("--buffer-dir", default=None, metavar="DIR",
+                       help="where scans wait while the center is unreachable (default: the temp folder)")
     agent.add_argument("--exit-with-parent", action="store_true",
                        help="stop when the launching process dies (asyncscan run uses it)")
 
+    from .router_cmd import add_router_command
+
+    add_router_command(sub)
     from sim_agents.scenes.cli import add_scene_commands
 
     add_scene_commands(sub)
@@ -149,6 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
     from sim_agents.completion_training import add_train_commands
 
     add_train_commands(sub)
+    from .bench_cmd import add_bench_command
+
+    add_bench_command(sub, _count, _seed, _positive_float)
     return parser
 
 
@@ -174,6 +186,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .agent_cmd import agent_command
 
             return agent_command(args)
+        if args.command == "router":
+            from .router_cmd import router_command
+
+            return router_command(args)
         if args.command == "scene":
             from sim_agents.scenes.cli import run_scene_command
 
@@ -182,6 +198,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from sim_agents.completion_training import run_train_command
 
             return run_train_command(args)
+        if args.command == "bench":
+            from .bench_cmd import bench_command
+
+            return bench_command(args)
         if args.command == "solve":
             from center.assignment.cli import run_solve_command
 

@@ -181,6 +181,7 @@ def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: An
     for i in range(args.robots):
         agent_cmd = py + ["agent", "--robot-id", f"r{i}", "--mission-id", mission_id, "--connect", endpoint,
                           "--scene", str(scene_dir), "--start-index", str(i), "--seed", str(args.seed * 1000 + i),
+                          "--buffer-dir", str(out_dir / "buffers"),
                           "--exit-with-parent", *common] + (["--config", args.config] if args.config else [])
         procs.append(subprocess.Popen(agent_cmd, stdout=open(logs / f"agent-r{i}.log", "wb"),  # noqa: SIM115
                                       stderr=subprocess.STDOUT, env=env))

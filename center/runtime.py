@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import logging
+import shutil
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +21,8 @@ from .core.params import MissionParams
 from .core.planner import ExplorationPlanner
 from .core.views import mission_view
 from .monitor import MonitorFeed, map_grid, monitor_snapshot
+from .persistence import MissionRecorder, MissionStore, ResumeError, ResumeReport, resume_mission
+from .persistence.resume import resumable_state
 from .report import render_map_png, write_report
 from .service import CenterService
 from .settings import CenterSettings
@@ -82,25 +86,76 @@ class ServiceBackend:
         return self.service.command(action)
 
 
-class CenterRuntime:
-    """Owns the center's resources; also the backend the REST API reads from."""
+def stored_settings(data_dir: Path, mission_id: str) -> dict[str, Any]:
+    """The settings a persisted mission ran with (for ``--resume``); raises ``ResumeError``."""
+    out_dir = Path(data_dir) / mission_id
+    if not MissionStore.exists(out_dir):
+        raise ResumeError(f"no stored mission {mission_id!r} under {data_dir} (looked for {out_dir}/mission.sqlite)")
+    store = MissionStore.open_readonly(out_dir)
+    try:
+        resumable_state(store)
+        settings = store.get_meta("settings")
+    finally:
+        store.close()
+    if not isinstance(settings, dict):
+        raise ResumeError(f"the store of mission {mission_id!r} holds no settings")
+    return settings
 
-    def __init__(self, settings: CenterSettings, transport: Transport | None = None) -> None:
+
+class CenterRuntime:
+    """Owns the center's resources; also the backend the REST API reads from.
+
+    With ``resume`` the mission is rebuilt from the store in its output folder (scans replayed into the
+    maps) before the center shows itself on the network; otherwise a store left there by an earlier
+    mission of the same id is moved aside into ``previous-<time>/``.
+    """
+
+    def __init__(self, settings: CenterSettings, transport: Transport | None = None, resume: bool = False) -> None:
         self.settings = settings
-        self.out_dir = Path(settings.data_dir) / settings.mission_id
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        sink, self._close_sink = jsonl_sink(str(self.out_dir / "events.jsonl"))
-        self.core = build_core(settings, EventLog(sink=sink))
-        self.clock = MissionClock(settings.epoch, settings.time_scale)
-        self.transport = transport or ZenohTransport(ZenohOptions(
+        options = None if transport is not None else ZenohOptions(  # bad endpoints fail here, before any file
             mode=settings.zenoh_mode, listen=tuple(settings.listen), connect=tuple(settings.connect),
             config_file=str(settings.zenoh_config) if settings.zenoh_config else None,
-        ))
-        self.service = CenterService(self.core, self.transport, self.clock)
+        )
+        self.out_dir = Path(settings.data_dir) / settings.mission_id
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.store: MissionStore | None = None
+        self.resumed: ResumeReport | None = None
+        if resume and not MissionStore.exists(self.out_dir):
+            raise ResumeError(f"no stored mission in {self.out_dir}")
+        if settings.persist and not resume:
+            self._move_old_store()
+        sink, self._close_sink = jsonl_sink(str(self.out_dir / "events.jsonl"))
+        self.core = build_core(settings, EventLog(sink=sink))
+        if self.core.params.reconstruction:
+            _ = self.core.objects.completer  # load the model now, not in the middle of the first round
+        self.clock = MissionClock(settings.epoch, settings.time_scale)
+        recorder = None
+        if settings.persist or resume:
+            self.store = MissionStore(self.out_dir, durable=settings.durable_store)
+            if resume:
+                self.resumed = resume_mission(self.core, self.store, self.clock())
+            else:
+                self.store.put_meta("settings", settings.model_dump(mode="json") | {"epoch": self.clock.epoch})
+                self.store.put_meta("params", self.core.params.to_dict())
+                self.store.put_meta("created", time.time())
+                self.store.commit()
+            recorder = MissionRecorder(self.store, self.core)
+        self.transport = transport or ZenohTransport(options)
+        self.service = CenterService(self.core, self.transport, self.clock, recorder)
         self.api: ApiServer | None = None
         self.stop_event = threading.Event()
         self.extra_metrics: dict[str, Any] = {}
         self.backend = ServiceBackend(self.service, self.extra_metrics)
+
+    def _move_old_store(self) -> None:
+        if not MissionStore.exists(self.out_dir):
+            return
+        aside = self.out_dir / f"previous-{time.strftime('%Y%m%d-%H%M%S')}"
+        aside.mkdir(exist_ok=True)
+        for name in ("mission.sqlite", "mission.sqlite-wal", "mission.sqlite-shm", "scans"):
+            if (self.out_dir / name).exists():
+                shutil.move(str(self.out_dir / name), str(aside / name))
+        log.warning("mission %s had a store already: moved it to %s", self.settings.mission_id, aside)
 
     # ------------------------------------------------------------- lifecycle
     def run(self) -> int:
@@ -119,8 +174,16 @@ class CenterRuntime:
     def finish(self) -> None:
         with self.service.lock:
             if not self.core.done:
-                self.core.abort("center stopped")
-            write_report(self.core, self.out_dir, mission_metrics(self.core, self.extra_metrics))
+                self.core.abort("center stopped")  # the store keeps it resumable (persistence.resume)
+            if self.resumed is not None:
+                self.extra_metrics["resumed"] = {"scans_replayed": self.resumed.scans, "replay_s": self.resumed.replay_s}
+            metrics = mission_metrics(self.core, self.extra_metrics)
+            metrics["messages"]["inbox_depth_max"] = self.service.max_inbox_depth
+            write_report(self.core, self.out_dir, metrics)
+            if self.service.recorder is not None:
+                self.service.recorder.commit(force=True)
+        if self.store is not None:
+            self.store.close()
         self._close_sink()
         if self.api is not None:
             self.api.stop()

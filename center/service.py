@@ -13,20 +13,26 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from protocol import ProtocolError, RobotStatus, decode, decode_scan, encode, keys
 from protocol.transport import Closeable, Transport
 
 from .core.mission import MissionCore
 
+if TYPE_CHECKING:
+    from .persistence import MissionRecorder
+
 log = logging.getLogger(__name__)
 Clock = Callable[[], float]
 
 
 class CenterService:
-    def __init__(self, core: MissionCore, transport: Transport, clock: Clock) -> None:
+    def __init__(self, core: MissionCore, transport: Transport, clock: Clock,
+                 recorder: MissionRecorder | None = None) -> None:
         self.core = core
+        self.recorder = recorder
+        """Writes accepted scans, paths, robots and events to the mission store (None: nothing kept)."""
         self.transport = transport
         self.clock = clock
         self.lock = threading.RLock()
@@ -35,6 +41,9 @@ class CenterService:
         self._handles: list[Closeable] = []
         self._mission = core.params.mission_id
         self.path_listeners: list[Callable[[Any], None]] = []
+        self._summary: bytes | None = None
+        self.batch_s = 0.05
+        """A long backlog is applied in batches of about this long, the lock let go in between."""
 
     # ---------------------------------------------------------------- wiring
     def start(self) -> None:
@@ -44,6 +53,7 @@ class CenterService:
         self._handles.append(t.subscribe(keys.all_robots(m, "scan"), self._enqueue("scan")))
         self._handles.append(t.subscribe_liveliness(keys.all_robots(m, "alive"), self._on_alive))
         self._handles.append(t.declare_queryable(keys.center_state(m), self._on_state_query))
+        self._handles.append(t.declare_liveliness(keys.center_alive(m)))  # agents buffer scans while it is gone
 
     def _enqueue(self, leaf: str) -> Callable[[str, bytes], None]:
         def handler(key: str, payload: bytes) -> None:
@@ -55,8 +65,16 @@ class CenterService:
         self.inbox.put(("alive", key, alive))
 
     def _on_state_query(self, key: str) -> bytes:
-        with self.lock:
-            return encode(self.core.summary())
+        # answered from the copy taken after the last batch (never waits for a long one: agents read their
+        # acknowledgements here, and a Zenoh callback must not block)
+        summary = self._summary
+        if summary is None:
+            with self.lock:
+                summary = self._summary = encode(self.core.summary())
+        return summary
+
+    def _refresh_summary(self) -> None:
+        self._summary = encode(self.core.summary())
 
     # ---------------------------------------------------------------- work
     def pump(self, limit: int | None = None) -> int:
@@ -64,15 +82,31 @@ class CenterService:
         handled = 0
         depth = self.inbox.qsize()
         self.max_inbox_depth = max(self.max_inbox_depth, depth)
-        with self.lock:
-            self.core.now = max(self.core.now, self.clock())
-            while limit is None or handled < limit:
-                try:
-                    leaf, key, payload = self.inbox.get_nowait()
-                except queue.Empty:
-                    break
-                handled += 1
-                self._apply(leaf, key, payload)
+        more = True
+        while more:
+            batch = 0
+            with self.lock:
+                self.core.now = max(self.core.now, self.clock())
+                t0 = time.monotonic()
+                while limit is None or handled < limit:
+                    try:
+                        leaf, key, payload = self.inbox.get_nowait()
+                    except queue.Empty:
+                        more = False
+                        break
+                    handled += 1
+                    batch += 1
+                    self._apply(leaf, key, payload)
+                    if time.monotonic() - t0 >= self.batch_s:
+                        break
+                else:
+                    more = False
+                if batch:
+                    if self.recorder is not None:
+                        self.recorder.commit()  # before the state queryable can acknowledge any of it
+                    self._refresh_summary()
+            if more:
+                time.sleep(0)  # let the API and the queryable in
         return handled
 
     def _apply(self, leaf: str, key: str, payload: Any) -> None:
@@ -92,8 +126,10 @@ class CenterService:
                 raise ProtocolError("key", f"message of {msg.robot_id} published under {robot_id}", key)
             if leaf == "status":
                 core.handle_status(msg, len(payload))
-            else:
-                core.handle_scan(msg, len(payload))
+                if self.recorder is not None:
+                    self.recorder.status(robot_id)
+            elif core.handle_scan(msg, len(payload)) and self.recorder is not None:
+                self.recorder.scan(msg, payload)
         except ProtocolError as exc:
             core.reject(exc, key)
         except Exception as exc:  # a bug must never take the center down: count it, log it, go on
@@ -104,9 +140,17 @@ class CenterService:
         """Run the core at the current time and publish its task paths; returns paths sent."""
         with self.lock:
             updates = self.core.tick(self.clock())
+            self._persist(updates)
+            self._refresh_summary()
         for path in updates:
             self.publish_path(path)
         return len(updates)
+
+    def _persist(self, paths: list[Any]) -> None:
+        """Paths are stored before they are published: a restarted center never sends an older revision."""
+        if self.recorder is not None and paths:
+            self.recorder.paths(paths)
+            self.recorder.commit()
 
     def publish_path(self, path: Any) -> None:
         self.transport.publish(keys.robot_path(self._mission, path.robot_id), encode(path))
@@ -123,7 +167,9 @@ class CenterService:
             elif action == "resume":
                 self.core.resume()
             elif action == "abort":
-                for path in self.core.abort():
+                paths = self.core.abort()
+                self._persist(paths)
+                for path in paths:
                     self.publish_path(path)
             else:
                 raise ValueError(f"unknown command {action!r}")

@@ -42,6 +42,11 @@ def center_state(mission: str) -> str:
     return f"{ROOT}/{check_id(mission, 'mission id')}/center/state"
 
 
+def center_alive(mission: str) -> str:
+    """The center's liveliness token: agents buffer their scans while it is gone."""
+    return f"{ROOT}/{check_id(mission, 'mission id')}/center/alive"
+
+
 def all_robots(mission: str, leaf: str) -> str:
     """Subscription expression for one leaf (status, scan, alive, ...) of every robot."""
     return f"{ROOT}/{check_id(mission, 'mission id')}/robot/*/{leaf}"

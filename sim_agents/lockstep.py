@@ -118,8 +118,12 @@ def build_lockstep(
     mission_id: str = "lockstep",
     events: EventLog | None = None,
     max_sim_s: float = 7200.0,
+    agent_transport: Callable[[str, Any], Any] | None = None,
 ) -> LockstepWorld:
-    """The center, the agents and their simulated bodies of one mission, wired and started."""
+    """The center, the agents and their simulated bodies of one mission, wired and started.
+
+    ``agent_transport(robot_id, endpoint)`` may wrap a robot's bus endpoint (``sim_agents.faults``).
+    """
     if len(scene.start_poses) < config.robots:
         raise ValueError(f"scene {scene.name} has {len(scene.start_poses)} start poses, {config.robots} robots asked")
     params = MissionParams.from_dict({
@@ -152,7 +156,8 @@ def build_lockstep(
         pose = tuple(float(v) for v in scene.start_poses[i])
         driver = SimDriver(scene, pose, sim_params, seed=config.seed * 1000 + i, other_bodies=others(i))
         world.drivers.append(driver)
-        node = AgentNode(mission_id, f"r{i}", driver, bus.endpoint(), agent_params)
+        endpoint = bus.endpoint() if agent_transport is None else agent_transport(f"r{i}", bus.endpoint())
+        node = AgentNode(mission_id, f"r{i}", driver, endpoint, agent_params)
         node.start()
         world.nodes.append(node)
     return world

@@ -55,13 +55,15 @@ def mission_metrics(core: MissionCore, extra: dict[str, Any] | None = None) -> d
         "robots": [
             {"id": r.id, "distance_m": r.distance_m, "busy_s": r.busy_s, "idle_s": r.idle_s,
              "tasks_done": r.tasks_done, "tasks_failed": sum(1 for t in r.path[: r.task_index] if t.id in r.failed),
-             "mode_switches": r.mode_switches, "lost": r.lost}
+             "mode_switches": r.mode_switches, "lost": r.lost, "scan_seq": r.scans.highest,
+             "scans_missing": r.scans.missing}
             for r in robots
         ],
         "planning": core.planning.summary(),
         "messages": {
             "received": c.received, "rejected": c.rejected, "bytes": c.bytes, "stale": c.stale,
             "scans": c.scans, "statuses": c.statuses, "rejected_by_reason": dict(c.rejected_by_reason),
+            "duplicates": c.duplicates, "scans_missing": sum(r.scans.missing for r in robots),
             "per_robot_per_min": {rid: c.by_robot[rid] / minutes for rid in sorted(c.by_robot)},
             "bytes_per_robot_per_min": {rid: c.bytes_by_robot[rid] / minutes for rid in sorted(c.bytes_by_robot)},
         },

@@ -64,6 +64,8 @@ class MessageCounters:
     scans: int = 0
     statuses: int = 0
     stale: int = 0
+    duplicates: int = 0
+    """Scans seen before (same robot and sequence number): re-sends after a cut, dropped idempotently."""
     by_robot: Counter[str] = field(default_factory=Counter)
     bytes_by_robot: Counter[str] = field(default_factory=Counter)
 
@@ -74,6 +76,7 @@ class PlanningStats:
     tasks_generated: int = 0
     tasks_assigned: int = 0
     tasks_pruned: int = 0
+    tasks_stolen: int = 0
 
     def summary(self) -> dict[str, Any]:
         lat = np.asarray(self.latencies_ms, dtype=float)
@@ -85,6 +88,7 @@ class PlanningStats:
             "tasks_generated": self.tasks_generated,
             "tasks_assigned": self.tasks_assigned,
             "tasks_pruned": self.tasks_pruned,
+            "tasks_stolen": self.tasks_stolen,
         }
 
 
@@ -119,9 +123,12 @@ class MissionCore:
         self._scans_since_plan = 0
         self._last_scan_time = 0.0
         self._end_check_done_at: float | None = None
+        self._last_round_generated = 0
+        self._empty_rounds = 0  # consecutive rounds that assigned nothing while every robot was idle
         self._first_join: float | None = None
         self.end_reason: str | None = None
         self._pending_paths: set[str] = set()
+        self._replan_now = False  # a robot was lost: its released tasks go into a round at once
         self.evaluator: Callable[[WorldMap], float] | None = None
         self.object_truth: dict[int, np.ndarray] | None = None
         """Ground-truth surface samples per object (simulation), for O-Comp / O-RMS."""
@@ -156,14 +163,14 @@ class MissionCore:
         robot = self.robots.get(status.robot_id)
         if robot is None:
             robot = self._join(status)
-        if robot.lost:
-            robot.lost = False
-            self.events.emit(self.now, "robot_back", robot=robot.id)
-            robot.planned_key = None
         before, mode_before = robot.task_index, robot.mode
         if not robot.apply_status(status):
             self.counters.stale += 1
             return
+        if robot.lost:
+            self._robot_back(robot)
+        if status.path_revision < robot.revision and self.now - robot.path_sent_at >= self.params.path_resend_s:
+            self._pending_paths.add(robot.id)  # its latest path got lost on the way (a cut, a restart)
         if robot.mode is not mode_before:  # the Gantt chart of modes (paper Fig. 9) is read off these
             self.events.emit(self.now, "mode_switched", robot=robot.id, mode=str(robot.mode),
                              previous=str(mode_before))
@@ -199,14 +206,21 @@ class MissionCore:
         robot.revision = 0
         return robot
 
-    def handle_scan(self, scan: LidarScan | DepthFrame, nbytes: int = 0) -> None:
+    def handle_scan(self, scan: LidarScan | DepthFrame, nbytes: int = 0) -> bool:
+        """Fuse a scan into the maps; False when it is refused or a duplicate (same robot, same seq)."""
         robot = self.robots.get(scan.robot_id)
         if robot is None:
             self.reject("unknown_robot", f"scan from {scan.robot_id} before any status")
-            return
+            return False
         if scan.mission_id != self.params.mission_id:
             self.reject("mission", f"scan for mission {scan.mission_id}")
-            return
+            return False
+        if not robot.scans.plausible(scan.seq):
+            self.reject("seq", f"scan seq {scan.seq} of {scan.robot_id} jumps far beyond {robot.scans.highest}")
+            return False
+        if not robot.scans.add(scan.seq):
+            self.counters.duplicates += 1
+            return False
         self._count(scan.robot_id, nbytes)
         self.counters.scans += 1
         exclude = self._other_bodies(scan.robot_id, scan.sim_time)
@@ -218,6 +232,7 @@ class MissionCore:
             self.objects.integrate(scan, exclude)
         self._scans_since_plan += 1
         self._last_scan_time = max(self._last_scan_time, self.now)
+        return True
 
     def handle_liveliness(self, robot_id: str, alive: bool) -> None:
         robot = self.robots.get(robot_id)
@@ -226,8 +241,10 @@ class MissionCore:
                 self.reject("unknown_robot", f"liveliness token of {robot_id}, not on the roster")
             return
         self.events.emit(self.now, "liveliness", robot=robot_id, alive=alive)
-        if not alive:
-            self._mark_lost(robot, "liveliness token dropped")
+        if alive:
+            robot.token_gone_at = None
+        elif robot.token_gone_at is None:
+            robot.token_gone_at = self.now  # lost once it stays gone (and silent) for liveliness_grace_s
 
     def _other_bodies(self, robot_id: str, t: float) -> np.ndarray:
         """Discs (x, y, r) around the other robots, grown by how far they may have moved since."""
@@ -278,14 +295,26 @@ class MissionCore:
     # ------------------------------------------------------------------ the loop
     def tick(self, now: float) -> list[TaskPath]:
         """Advance to simulated time ``now``: detect losses, run planning if triggered, detect the end."""
+        updates = self._tick(now)
+        for path in updates:
+            self.robots[path.robot_id].path_sent_at = self.now
+        return updates
+
+    def _tick(self, now: float) -> list[TaskPath]:
         self.now = max(self.now, now)
         updates = [self._path_message(self.robots[r]) for r in sorted(self._pending_paths)]
         self._pending_paths.clear()
         if self.state is not MissionState.RUNNING:
             return updates
         for robot in self.robots.values():
-            if not robot.lost and self.now - robot.last_seen > self.params.lost_timeout_s:
-                self._mark_lost(robot, f"no status for {self.now - robot.last_seen:.1f} s")
+            if robot.lost:
+                continue
+            silent = self.now - robot.last_seen
+            if silent > self.params.lost_timeout_s:
+                self._mark_lost(robot, f"no status for {silent:.1f} s")
+            elif robot.token_gone_at is not None and \
+                    self.now - max(robot.token_gone_at, robot.last_seen) > self.params.liveliness_grace_s:
+                self._mark_lost(robot, "liveliness token gone")
         if self.started_at is not None and self.now - self.started_at > self.params.max_mission_s:
             self.state = MissionState.FAILED
             self.finished_at = self.now
@@ -295,14 +324,20 @@ class MissionCore:
         active = [r for r in self.robots.values() if not r.lost]
         if not active:
             return updates
-        if self._should_plan(active):
+        if self._empty_rounds >= self.params.max_empty_rounds and self._quiet_and_idle(active) \
+                and self._enough_robots():
+            # tasks keep being generated that no robot can reach (and the maps no longer change)
+            self._finish(f"no task any robot can reach in {self._empty_rounds} rounds, all paths done")
+            return updates
+        replan_now, self._replan_now = self._replan_now and not self.params.synchronous, False
+        if replan_now or self._should_plan(active):
             updates += self._plan_round(active)[0]
         elif self._quiet_and_idle(active):
             if self._end_check_done_at is None or self._scans_since_plan > 0:
-                outcome_updates, generated = self._plan_round(active, final_check=True)
+                outcome_updates, _ = self._plan_round(active, final_check=True)
                 updates += outcome_updates
                 self._end_check_done_at = self.now
-                if generated == 0 and self._enough_robots():
+                if self._last_round_generated == 0 and self._enough_robots():
                     self._finish("no task left to generate and all paths done")
         return updates
 
@@ -396,6 +431,7 @@ class MissionCore:
         return np.vstack(rows) if rows else np.zeros((0, 2))
 
     def _plan_round(self, active: list[RobotRecord], final_check: bool = False) -> tuple[list[TaskPath], int]:
+        """One planning round: (the changed paths, how many tasks were assigned)."""
         t0 = time.perf_counter()
         for robot in active:
             robot.planned_key = (robot.revision, robot.task_index)
@@ -434,6 +470,8 @@ class MissionCore:
                 robot.path.append(task)
                 assigned += 1
             changed.add(robot.id)
+        if self.params.work_stealing and not self.params.synchronous:
+            changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
         out = []
         for rid in sorted(changed):
             robot = self.robots[rid]
@@ -446,7 +484,59 @@ class MissionCore:
         self.events.emit(self.now, "planning_round", latency_ms=round(latency, 2), generated=generated,
                          assigned=assigned, frontiers=outcome.frontier_count, final_check=final_check,
                          robots=sorted(hungry))
-        return out, generated
+        self._last_round_generated = generated
+        idle = all(r.remaining == 0 for r in active)
+        self._empty_rounds = self._empty_rounds + 1 if assigned == 0 and idle else 0
+        return out, assigned
+
+    def _steal_for_idle(self, active: list[RobotRecord], hungry: set[str], snapshot: Any,
+                        served: set[str]) -> set[str]:
+        """An idle robot that got nothing this round takes the tail of the longest queue.
+
+        The task-flow only appends, so near the end of a mission one robot can hold a long queue
+        (often slow reconstruction scans) while the others wait: the makespan is that queue. The donor
+        keeps its task in progress and the first half of the rest; the idle robot gets the second half,
+        in the order (or the reverse order) that starts nearer to it. Frozen roles (NoSw) only trade
+        within a role. Returns the robots whose paths changed.
+        """
+        changed: set[str] = set()
+        idle = [r for r in sorted(active, key=lambda r: r.id)
+                if r.id in hungry and r.remaining == 0 and r.id not in served]
+        for robot in idle:
+            role = self.role_of(robot.id)
+            donors = [d for d in active if d.id != robot.id and not d.lost and d.acked_revision >= d.revision
+                      and len(d.path) - d.task_index - 1 >= self.params.steal_min_queue
+                      and (role is None or self.role_of(d.id) is role)]
+            if not donors:
+                continue
+            donor = max(donors, key=lambda d: (self._queue_time(d), d.id))
+            keep_to = donor.task_index + 1 + (len(donor.path) - donor.task_index - 1 + 1) // 2
+            tail = donor.path[keep_to:]
+            if not tail:
+                continue
+            here = np.array([robot.x, robot.y])
+            if np.hypot(*(np.array([tail[-1].x, tail[-1].y]) - here)) < np.hypot(*(np.array([tail[0].x, tail[0].y]) - here)):
+                tail = tail[::-1]
+            moved = self.planner.reroute(snapshot, robot, None, tail)
+            if not moved:
+                continue
+            donor.path = donor.path[:keep_to]
+            robot.path = robot.path + moved
+            changed |= {robot.id, donor.id}
+            self.planning.tasks_stolen += len(moved)
+            self.events.emit(self.now, "tasks_stolen", robot=robot.id, donor=donor.id,
+                             tasks=[t.id for t in moved])
+        return changed
+
+    def _queue_time(self, robot: RobotRecord) -> float:
+        """Rough seconds of work left on a robot's path (route length over the mode's speed)."""
+        total = 0.0
+        for task in robot.path[robot.task_index :]:
+            speed = self.params.reconstructor_speed if task.run_mode is Mode.RECONSTRUCTOR else self.params.explorer_speed
+            route = np.asarray(task.route, dtype=np.float64).reshape(-1, 2)
+            length = float(np.linalg.norm(np.diff(route, axis=0), axis=1).sum()) if len(route) > 1 else 0.0
+            total += length / speed + 5.0
+        return total
 
     def _roles(self, robots: list[RobotRecord]) -> dict[str, Mode]:
         return {r.id: self.role_of(r.id) or Mode.EXPLORER for r in robots}
@@ -473,26 +563,47 @@ class MissionCore:
         return True
 
     def _mark_lost(self, robot: RobotRecord, why: str) -> None:
+        """Release every unfinished task of the robot (the one in progress too) and plan again at once.
+
+        Exploration frontiers come back by themselves once no queued task targets them; reconstruction
+        viewpoints are offered again as they were. The path shrinks to what is finished, under a new
+        revision: a robot that was only cut off stops the released work when it hears it, and one that
+        comes back gets it as its fresh path, so nothing is done twice.
+        """
         if robot.lost:
             return
         robot.lost = True
-        dropped = robot.path[robot.task_index + 1 :]
-        for task in dropped:
+        released = robot.path[robot.task_index :]
+        for task in released:
             self._task_targets.pop(task.id, None)
-            self.objects.task_withdrawn(task.id)
-        robot.path = robot.path[: robot.task_index + 1] if robot.remaining else robot.path
-        self.events.emit(self.now, "robot_lost", robot=robot.id, reason=why, tasks_released=len(dropped))
+            if task.kind is TaskKind.RECONSTRUCTION:
+                self.objects.task_released(task)
+        if released:
+            robot.path = robot.path[: robot.task_index]
+            robot.revision += 1
+            self._pending_paths.add(robot.id)
+        robot.planned_key = None
+        self._replan_now = True
+        self.events.emit(self.now, "robot_lost", robot=robot.id, reason=why, tasks_released=len(released),
+                         released=[t.id for t in released], revision=robot.revision)
+
+    def _robot_back(self, robot: RobotRecord) -> None:
+        robot.lost = False
+        robot.planned_key = None
+        self._pending_paths.add(robot.id)  # its fresh path: what it finished, then new work from the next round
+        self.events.emit(self.now, "robot_back", robot=robot.id, revision=robot.revision)
 
     def _path_message(self, robot: RobotRecord) -> TaskPath:
         return TaskPath(mission_id=self.params.mission_id, robot_id=robot.id, revision=robot.revision,
-                        tasks=list(robot.path), sim_time=self.now)
+                        tasks=list(robot.path), sim_time=self.now, finished=min(robot.task_index, len(robot.path)))
 
     # ------------------------------------------------------------------ views
     def summary(self) -> MissionSummary:
         return MissionSummary(
             mission_id=self.params.mission_id, state=str(self.state), sim_time=self.now,
             robots=[RobotSummary(id=r.id, path_revision=r.revision, tasks_total=len(r.path),
-                                 tasks_done=r.tasks_done, lost=r.lost) for r in self.robots.values()],
+                                 tasks_done=r.tasks_done, lost=r.lost, scan_seq=r.scans.highest)
+                    for r in self.robots.values()],
         )
 
     def path_of(self, robot_id: str) -> TaskPath | None:
@@ -515,3 +626,67 @@ class MissionCore:
 
     def speeds(self) -> dict[Mode, float]:
         return {Mode.EXPLORER: self.params.explorer_speed, Mode.RECONSTRUCTOR: self.params.reconstructor_speed}
+
+    # ------------------------------------------------------------------ persistence support (no I/O here)
+    def task_targets(self, task_id: str) -> np.ndarray | None:
+        """The frontier points an exploration task is meant to observe (what a mission store keeps)."""
+        return self._task_targets.get(task_id)
+
+    def bookkeeping(self) -> dict[str, Any]:
+        """The mission's own state besides robots, paths and maps, as JSON-able data."""
+        c, p = self.counters, self.planning
+        return {
+            "state": str(self.state), "started_at": self.started_at, "end_reason": self.end_reason,
+            "first_join": self._first_join, "task_seq": self._task_seq, "now": self.now,
+            "counters": {"received": c.received, "bytes": c.bytes, "rejected": c.rejected, "scans": c.scans,
+                         "statuses": c.statuses, "stale": c.stale, "duplicates": c.duplicates,
+                         "rejected_by_reason": dict(c.rejected_by_reason), "by_robot": dict(c.by_robot),
+                         "bytes_by_robot": dict(c.bytes_by_robot)},
+            "planning": {"latencies_ms": list(p.latencies_ms), "tasks_generated": p.tasks_generated,
+                         "tasks_assigned": p.tasks_assigned, "tasks_pruned": p.tasks_pruned},
+        }
+
+    def restore(self, data: dict[str, Any], targets: dict[str, np.ndarray], now: float) -> None:
+        """Carry on a persisted mission whose robots (``self.robots``) and scans are already back.
+
+        ``data`` is a ``bookkeeping()`` taken before the stop, ``targets`` the stored frontier points per
+        exploration task. Every robot gets a grace period (its silence while the center was away does
+        not make it lost) and its current path again (agents ignore a revision they already have).
+        """
+        self.now = max(self.now, now, float(data.get("now") or 0.0))
+        state = MissionState(data.get("state", "running"))
+        if state is MissionState.WAITING and self.robots:
+            state = MissionState.RUNNING
+        self.state = state
+        self.started_at = data.get("started_at")
+        self._first_join = data.get("first_join")
+        numbered = [int(t.id[1:]) for r in self.robots.values() for t in r.path if t.id[1:].isdigit()]
+        self._task_seq = max([int(data.get("task_seq", 0)), *numbered])
+        c = data.get("counters", {})
+        for name in ("received", "bytes", "rejected", "scans", "statuses", "stale", "duplicates"):
+            setattr(self.counters, name, int(c.get(name, getattr(self.counters, name))))
+        for name in ("rejected_by_reason", "by_robot", "bytes_by_robot"):
+            if name in c:
+                setattr(self.counters, name, Counter({k: int(v) for k, v in c[name].items()}))
+        pl = data.get("planning", {})
+        self.planning.latencies_ms = [float(v) for v in pl.get("latencies_ms", [])]
+        for name in ("tasks_generated", "tasks_assigned", "tasks_pruned"):
+            setattr(self.planning, name, int(pl.get(name, 0)))
+        for robot in self.robots.values():
+            for i, task in enumerate(robot.path):
+                pts = targets.get(task.id)
+                if task.kind is TaskKind.RECONSTRUCTION and i >= robot.task_index:
+                    self.objects.task_created(task)
+                elif pts is not None and i >= robot.task_index:
+                    self._task_targets[task.id] = pts
+                elif pts is not None and len(pts):
+                    self._attempts.append(pts)
+            robot.last_seen = max(robot.last_seen, self.now)
+            robot.token_gone_at = None
+            robot.planned_key = None
+            robot.path_sent_at = -1e9
+            self._pending_paths.add(robot.id)
+        self._last_scan_time = self.now
+        self._end_check_done_at = None
+        self.events.emit(self.now, "mission_restored", robots=sorted(self.robots), scans=self.counters.scans,
+                         tasks=self._task_seq)

@@ -91,10 +91,12 @@ class ObjectReconstruction:
         self.map = ObjectMap()
         self.segmenter = make_segmenter(params.segmenter)
         self._completer: Any = None
-        self.history = ViewpointHistory()
+        surface = params.recon_history_gain == "surface"
+        self.history = ViewpointHistory(min_gain=0.02) if surface else ViewpointHistory()
         self.states: dict[int, ObjectState] = {}
         self._task_info: dict[str, tuple[int, tuple[float, ...], float | None]] = {}
         self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []
+        self._released: list[tuple[ReconPlan, int]] = []  # viewpoints of lost robots' tasks, offers left
         self.frames = 0
         self.assessments = 0
 
@@ -139,13 +141,14 @@ class ObjectReconstruction:
         self.refresh()
         if not self.params.reconstruction:
             return []
+        released = self._offer_released()
         candidates = [s for s in self.states.values()
                       if s.dirty and not s.pending and s.points >= self.params.recon_min_points
                       and not self.history.no_more_tasks(s.instance)]
         candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))
         chosen = candidates[: self.params.recon_objects_per_round]
         if not chosen:
-            return []
+            return released
         observations = []
         for s in chosen:
             pts = self.map.points(s.instance)
@@ -168,13 +171,39 @@ class ObjectReconstruction:
             plans.append(ReconPlan(int(t.instance), float(t.base_x), float(t.base_y), float(t.base_theta),
                                    tuple(float(v) for v in t.viewpoint), tuple(float(v) for v in t.target),
                                    float(t.coverage)))
-        return plans
+        return released + plans
+
+    def _offer_released(self) -> list[ReconPlan]:
+        """Released viewpoints go into the next rounds again (twice at most, then the object's own
+        re-assessment takes over), unless their object got complete meanwhile."""
+        keep, offer = [], []
+        for plan, left in self._released:
+            state = self.states.get(plan.instance)
+            if left <= 0 or (state is not None and state.complete):
+                continue
+            offer.append(plan)
+            keep.append((plan, left - 1))
+        self._released = keep
+        return offer
+
+    def task_released(self, task: Task) -> None:
+        """A task of a lost robot: withdrawn from it, its viewpoint offered to the others."""
+        info = self._task_info.get(task.id)
+        self.task_withdrawn(task.id)
+        if info is None or task.viewpoint is None or task.target is None:
+            return
+        plan = ReconPlan(info[0], task.x, task.y, task.theta, tuple(task.viewpoint), tuple(task.target), 0.0)
+        self._released.append((plan, 2))
 
     def _settle_history(self, state: ObjectState) -> None:
         """Scans of this object since its last assessment: did they raise its completeness?"""
         keep = []
+        surface = self.params.recon_history_gain == "surface"
         for instance, viewpoint, before in self._awaiting:
-            if instance == state.instance and before is not None and state.completeness is not None:
+            if instance == state.instance and before is not None and surface:
+                # the share of new surface (voxels of the object) since the task was made
+                self.history.record(instance, viewpoint, 0.0, (state.points - before) / max(before, 1.0))
+            elif instance == state.instance and before is not None and state.completeness is not None:
                 self.history.record(instance, viewpoint, before, state.completeness)
             else:
                 keep.append((instance, viewpoint, before))
@@ -183,9 +212,12 @@ class ObjectReconstruction:
     def task_created(self, task: Task) -> None:
         assert task.target_instance is not None and task.viewpoint is not None
         state = self.states.setdefault(task.target_instance, ObjectState(task.target_instance))
+        self._released = [(p, n) for p, n in self._released
+                          if not (p.instance == task.target_instance and p.viewpoint == tuple(task.viewpoint))]
         state.tasks.append(task.id)
         state.pending.add(task.id)
-        self._task_info[task.id] = (task.target_instance, task.viewpoint, state.completeness)
+        before = float(state.points) if self.params.recon_history_gain == "surface" else state.completeness
+        self._task_info[task.id] = (task.target_instance, task.viewpoint, before)
 
     def task_finished(self, task: Task, ok: bool) -> None:
         info = self._task_info.pop(task.id, None)

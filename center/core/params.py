@@ -40,11 +40,23 @@ class MissionParams:
     max_frontier_attempts: int = 2
     """Finished tasks aimed at a frontier before it is given up as unreachable."""
     frontier_attempt_radius_m: float = 0.6
+    max_empty_rounds: int = 5
+    """With every robot idle and no scan arriving, this many rounds in a row that assign nothing end the
+    mission (tasks were generated that no robot can reach)."""
     end_quiet_s: float = 3.0
     """All robots idle and no scan for this long, then a last round; no task => the mission ends."""
     lost_timeout_s: float = 20.0
+    """A robot whose status heartbeat stays silent this long is lost: its unfinished tasks are released."""
+    liveliness_grace_s: float = 3.0
+    """A robot whose liveliness token is gone (and which sent no status) this long is lost."""
+    path_resend_s: float = 5.0
+    """A status acknowledging an older path revision than the latest gets that path re-sent, at most this often."""
     max_mission_s: float = 7200.0
     prune_stale_tasks: bool = True
+    work_stealing: bool = True
+    """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""
+    steal_min_queue: int = 2
+    """A queue is only split when it holds at least this many tasks beyond the one in progress."""
     synchronous: bool = False
     """NoFlow: plan only when every robot has finished its path (the synchronous baseline)."""
     depth_stride: int = 4
@@ -59,6 +71,10 @@ class MissionParams:
     recon_reassess_growth: float = 0.15
     """An object is re-assessed once its scan grew by this share since the last assessment."""
     recon_min_points: int = 150
+    recon_history_gain: str = "completeness"
+    """What a finished reconstruction task must raise for the viewpoint history to count it as useful:
+    ``completeness`` (the share of the predicted surface observed; it moves with the completer's
+    prediction) or ``surface`` (the object's observed surface, in voxels, grew by at least 2 %)."""
     tsdf_head_stride: int = 2
     """Head-camera frames feed the TSDF at every n-th pixel (hand frames always at full resolution)."""
     hole_max_m2: float = 0.5
@@ -95,6 +111,8 @@ class MissionParams:
             raise ValueError("tasks_per_robot and depth_stride must be >= 1")
         if self.explorer_speed <= 0 or self.reconstructor_speed <= 0:
             raise ValueError("speeds must be > 0")
+        if self.recon_history_gain not in ("completeness", "surface"):
+            raise ValueError(f"recon_history_gain must be 'completeness' or 'surface', got {self.recon_history_gain!r}")
         if self.mode_policy not in MODE_POLICIES:
             raise ValueError(f"mode_policy must be one of {', '.join(MODE_POLICIES)}, got {self.mode_policy!r}")
         if not 0 < self.explorer_share <= 1:

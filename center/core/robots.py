@@ -10,6 +10,57 @@ from protocol import Mode, RobotState, RobotStatus, Task, TaskKind
 
 
 @dataclass
+class SeqWindow:
+    """Scan sequence numbers seen from one robot, for idempotent handling of duplicates and re-sends.
+
+    Everything up to ``contiguous`` was seen; ``above`` holds what arrived beyond a gap. A gap that stays
+    open while ``max_above`` later numbers arrive is given up (counted in ``skipped``), which bounds memory.
+    """
+
+    contiguous: int = -1
+    above: set[int] = field(default_factory=set)
+    highest: int = -1
+    count: int = 0
+    skipped: int = 0
+    max_above: int = 4096
+    max_jump: int = 1_000_000
+    """A number this far beyond the highest one is not a robot's next scan (a forged or corrupt one)."""
+
+    def plausible(self, seq: int) -> bool:
+        return self.count == 0 or seq <= self.highest + self.max_jump
+
+    def add(self, seq: int) -> bool:
+        """Record ``seq``; False when it was seen before (a duplicate)."""
+        if self.count == 0 and self.contiguous < 0:
+            self.contiguous = seq - 1  # numbering starts where the robot's first scan does
+        if seq <= self.contiguous or seq in self.above:
+            return False
+        self.count += 1
+        self.highest = max(self.highest, seq)
+        if seq == self.contiguous + 1:
+            self.contiguous = seq
+            while self.contiguous + 1 in self.above:
+                self.contiguous += 1
+                self.above.discard(self.contiguous)
+        else:
+            self.above.add(seq)
+            if len(self.above) > self.max_above:
+                low = min(self.above)
+                self.skipped += low - self.contiguous - 1
+                self.contiguous = low
+                self.above.discard(low)
+                while self.contiguous + 1 in self.above:
+                    self.contiguous += 1
+                    self.above.discard(self.contiguous)
+        return True
+
+    @property
+    def missing(self) -> int:
+        """Numbers below the highest one seen that never arrived (so far)."""
+        return self.skipped + max(0, self.highest - self.contiguous - len(self.above))
+
+
+@dataclass
 class RobotRecord:
     id: str
     x: float
@@ -33,6 +84,10 @@ class RobotRecord:
     idle_since: float | None = None
     trail: list[tuple[float, float, float]] = field(default_factory=list)
     planned_key: tuple[int, int] | None = None
+    scans: SeqWindow = field(default_factory=SeqWindow)
+    token_gone_at: float | None = None
+    """When its liveliness token went away (None: present, or never seen)."""
+    path_sent_at: float = -1e9
 
     @property
     def remaining(self) -> int:

@@ -129,3 +129,10 @@ def test_reconstruction_task_scans_the_object_with_the_hand_camera(make_agent) -
     assert valid.size and valid.max() <= 1.5 + 1e-6  # the hand camera's short range
     # the base moved slowly: reconstructor speed (0.2 m/s) for the 0.9 m leg plus a mode switch
     assert agent.stats.busy_s > 0.9 / 0.2
+
+
+def test_a_restarted_agent_skips_what_the_center_counts_as_finished(make_agent) -> None:
+    agent, _, _ = make_agent()
+    tasks = [Task(id=i, kind=TaskKind.EXPLORATION, x=1.5, y=4.2, theta=0.0) for i in ("a", "b", "c")]
+    assert agent.on_path(TaskPath(mission_id="m", robot_id="r0", revision=4, tasks=tasks, finished=2))
+    assert agent.index == 2 and agent.current_task().id == "c"

@@ -75,5 +75,8 @@ def test_liveliness_loss_marks_robot_lost(mini_mission) -> None:
     mm.step(10)
     mm.nodes[1].close()  # drops its liveliness token
     mm.nodes.pop(1)
-    mm.step(1)
+    grace = mm.core.params.liveliness_grace_s
+    mm.step(int(grace / mm.dt) - 2)
+    assert not mm.core.robots["r1"].lost  # a token may blink (a router restart): lost only once it stays away
+    mm.step(4)
     assert mm.core.robots["r1"].lost

@@ -48,7 +48,7 @@ def test_silent_robot_is_marked_lost_and_its_tasks_released(mini_mission) -> Non
     mm.nodes.pop(1)  # r1 goes silent
     mm.step(50)
     assert r1.lost
-    assert r1.remaining <= 1  # only the task it was on, if any, stays on its path
+    assert r1.remaining == 0  # every unfinished task is released, the one in progress too
     lost = [e for e in mm.core.events.recent if e["type"] == "robot_lost"]
     assert lost and lost[0]["robot"] == "r1"
     mm.run_until_done(900)
@@ -106,3 +106,28 @@ def test_pause_resume_abort() -> None:
     assert core.state is MissionState.RUNNING
     core.abort("test")
     assert core.done and core.state is MissionState.ABORTED and core.end_reason == "test"
+
+
+def test_duplicate_scans_are_integrated_once() -> None:
+    from protocol import LidarScan
+
+    core = MissionCore(MissionParams(mission_id="m"))
+    core.handle_status(_status("r0", 1, 0.0))
+    scan = LidarScan(mission_id="m", robot_id="r0", seq=5, sim_time=0.5, pose=Pose2D(x=1, y=1, theta=0),
+                     angles=np.linspace(-3, 3, 16, dtype=np.float32), ranges=np.full(16, 2.0, np.float32),
+                     max_range=5.0)
+    assert core.handle_scan(scan) and not core.handle_scan(scan)  # a re-send after a cut
+    assert core.counters.scans == 1 and core.counters.duplicates == 1
+    assert core.summary().robots[0].scan_seq == 5  # the agent's acknowledgement
+
+
+def test_a_path_the_robot_has_not_acknowledged_is_sent_again() -> None:
+    core = MissionCore(MissionParams(mission_id="m", path_resend_s=5.0))
+    core.handle_status(_status("r0", 1, 0.0))
+    assert [p.revision for p in core.tick(0.0)] == [0]
+    core.now = 2.0
+    core.handle_status(_status("r0", 2, 2.0))  # still on revision -1: the path may be on its way
+    assert core.tick(2.0) == []
+    core.now = 6.0
+    core.handle_status(_status("r0", 3, 6.0))  # five seconds later: it got lost, send it again
+    assert [(p.revision, p.finished) for p in core.tick(6.0)] == [(0, 0)]
