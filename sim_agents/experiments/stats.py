@@ -215,14 +215,17 @@ WHY: dict[str, str] = {
                   "paper's completeness test (mean max-normalised score < 0.2) passes most objects after "
                   "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
                   "makes more, at several times the T-C)",
-    "nbo1-tc": "NBO×1's time is divided by the fleet size (as in the paper); one robot explores each room "
-               "once without the coordination overhead (mode switches, assignment detours) of a fleet",
+    "nbo1-tc": "NBO×1's time is divided by the fleet size, as in the paper; the one robot pays no "
+               "coordination costs (mode switches between robots' queues, assignment detours)",
     "nbo1-dc": "NBO×1's distance is divided by the fleet size: one robot walks each corridor once, a fleet "
-               "walks its corridors once per robot",
-    "nbo4-tc": "an isolated robot only explores its own region, which on small scenes is little",
-    "nbo4-dc": "an isolated robot only explores its own region, which on small scenes is little",
-    "noflow-tc": "with few robots and short missions the synchronous rounds rarely leave a robot waiting long",
-    "noex-tc": "with small scenes the hand camera's short range still covers the rooms quickly",
+               "walks its shared corridors once per robot",
+    "nbo4-tc": "an isolated robot only explores its own region; the longest region decides, and single-robot "
+               "NBO missions can run long when reconstruction tasks keep coming",
+    "nbo4-dc": "an isolated robot only travels within its own region and never crosses the others'",
+    "noflow-tc": "NoFlow leaves robots idle (its T-LB is two to three times Ours') but, planning in batches, "
+                 "also runs fewer reconstruction tasks: it pays in O-Comp more than in time",
+    "noex-tc": "NoEx's short hand-camera view range can leave frontiers without any viewpoint, which ends its "
+               "exploration early (and cheaply) on some scenes",
 }
 """The mechanism behind each claim when it fails in our runs (the report cites it; BENCHMARKS.md has the data)."""
 
