@@ -123,7 +123,6 @@ class MissionCore:
         self._scans_since_plan = 0
         self._last_scan_time = 0.0
         self._end_check_done_at: float | None = None
-        self._last_round_generated = 0
         self._empty_rounds = 0  # consecutive rounds that assigned nothing while every robot was idle
         self._first_join: float | None = None
         self.end_reason: str | None = None
@@ -334,10 +333,10 @@ class MissionCore:
             updates += self._plan_round(active)[0]
         elif self._quiet_and_idle(active):
             if self._end_check_done_at is None or self._scans_since_plan > 0:
-                outcome_updates, _ = self._plan_round(active, final_check=True)
+                outcome_updates, generated = self._plan_round(active, final_check=True)
                 updates += outcome_updates
                 self._end_check_done_at = self.now
-                if self._last_round_generated == 0 and self._enough_robots():
+                if generated == 0 and self._enough_robots():
                     self._finish("no task left to generate and all paths done")
         return updates
 
@@ -431,7 +430,7 @@ class MissionCore:
         return np.vstack(rows) if rows else np.zeros((0, 2))
 
     def _plan_round(self, active: list[RobotRecord], final_check: bool = False) -> tuple[list[TaskPath], int]:
-        """One planning round: (the changed paths, how many tasks were assigned)."""
+        """One planning round: (the changed paths, how many tasks were generated)."""
         t0 = time.perf_counter()
         for robot in active:
             robot.planned_key = (robot.revision, robot.task_index)
@@ -484,10 +483,9 @@ class MissionCore:
         self.events.emit(self.now, "planning_round", latency_ms=round(latency, 2), generated=generated,
                          assigned=assigned, frontiers=outcome.frontier_count, final_check=final_check,
                          robots=sorted(hungry))
-        self._last_round_generated = generated
         idle = all(r.remaining == 0 for r in active)
         self._empty_rounds = self._empty_rounds + 1 if assigned == 0 and idle else 0
-        return out, assigned
+        return out, generated
 
     def _steal_for_idle(self, active: list[RobotRecord], hungry: set[str], snapshot: Any,
                         served: set[str]) -> set[str]:
