@@ -8,19 +8,13 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from center.assignment import AssignmentProblem, BalancedAssigner, NextBestObjectAssigner, RobotSlot, TaskSlot
+from center.assignment import AssignmentProblem, BalancedAssigner, NextBestObjectAssigner
 from center.assignment.tsp import path_length
-from protocol import Mode, TaskKind
+from protocol import TaskKind
 
-SPEEDS = {Mode.EXPLORER: 0.6, Mode.RECONSTRUCTOR: 0.2}
+from .euclidean import euclidean_problem
 
-
-def _problem(robot_xy: np.ndarray, task_xy: np.ndarray, kinds: list[TaskKind] | None = None) -> AssignmentProblem:
-    kinds = kinds or [TaskKind.EXPLORATION] * len(task_xy)
-    pts = np.vstack([robot_xy, task_xy])
-    cost = np.linalg.norm(pts[:, None] - pts[None], axis=2)
-    robots = [RobotSlot(f"r{i}", xy, Mode.EXPLORER, 0, True, SPEEDS) for i, xy in enumerate(robot_xy)]
-    return AssignmentProblem(robots, [TaskSlot(k, xy) for k, xy in zip(kinds, task_xy, strict=True)], cost)
+_problem = euclidean_problem
 
 
 @settings(max_examples=40, deadline=None)
