@@ -220,8 +220,8 @@ class MissionCore:
         if not robot.scans.add(scan.seq):
             self.counters.duplicates += 1
             return False
-        self._count(scan.robot_id, nbytes)
-        self.counters.scans += 1
+        # fused first, counted after: a scan the map code cannot fuse raises to the caller, which counts it
+        # as rejected (never also as received); its seq stays spent so a re-send is a duplicate
         exclude = self._other_bodies(scan.robot_id, scan.sim_time)
         if isinstance(scan, LidarScan):
             self.map.integrate_lidar(scan, exclude)
@@ -229,6 +229,8 @@ class MissionCore:
             if scan.sensor == "head":
                 self.map.integrate_depth(scan, exclude)
             self.objects.integrate(scan, exclude)
+        self._count(scan.robot_id, nbytes)
+        self.counters.scans += 1
         self._scans_since_plan += 1
         self._last_scan_time = max(self._last_scan_time, self.now)
         return True

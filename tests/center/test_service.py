@@ -80,3 +80,27 @@ def test_liveliness_loss_marks_robot_lost(mini_mission) -> None:
     assert not mm.core.robots["r1"].lost  # a token may blink (a router restart): lost only once it stays away
     mm.step(4)
     assert mm.core.robots["r1"].lost
+
+
+def test_a_scan_the_maps_cannot_fuse_is_rejected_not_received(mini_mission, monkeypatch) -> None:
+    """A bug in the map code counts the scan once, as rejected ("internal"), and the center goes on."""
+    mm = mini_mission(robots=1)
+    mm.step(5)
+    from protocol import LidarScan
+
+    c = mm.core.counters
+    received, scans = c.received, c.scans
+
+    def broken(*_args, **_kw):
+        raise FloatingPointError("map code failed")
+
+    monkeypatch.setattr(mm.core.map, "integrate_lidar", broken)
+    scan = LidarScan(mission_id="m", robot_id="r0", seq=10**5, sim_time=1.0, pose=Pose2D(x=1, y=1, theta=0),
+                     angles=np.zeros(4, np.float32), ranges=np.ones(4, np.float32), max_range=5.0)
+    mm.bus.endpoint().publish(keys.robot_scan("m", "r0"), encode(scan))
+    mm.service.pump()
+    assert c.rejected_by_reason["internal"] == 1
+    assert (c.received, c.scans) == (received, scans)
+    monkeypatch.undo()
+    mm.step(20)  # the center goes on fusing the robot's scans
+    assert c.scans > scans
