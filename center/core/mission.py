@@ -644,6 +644,7 @@ class MissionCore:
                          "bytes_by_robot": dict(c.bytes_by_robot)},
             "planning": {"latencies_ms": list(p.latencies_ms), "tasks_generated": p.tasks_generated,
                          "tasks_assigned": p.tasks_assigned, "tasks_pruned": p.tasks_pruned},
+            "objects": self.objects.bookkeeping(),
         }
 
     def restore(self, data: dict[str, Any], targets: dict[str, np.ndarray], now: float) -> None:
@@ -672,6 +673,7 @@ class MissionCore:
         self.planning.latencies_ms = [float(v) for v in pl.get("latencies_ms", [])]
         for name in ("tasks_generated", "tasks_assigned", "tasks_pruned"):
             setattr(self.planning, name, int(pl.get(name, 0)))
+        self.objects.restore(data.get("objects", {}))
         for robot in self.robots.values():
             for i, task in enumerate(robot.path):
                 pts = targets.get(task.id)

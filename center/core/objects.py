@@ -231,6 +231,19 @@ class ObjectReconstruction:
         if ok:
             self._awaiting.append((instance, viewpoint, before))
 
+    def bookkeeping(self) -> dict[str, Any]:
+        """What a restarted center cannot rebuild from the scans: the viewpoint history (which viewpoints
+        were tried and what they gained) and the finished tasks whose gain is not settled yet."""
+        return {"history": self.history.to_dict(),
+                "awaiting": [[inst, list(vp), before] for inst, vp, before in self._awaiting]}
+
+    def restore(self, data: dict[str, Any]) -> None:
+        """Inverse of :meth:`bookkeeping` (after the stored scans were replayed into the maps)."""
+        if "history" in data:
+            self.history = ViewpointHistory.from_dict(data["history"])
+        self._awaiting = [(int(inst), tuple(float(v) for v in vp), None if before is None else float(before))
+                          for inst, vp, before in data.get("awaiting", [])]
+
     def task_withdrawn(self, task_id: str) -> None:
         info = self._task_info.pop(task_id, None)
         if info is not None and info[0] in self.states:

@@ -131,3 +131,23 @@ def test_a_path_the_robot_has_not_acknowledged_is_sent_again() -> None:
     core.now = 6.0
     core.handle_status(_status("r0", 3, 6.0))  # five seconds later: it got lost, send it again
     assert [(p.revision, p.finished) for p in core.tick(6.0)] == [(0, 0)]
+
+
+def test_the_viewpoint_history_survives_a_restart() -> None:
+    """Which viewpoints were tried (and what they gained) is not in the scans: the bookkeeping carries it."""
+    import json
+
+    core = MissionCore(MissionParams(mission_id="m"))
+    core.handle_status(_status("r0", 1, 0.0))
+    vp = (1.0, 2.0, 0.8, 0.5, -0.2)
+    for _ in range(3):
+        core.objects.history.record(7, vp, 0.40, 0.40)  # three useless scans from one spot
+    core.objects._awaiting.append((9, vp, 120.0))
+    data = json.loads(json.dumps(core.bookkeeping()))  # what the store keeps
+
+    fresh = MissionCore(MissionParams(mission_id="m"))
+    fresh.handle_status(_status("r0", 1, 0.0))
+    fresh.restore(data, {}, 10.0)
+    assert fresh.objects.history.to_dict() == core.objects.history.to_dict()
+    assert fresh.objects.history.is_blocked(7, np.array([vp])).tolist() == [True]
+    assert fresh.objects._awaiting == [(9, vp, 120.0)]
