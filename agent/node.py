@@ -184,7 +184,9 @@ class AgentNode:
         mine = next((r for r in summary.robots if r.id == self.robot_id), None)
         acked = mine.scan_seq if mine is not None else -1
         if self._first_ack and mine is not None and not self._inflight and not len(self.buffer):
-            self.core.resume_numbering(acked)  # a restarted agent numbers on after what the center has
+            # a restarted agent numbers on after everything the center has (a number in a gap would be
+            # taken for a duplicate)
+            self.core.resume_numbering(max(acked, mine.scan_seq_max))
         self._first_ack = False
         while self._inflight and self._inflight[0][0] <= acked:
             self._inflight.popleft()

@@ -219,8 +219,11 @@ class RobotSummary(WireModel):
     tasks_done: int
     lost: bool = False
     scan_seq: int = -1
-    """Highest scan sequence number the center has accepted (and stored) from this robot: the agent's
-    acknowledgement; it re-sends what it buffered above it."""
+    """The center has accepted (and stored) every scan of this robot up to this sequence number: the
+    agent's acknowledgement; it re-sends what it kept above it (the center drops duplicates)."""
+    scan_seq_max: int = -1
+    """Highest scan sequence number accepted, gaps below it or not: where a restarted agent that lost its
+    buffer numbers on from."""
 
 
 class MissionSummary(Message):

@@ -602,7 +602,8 @@ class MissionCore:
         return MissionSummary(
             mission_id=self.params.mission_id, state=str(self.state), sim_time=self.now,
             robots=[RobotSummary(id=r.id, path_revision=r.revision, tasks_total=len(r.path),
-                                 tasks_done=r.tasks_done, lost=r.lost, scan_seq=r.scans.highest)
+                                 tasks_done=r.tasks_done, lost=r.lost,
+                                 scan_seq=r.scans.contiguous if r.scans.count else -1, scan_seq_max=r.scans.highest)
                     for r in self.robots.values()],
         )
 

@@ -7,6 +7,7 @@ import numpy as np
 from agent.drivers.sim import SimDriver
 from agent.node import AgentNode
 from agent.params import AgentParams
+from center.core.robots import SeqWindow
 from protocol import LidarScan, MissionSummary, Pose2D, RobotSummary, decode_scan, encode, keys
 from protocol.transport import InMemoryBus
 from sim_agents.params import SimParams
@@ -23,9 +24,13 @@ class FakeCenter:
         self.endpoint.declare_liveliness(keys.center_alive("m"))
 
     def _state(self, _key: str) -> bytes:
-        highest = max(self.seqs, default=-1)
+        window = SeqWindow()  # the center's own bookkeeping: it acknowledges what has no gap below it
+        for seq in self.seqs:
+            window.add(seq)
+        acked = window.contiguous if window.count else -1
         return encode(MissionSummary(mission_id="m", state="running", sim_time=0.0, robots=[
-            RobotSummary(id="r0", path_revision=0, tasks_total=0, tasks_done=0, scan_seq=highest)]))
+            RobotSummary(id="r0", path_revision=0, tasks_total=0, tasks_done=0, scan_seq=acked,
+                         scan_seq_max=window.highest)]))
 
     def stop(self) -> None:
         self.endpoint.close()
@@ -87,4 +92,22 @@ def test_unacknowledged_scans_are_sent_again_after_a_silent_loss(two_rooms) -> N
     for i in range(2, 60):
         node.step(i * 0.1, 0.1)
     assert node.link.resent >= 1 and 1 in center.seqs
+    node.close()
+
+
+def test_a_scan_lost_between_two_that_arrived_is_sent_again(two_rooms) -> None:
+    """The acknowledgement covers only what has no gap below it: later scans arriving must not make the
+    agent forget one that vanished on the way (a frozen center's link closed with it in the queue)."""
+    bus = InMemoryBus()
+    center = FakeCenter(bus)
+    node = AgentNode("m", "r0", SimDriver(two_rooms, (0.8, 4.2, 0.0), SimParams(), seed=1), bus.endpoint(),
+                     AgentParams(ack_period_s=1.0, resend_after_s=2.0))
+    node.start()
+    node.step(0.1, 0.1)
+    for seq in (1, 2, 3, 4):
+        node.core.send("scan", _scan(seq))
+    center.seqs.remove(2)  # lost on the way; 3 and 4 arrived
+    for i in range(2, 60):
+        node.step(i * 0.1, 0.1)
+    assert 2 in center.seqs and node.link.resent >= 1
     node.close()

@@ -8,11 +8,6 @@ scene and seed must give the same order of magnitude of every figure.
 from __future__ import annotations
 
 import json
-import os
-import signal
-import socket
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -23,23 +18,9 @@ import pytest
 from protocol import PROTOCOL_VERSION, Mode, Pose2D, RobotState, RobotStatus, encode, keys
 from protocol.transport import ZenohOptions, ZenohTransport
 
+from .conftest import LIGHT_CONFIG
+
 pytestmark = pytest.mark.slow
-
-LIGHT_CONFIG = """
-[sim.head_camera]
-width = 160
-height = 120
-[sim.hand_camera]
-width = 160
-height = 120
-"""
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
 
 def _bad_messages(mission: str) -> list[tuple[str, bytes]]:
     good = RobotStatus(mission_id=mission, robot_id="r0", seq=1, sim_time=0.0, pose=Pose2D(x=0, y=0, theta=0),
@@ -58,17 +39,11 @@ def _bad_messages(mission: str) -> list[tuple[str, bytes]]:
     return out
 
 
-def test_distributed_mission_with_bad_input(tmp_path: Path) -> None:
-    zport, aport = _free_port(), _free_port()
-    mission = "itest"
-    # quarter-resolution cameras keep five processes within what two cores can simulate and fuse in time
-    config = tmp_path / "light.toml"
-    config.write_text(LIGHT_CONFIG)
-    cmd = [sys.executable, "-m", "asyncscan", "run", "--scene-size", "small", "--seed", "1", "--robots", "4",
-           "--time-scale", "6", "--out", str(tmp_path), "--mission-id", mission, "--zenoh-port", str(zport),
-           "--api-port", str(aport), "--no-progress", "--max-sim-minutes", "40", "--config", str(config)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
-    url = f"http://127.0.0.1:{aport}/mission"
+def test_distributed_mission_with_bad_input(distributed_mission, tmp_path: Path) -> None:
+    run = distributed_mission(robots=4, scene_size="small", seed=1, time_scale=6.0)
+    mission = run.mission_id
+    url = f"{run.api_url}/mission"
+    proc = run.proc
     views = []
     bad_sent = 0
     attacker = None
@@ -82,22 +57,19 @@ def test_distributed_mission_with_bad_input(tmp_path: Path) -> None:
                 continue
             views.append(view)
             if attacker is None and len(view["robots"]) == 4:
-                attacker = ZenohTransport(ZenohOptions(connect=(f"tcp/127.0.0.1:{zport}",)))
+                attacker = ZenohTransport(ZenohOptions(connect=(f"tcp/127.0.0.1:{run.zenoh_port}",)))
                 time.sleep(1.0)
                 for key, payload in _bad_messages(mission):
                     attacker.publish(key, payload)
                     bad_sent += 1
                 token = attacker.declare_liveliness(keys.robot_alive(mission, "ghost"))
             time.sleep(1.0)
-        out, _ = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
         if attacker is not None:
             token.close()
             attacker.close()
-    text = out.decode(errors="replace")
-    assert proc.returncode == 0, text[-3000:]
+    assert proc.returncode == 0, run.log()[-3000:]
     running = [v for v in views if v["state"] == "running"]
     assert len(running) >= 3, "the API was not readable while the mission ran"
     assert running[-1]["sim_time_s"] > running[0]["sim_time_s"]

@@ -4,6 +4,10 @@ Every process is a real subprocess on pinned loopback ports, as a deployment wit
 router first, then the center (``--mode client``), then two agents with ``--robot-id auto`` (the scheme
 the compose file's replicas use), which must claim ``r0`` and ``r1``. The mission must end by itself,
 and SIGINT must stop the router cleanly.
+
+Midway the center is frozen (SIGSTOP) for longer than Zenoh's lease, as a hung center host: the agents
+must keep working (their status heartbeats keep reaching the router, poses changing), notice that the
+center is gone, buffer their scans and flush them once it is back (SIGCONT), and lose none.
 """
 
 from __future__ import annotations
@@ -11,34 +15,26 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pytest
 
+from protocol import RobotStatus, decode
+from protocol.transport import ZenohOptions, ZenohTransport
 from sim_agents.evaluation import reachable_free_area
 from sim_agents.scenes import two_room_scene
 
+from .conftest import LIGHT_CONFIG, free_port
+
 pytestmark = pytest.mark.slow
 
-LIGHT_CONFIG = """
-[sim.head_camera]
-width = 160
-height = 120
-[sim.hand_camera]
-width = 160
-height = 120
-"""
+FREEZE_S = 14.0
+"""Longer than Zenoh's default lease (10 s): the router closes the frozen center's session."""
 PY = [sys.executable, "-m", "asyncscan"]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _wait_for_line(proc: subprocess.Popen[str], needle: str, timeout_s: float) -> str:
@@ -74,7 +70,7 @@ def two_room_dir(tmp_path: Path) -> Path:
 
 
 def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -> None:
-    zport, aport = _free_port(), _free_port()
+    zport, aport = free_port(), free_port()
     endpoint = f"tcp/127.0.0.1:{zport}"
     mission = "routed"
     config = tmp_path / "light.toml"
@@ -100,9 +96,30 @@ def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -
                 [*PY, "agent", "--robot-id", "auto", "--mission-id", mission, *common, "--scene", str(two_room_dir),
                  "--seed", "1", "--config", str(config)],
                 stdout=open(tmp_path / f"agent{i}.log", "w"), stderr=subprocess.STDOUT, **popen))  # noqa: SIM115
-        center.wait(timeout=150)
+        watcher = ZenohTransport(ZenohOptions(mode="client", connect=(endpoint,)))
+        heard: list[tuple[float, str, float, float]] = []  # wall time, robot, x, y
+        lock = threading.Lock()
+
+        def on_status(_key: str, payload: bytes) -> None:
+            st = decode(payload, RobotStatus)
+            with lock:
+                heard.append((time.monotonic(), st.robot_id, st.pose.x, st.pose.y))
+
+        sub = watcher.subscribe(f"asyncscan/{mission}/robot/*/status", on_status)
+        time.sleep(max(0.0, epoch - time.time()) + 12.0)  # the robots are out exploring
+        assert center.poll() is None, (tmp_path / "center.log").read_text()[-3000:]
+        os.kill(center.pid, signal.SIGSTOP)
+        frozen_at = time.monotonic()
+        time.sleep(FREEZE_S)
+        os.kill(center.pid, signal.SIGCONT)
+        thawed_at = time.monotonic()
+        center.wait(timeout=180)
+        sub.close()
+        watcher.close()
     finally:
         for p in procs[1:] + procs[:1]:
+            if p.poll() is None:
+                os.kill(p.pid, signal.SIGCONT)
             _stop(p)
         router_rc = _stop(router)
     center_log = (tmp_path / "center.log").read_text()
@@ -116,3 +133,17 @@ def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -
     assert claimed == ["r0", "r1"]
     assert router_rc == 0
     assert "Traceback" not in center_log
+    # while the center was frozen each agent kept running: heartbeats every few seconds, and one moved
+    with lock:
+        during = [h for h in heard if frozen_at + 1.0 < h[0] < thawed_at]
+    for rid in ("r0", "r1"):
+        times = [frozen_at + 1.0] + [h[0] for h in during if h[1] == rid] + [thawed_at]
+        assert max(b - a for a, b in zip(times, times[1:], strict=False)) < 4.0, (rid, times)
+    assert len({(round(x, 2), round(y, 2)) for _, _, x, y in during}) > 2, "no robot moved while the center was frozen"
+    # ... buffered what the center could not take, flushed it when it was back, and lost nothing
+    logs = [(tmp_path / f"agent{i}.log").read_text() for i in range(2)]
+    assert any("center unreachable" in text for text in logs), logs[0][-2000:]
+    for text in logs:
+        summary = [line for line in text.splitlines() if "link summary" in line]
+        assert summary and "dropped=0" in summary[-1] and "still_buffered=0" in summary[-1], summary
+    assert metrics["messages"]["rejected"] == 0 and metrics["messages"]["scans_missing"] == 0

@@ -119,6 +119,9 @@ def test_duplicate_scans_are_integrated_once() -> None:
     assert core.handle_scan(scan) and not core.handle_scan(scan)  # a re-send after a cut
     assert core.counters.scans == 1 and core.counters.duplicates == 1
     assert core.summary().robots[0].scan_seq == 5  # the agent's acknowledgement
+    assert core.handle_scan(scan.model_copy(update={"seq": 7}))  # 6 is still on its way (or lost)
+    ack = core.summary().robots[0]
+    assert (ack.scan_seq, ack.scan_seq_max) == (5, 7)  # 6 stays unacknowledged: the agent sends it again
 
 
 def test_a_path_the_robot_has_not_acknowledged_is_sent_again() -> None:
