@@ -155,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     from center.assignment.cli import add_solve_commands
 
     add_solve_commands(sub)
-    from sim_agents.completion_training import add_train_commands
+    from sim_agents.completion_cli import add_train_commands
 
     add_train_commands(sub)
     from .bench_cmd import add_bench_command

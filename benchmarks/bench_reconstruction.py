@@ -1,25 +1,63 @@
 """Reconstruction quality: the same lockstep missions with and without reconstruction tasks.
 
     .venv/bin/python benchmarks/bench_reconstruction.py --size medium --seeds 0 1 2 [--assigner mdmtsp]
-        [--config configs/thorough-reconstruction.toml]
+        [--config configs/thorough-reconstruction.toml ...] [--jobs 2] [--out out/bench/reconstruction.jsonl]
 
-Prints O-Comp / O-RMS (and T-C, D-C, explored share, wall time) per seed for ``ours`` and ``nore``
-(exploration tasks only), then the mean difference — the bar is ``ours`` ≥ ``nore`` + 15 points of
-O-Comp with O-RMS no worse. Also what a coarse grid of oracle cameras sees of the objects
-(``sim_agents.evaluation.observable_share``, a lower bound of the observable share).
+Runs, per seed and side by side, ``nore`` (exploration tasks only), ``ours`` with the default profile and
+``ours`` with every ``--config`` profile given (a TOML with ``[mission]`` / ``[reconstruction]`` tables),
+then prints O-Comp / O-RMS / T-C / D-C / T-LB per run and each profile's mean difference to ``nore`` —
+the issue's bar is ``ours`` ≥ ``nore`` + 15 points of O-Comp with O-RMS no worse. Also what a coarse grid of
+oracle cameras sees of the objects (``sim_agents.evaluation.observable_share``, a lower bound of the
+observable share). Every finished run is appended to ``--out`` as one JSON line; runs already there are
+not run again (a stopped benchmark resumes).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from asyncscan.config import load_toml
-from sim_agents.evaluation import observable_share
-from sim_agents.lockstep import LockstepConfig, run_lockstep
-from sim_agents.scenes import generate_scene
+
+COLUMNS = (f"{'seed':>4} {'profile':>24} {'term':>5} {'explored':>8} {'O-Comp %':>8} {'O-RMS m':>8} {'T-C min':>7} "
+           f"{'D-C m':>6} {'T-LB':>5} {'recon tasks':>11} {'given up':>8} {'wall s':>6}")
+
+
+def run_one(size: str, seed: int, robots: int, method: str, mission: dict[str, Any],
+            reconstruction: dict[str, Any]) -> dict[str, Any]:
+    """One lockstep mission; the figures the table shows (runs in a worker process)."""
+    from sim_agents.lockstep import LockstepConfig, run_lockstep
+    from sim_agents.scenes import generate_scene
+
+    t0 = time.perf_counter()
+    cfg = LockstepConfig(robots=robots, seed=seed, method=method, mission=mission, reconstruction=reconstruction)
+    r = run_lockstep(generate_scene(size, seed), cfg, f"{method}{seed}", None, max_sim_s=3600)
+    m = r.metrics
+    objects = r.core.objects
+    return {"terminated": m["terminated"], "explored": m["explored_fraction"], "o_comp": m["o_comp"],
+            "o_rms": m["o_rms"], "t_c_min": m["t_c_min"], "d_c_m": m["d_c_m"], "t_lb": m["t_lb"],
+            "recon_tasks": sum(len(s.tasks) for s in objects.states.values()),
+            "given_up": sum(objects.history.no_more_tasks(i) for i in objects.states),
+            "wall_s": time.perf_counter() - t0}
+
+
+def oracle_share(size: str, seed: int) -> float:
+    from sim_agents.evaluation import observable_share
+    from sim_agents.scenes import generate_scene
+
+    return float(np.mean(list(observable_share(generate_scene(size, seed)).values())))
+
+
+def _row(r: dict[str, Any]) -> str:
+    return (f"{r['seed']:>4} {r['profile']:>24} {str(r['terminated']):>5} {r['explored']:>8.4f} {r['o_comp']:>8.2f} "
+            f"{r['o_rms']:>8.4f} {r['t_c_min']:>7.2f} {r['d_c_m']:>6.1f} {r['t_lb']:>5.3f} {r['recon_tasks']:>11} "
+            f"{r['given_up']:>8} {r['wall_s']:>6.0f}")
 
 
 def main() -> None:
@@ -28,38 +66,59 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--robots", type=int, default=4)
     ap.add_argument("--assigner", default="mdmtsp")
-    ap.add_argument("--config", default=None, help="a TOML with [mission] / [reconstruction] tables, e.g. "
-                    "configs/thorough-reconstruction.toml")
+    ap.add_argument("--config", action="append", default=[], help="a reconstruction profile to compare (TOML "
+                    "with [mission] / [reconstruction] tables), e.g. configs/thorough-reconstruction.toml")
+    ap.add_argument("--jobs", type=int, default=1, help="missions run at once (one process each)")
+    ap.add_argument("--out", type=Path, default=Path("out/bench/reconstruction.jsonl"))
+    ap.add_argument("--no-oracle", action="store_true", help="skip the oracle camera grid")
     args = ap.parse_args()
-    cfg_file = load_toml(args.config, ("mission", "reconstruction"))
-    recon = cfg_file.get("reconstruction", {})
-    mission = {"assigner": args.assigner, **cfg_file.get("mission", {})}
-    print(f"lockstep {args.size}, {args.robots} robots, assigner {args.assigner}; O-Comp tau = 5 cm")
-    print(f"{'seed':>4} {'method':>6} {'term':>5} {'explored':>8} {'O-Comp %':>8} {'O-RMS m':>8} {'T-C min':>7} "
-          f"{'D-C m':>6} {'T-LB':>5} {'recon tasks':>11} {'switches':>8} {'wall s':>6}")
-    res: dict[str, list[dict]] = {"ours": [], "nore": []}
-    oracle = []
-    for seed in args.seeds:
-        scene = generate_scene(args.size, seed)
-        oracle.append(float(np.mean(list(observable_share(scene).values()))))
-        print(f"{seed:>4} O-Comp of an oracle camera grid {oracle[-1]:.2f} %", flush=True)
-        for method in ("ours", "nore"):
-            t0 = time.perf_counter()
-            cfg = LockstepConfig(robots=args.robots, seed=seed, method=method, mission=mission,
-                                 reconstruction=recon)
-            r = run_lockstep(scene, cfg, f"{method}{seed}", None, max_sim_s=3600)
-            m = r.metrics
-            res[method].append(m)
-            recon = sum(len(s.tasks) for s in r.core.objects.states.values())
-            switches = sum(x["mode_switches"] for x in m["robots"])
-            print(f"{seed:>4} {method:>6} {str(m['terminated']):>5} {m['explored_fraction']:>8.4f} {m['o_comp']:>8.2f} "
-                  f"{m['o_rms']:>8.4f} {m['t_c_min']:>7.2f} {m['d_c_m']:>6.1f} {m['t_lb']:>5.3f} {recon:>11} "
-                  f"{switches:>8} {time.perf_counter() - t0:>6.1f}", flush=True)
-    oc = {k: np.mean([m["o_comp"] for m in v]) for k, v in res.items()}
-    orms = {k: np.mean([m["o_rms"] for m in v]) for k, v in res.items()}
-    print(f"mean O-Comp: ours {oc['ours']:.2f} vs nore {oc['nore']:.2f} (+{oc['ours'] - oc['nore']:.2f} points); "
-          f"mean O-RMS: ours {orms['ours']:.4f} vs nore {orms['nore']:.4f} m")
-    print(f"mean O-Comp of the oracle camera grid {float(np.mean(oracle)):.2f} % (a lower bound of the observable)")
+
+    profiles: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
+        "nore": ("nore", {"assigner": args.assigner}, {}),
+        "ours": ("ours", {"assigner": args.assigner}, {}),
+    }
+    for path in args.config:
+        data = load_toml(path, ("mission", "reconstruction"))
+        profiles[f"ours:{Path(path).stem}"] = ("ours", {"assigner": args.assigner, **data.get("mission", {})},
+                                               data.get("reconstruction", {}))
+    key = {"size": args.size, "robots": args.robots}
+    done: dict[tuple[str, int], dict[str, Any]] = {}
+    if args.out.is_file():
+        for line in args.out.read_text().splitlines():
+            r = json.loads(line)
+            if all(r.get(k) == v for k, v in key.items()) and r["profile"] in profiles:
+                done[(r["profile"], r["seed"])] = r
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    print(f"lockstep {args.size}, {args.robots} robots, assigner {args.assigner}; O-Comp tau = 5 cm; "
+          f"{len(done)} runs already in {args.out}")
+    print(COLUMNS)
+    for r in sorted(done.values(), key=lambda r: (r["seed"], r["profile"])):
+        print(_row(r), flush=True)
+    todo = [(name, seed) for seed in args.seeds for name in profiles if (name, seed) not in done]
+    with ProcessPoolExecutor(max(1, args.jobs)) as pool, args.out.open("a") as sink:
+        futures = {pool.submit(run_one, args.size, seed, args.robots, *profiles[name]): (name, seed)
+                   for name, seed in todo}
+        oracle = {} if args.no_oracle else {seed: pool.submit(oracle_share, args.size, seed) for seed in args.seeds}
+        for fut in as_completed(futures):
+            name, seed = futures[fut]
+            r = {**key, "profile": name, "seed": seed, "assigner": args.assigner, **fut.result()}
+            done[(name, seed)] = r
+            sink.write(json.dumps(r) + "\n")
+            sink.flush()
+            print(_row(r), flush=True)
+        oracle_mean = float(np.mean([f.result() for f in oracle.values()])) if oracle else None
+    base = [done[("nore", s)] for s in args.seeds]
+    for name in profiles:
+        if name == "nore":
+            continue
+        runs = [done[(name, s)] for s in args.seeds]
+        d_comp = float(np.mean([a["o_comp"] - b["o_comp"] for a, b in zip(runs, base, strict=True)]))
+        print(f"{name}: mean O-Comp {np.mean([r['o_comp'] for r in runs]):.2f} vs nore "
+              f"{np.mean([r['o_comp'] for r in base]):.2f} ({d_comp:+.2f} points); mean O-RMS "
+              f"{np.mean([r['o_rms'] for r in runs]):.4f} vs {np.mean([r['o_rms'] for r in base]):.4f} m; mean T-C "
+              f"{np.mean([r['t_c_min'] for r in runs]):.2f} vs {np.mean([r['t_c_min'] for r in base]):.2f} min")
+    if oracle_mean is not None:
+        print(f"mean O-Comp of the oracle camera grid {oracle_mean:.2f} % (a lower bound of the observable)")
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from center.completion.geometric import GeometricCompleter
 from center.completion.learned import LearnedCompleter, save_checkpoint
 from center.completion.metrics import chamfer_distance
 from center.completion.pcn import PCNConfig, PCNSmall, chamfer_l1
+from sim_agents.completion_cli import DEFAULT_OUT, add_train_commands
 from sim_agents.completion_data import (
     TEST_SEEDS,
     TRAIN_SEEDS,
@@ -51,7 +52,6 @@ __all__ = [
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
-DEFAULT_OUT = Path("out/completion/pcn_small.pt")
 DEFAULT_DATA_DIR = Path("out/completion/data")
 
 
@@ -283,16 +283,6 @@ def evaluate_completers(
 
 
 # ------------------------------------------------------------------------------------------------ CLI
-
-
-def add_train_commands(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``train-completer`` on an argparse sub-parsers object."""
-    p = subparsers.add_parser("train-completer", help="train the center's object completion network (CPU)")
-    p.add_argument("--minutes", type=float, default=25.0, help="wall-clock budget incl. data (default 25)")
-    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"checkpoint path (default {DEFAULT_OUT})")
-    p.add_argument("--data-dir", type=Path, default=None, help="dataset cache folder (default <out>/../data)")
-    return p
 
 
 def run_train_command(args: argparse.Namespace) -> int:

@@ -91,8 +91,7 @@ class ObjectReconstruction:
         self.map = ObjectMap()
         self.segmenter = make_segmenter(params.segmenter)
         self._completer: Any = None
-        surface = params.recon_history_gain == "surface"
-        self.history = ViewpointHistory(min_gain=0.02) if surface else ViewpointHistory()
+        self.history = ViewpointHistory(min_gain=params.recon_min_gain, give_up_after=params.recon_give_up_after)
         self.states: dict[int, ObjectState] = {}
         self._task_info: dict[str, tuple[int, tuple[float, ...], float | None]] = {}
         self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []

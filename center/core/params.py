@@ -75,6 +75,12 @@ class MissionParams:
     """What a finished reconstruction task must raise for the viewpoint history to count it as useful:
     ``completeness`` (the share of the predicted surface observed; it moves with the completer's
     prediction) or ``surface`` (the object's observed surface, in voxels, grew by at least 2 %)."""
+    recon_min_gain: float = 0.01
+    """A finished reconstruction task below this gain (in the ``recon_history_gain`` measure: completeness
+    points as a share, or the share of new surface voxels) counts as useless to the viewpoint history."""
+    recon_give_up_after: int = 6
+    """An object gets no more reconstruction tasks after this many useless ones in a row (diminishing
+    returns); three useless ones near each other already block their neighbourhood (paper 4.2)."""
     tsdf_head_stride: int = 2
     """Head-camera frames feed the TSDF at every n-th pixel (hand frames always at full resolution)."""
     hole_max_m2: float = 0.5
@@ -107,6 +113,8 @@ class MissionParams:
                 raise ValueError(f"MissionParams.{f.name} must be finite and >= 0, got {value!r}")
         if self.map_resolution_m <= 0 or self.planning_resolution_m < self.map_resolution_m:
             raise ValueError("need 0 < map_resolution_m <= planning_resolution_m")
+        if self.recon_give_up_after < 1:
+            raise ValueError(f"recon_give_up_after must be >= 1, got {self.recon_give_up_after}")
         if self.tasks_per_robot < 1 or self.depth_stride < 1:
             raise ValueError("tasks_per_robot and depth_stride must be >= 1")
         if self.explorer_speed <= 0 or self.reconstructor_speed <= 0:
