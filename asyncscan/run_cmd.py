@@ -143,9 +143,19 @@ def _get_json(url: str, timeout: float = 1.0) -> dict[str, Any] | None:
         return None
 
 
+def _interrupt(*_: Any) -> None:
+    raise KeyboardInterrupt
+
+
 def _run_distributed(args: argparse.Namespace, config: dict[str, Any], scene: Any, mission_id: str,
                      out_dir: Path) -> int:
     from sim_agents.evaluation import reachable_free_area
+
+    # Ctrl-C and `docker stop` / systemd's SIGTERM stop the mission cleanly, even when the process was
+    # started with SIGINT ignored (a shell's background job, nohup): Python only maps SIGINT to
+    # KeyboardInterrupt when it inherits the default disposition
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
 
     for port, what in ((args.zenoh_port, "--zenoh-port"), (args.api_port, "--api-port")):
         if not _port_free(port):

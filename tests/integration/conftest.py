@@ -91,7 +91,10 @@ def distributed_mission(tmp_path: Path) -> Iterator[Callable[..., RunningMission
                "--max-sim-minutes", str(max_sim_minutes), "--config", str(config), *extra]
         log_path = tmp_path / f"run-{mission_id}.log"
         with open(log_path, "wb") as log:
-            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            # started with SIGINT ignored, as a shell's background job or nohup starts it: Ctrl-C (``stop``)
+            # must still stop it cleanly
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                    preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
         mission = RunningMission(proc, mission_id, f"http://127.0.0.1:{aport}", zport, tmp_path / mission_id, log_path)
         started.append(mission)
         return mission

@@ -8,6 +8,7 @@ show the explored area rising; a screenshot is kept (in the test's tmp dir, and 
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import time
@@ -119,3 +120,10 @@ def test_monitor_shows_the_mission_live(distributed_mission, browser, tmp_path: 
     errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
     assert not errors, errors
     assert mission.proc.poll() is None, "the mission ended before the monitor was checked"
+
+    # Ctrl-C stops the mission cleanly and keeps what it has (the run was started with SIGINT ignored)
+    t0 = time.monotonic()
+    assert mission.stop(timeout_s=30) == 130, mission.log()[-3000:]
+    assert time.monotonic() - t0 < 30
+    metrics = json.loads((mission.out_dir / "metrics.json").read_text())
+    assert metrics["end_reason"] == "center stopped" and metrics["explored_fraction"] > 0
