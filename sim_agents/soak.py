@@ -50,6 +50,9 @@ class SoakResult:
     details: dict[str, Any] = field(default_factory=dict)
     rss_mid_mb: float = float("nan")
     """Half way through the run: the maps are mostly built by then, so growth after it would be a leak."""
+    maps_start_mb: float = float("nan")
+    """What the maps held when ``rss_start_mb`` was read (``MissionCore.memory_mb``)."""
+    maps_end_mb: float = float("nan")
 
     @property
     def rss_growth_pct(self) -> float:
@@ -59,9 +62,17 @@ class SoakResult:
     def rss_second_half_growth_pct(self) -> float:
         return 100.0 * (self.rss_end_mb - self.rss_mid_mb) / max(self.rss_mid_mb, 1e-9)
 
+    @property
+    def rss_beyond_maps_growth_pct(self) -> float:
+        """Growth of the RSS the maps do not explain: the maps grow with the scanned surface by design, what
+        else grows would be a leak."""
+        start = self.rss_start_mb - self.maps_start_mb
+        return 100.0 * ((self.rss_end_mb - self.maps_end_mb) - start) / max(start, 1e-9)
+
     def as_dict(self) -> dict[str, Any]:
         return {**asdict(self), "rss_growth_pct": self.rss_growth_pct,
-                "rss_second_half_growth_pct": self.rss_second_half_growth_pct}
+                "rss_second_half_growth_pct": self.rss_second_half_growth_pct,
+                "rss_beyond_maps_growth_pct": self.rss_beyond_maps_growth_pct}
 
     def lines(self) -> list[str]:
         return [
@@ -72,6 +83,9 @@ class SoakResult:
             f"  RSS start {self.rss_start_mb:.0f} MB, end {self.rss_end_mb:.0f} MB, peak {self.rss_peak_mb:.0f} MB, "
             f"growth {self.rss_growth_pct:+.1f} % (over the second half: {self.rss_mid_mb:.0f} -> "
             f"{self.rss_end_mb:.0f} MB, {self.rss_second_half_growth_pct:+.1f} %)",
+            f"  maps {self.maps_start_mb:.0f} -> {self.maps_end_mb:.0f} MB; RSS beyond the maps "
+            f"{self.rss_start_mb - self.maps_start_mb:.0f} -> {self.rss_end_mb - self.maps_end_mb:.0f} MB, growth "
+            f"{self.rss_beyond_maps_growth_pct:+.1f} %",
         ]
 
 
@@ -89,7 +103,7 @@ def _warmup_s(sim_s: float) -> float:
     return min(60.0, sim_s / 5.0)
 
 
-def _at_half(samples: list[tuple[float, float]], end_t: float) -> float:
+def _at_half(samples: list[tuple[float, float, float]], end_t: float) -> float:
     """The RSS sample nearest to half of the run."""
     if not samples:
         return float("nan")
@@ -108,17 +122,17 @@ def lockstep_soak(robots: int = 32, sim_s: float = 600.0, size: str = "large", s
                            max_sim_s=sim_s + 60.0)
     core = world.core
     t0 = time.perf_counter()
-    rss_start = peak = float("nan")
-    samples: list[tuple[float, float]] = []
+    rss_start = peak = maps_start = float("nan")
+    samples: list[tuple[float, float, float]] = []
     warm = _warmup_s(sim_s)
     while not core.done and world.t < sim_s:
         world.step()
         if world.steps % 25 == 0:
-            now = rss_mb()
-            samples.append((world.t, now))
+            now, maps = rss_mb(), core.memory_mb()["maps"]
+            samples.append((world.t, now, maps))
             peak = now if peak != peak else max(peak, now)
             if rss_start != rss_start and world.t >= warm:
-                rss_start = now
+                rss_start, maps_start = now, maps
     wall = time.perf_counter() - t0
     rss_end = rss_mb()
     c = core.counters
@@ -132,7 +146,8 @@ def lockstep_soak(robots: int = 32, sim_s: float = 600.0, size: str = "large", s
                         {"missing": missing, "tail": tail, "buffer_dropped": buffered_drop, "rejected": c.rejected,
                          "duplicates": c.duplicates, "planning": core.planning.summary(),
                          "rss_samples": samples[:: max(1, len(samples) // 20)]},
-                        rss_mid_mb=_at_half(samples, world.t))
+                        rss_mid_mb=_at_half(samples, world.t), maps_start_mb=maps_start,
+                        maps_end_mb=core.memory_mb()["maps"])
     world.close()
     return result
 
@@ -199,8 +214,8 @@ def distributed_soak(agents: int = 16, sim_s: float = 600.0, size: str = "large"
                                "--config", str(config), "--buffer-dir", str(out / "buffers"), *timing], f"agent-{rid}")
                    for i, rid in enumerate(ids)]
     sim_now = lambda: (time.time() - epoch) * time_scale  # noqa: E731
-    rss_start = peak = float("nan")
-    samples: list[tuple[float, float]] = []
+    rss_start = peak = maps_start = float("nan")
+    samples: list[tuple[float, float, float]] = []
     view: dict[str, Any] | None = None
     try:
         while time.time() < epoch:
@@ -213,11 +228,12 @@ def distributed_soak(agents: int = 16, sim_s: float = 600.0, size: str = "large"
             now = rss_mb(center.pid)
             if now != now:
                 break
-            samples.append((sim_now(), now))
+            view = _get_json(f"http://127.0.0.1:{aport}/mission") or view
+            maps = float((view or {}).get("memory_mb", {}).get("maps", float("nan")))
+            samples.append((sim_now(), now, maps))
             peak = now if peak != peak else max(peak, now)
             if rss_start != rss_start and sim_now() >= warm:
-                rss_start = now
-            view = _get_json(f"http://127.0.0.1:{aport}/mission") or view
+                rss_start, maps_start = now, maps
             if view is not None and view.get("state") in ("finished", "aborted", "failed"):
                 break
             time.sleep(sample_s)
@@ -278,5 +294,6 @@ def distributed_soak(agents: int = 16, sim_s: float = 600.0, size: str = "large"
          "rejected": msgs["rejected"], "agents_reporting": len(sent), "duplicates": msgs.get("duplicates"),
          "planning": metrics.get("planning"), "rss_samples": samples[:: max(1, len(samples) // 20)],
          "out": str(out)},
-        rss_mid_mb=_at_half(samples, sim_end),
+        rss_mid_mb=_at_half(samples, sim_end), maps_start_mb=maps_start,
+        maps_end_mb=float(metrics.get("memory_mb", {}).get("maps", float("nan"))),
     )

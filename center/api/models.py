@@ -68,6 +68,15 @@ class MessagesOut(BaseModel):
     inbox_depth_max: int = 0
 
 
+class MemoryOut(BaseModel):
+    """What the center's maps hold, MB (they grow with the scanned surface)."""
+
+    tsdf: float
+    objects: float
+    occupancy: float
+    maps: float
+
+
 class MissionOut(BaseModel):
     mission_id: str
     state: str
@@ -81,6 +90,7 @@ class MissionOut(BaseModel):
     tasks_total: int
     planning: PlanningOut
     messages: MessagesOut
+    memory_mb: MemoryOut
     end_reason: str | None = None
 
 

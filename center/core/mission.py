@@ -617,6 +617,14 @@ class MissionCore:
         end = self.finished_at if self.finished_at is not None else self.now
         return max(0.0, end - self.started_at)
 
+    def memory_mb(self) -> dict[str, float]:
+        """What the maps hold, in MB: they grow with the scanned surface by design (the TSDF's hash map in
+        doublings), so a center's RSS growth beyond them is what would be a leak."""
+        mb = 1.0 / (1024 * 1024)
+        parts = {"tsdf": self.objects.tsdf.nbytes * mb, "objects": self.objects.map.nbytes * mb,
+                 "occupancy": self.map.nbytes * mb}
+        return {**{k: round(v, 1) for k, v in parts.items()}, "maps": round(sum(parts.values()), 1)}
+
     def explored_fraction(self) -> float | None:
         """Explored share of the reachable free area, when a ground-truth evaluator was given."""
         if self.evaluator is None:

@@ -41,5 +41,6 @@ def mission_view(core: MissionCore, inbox_depth_max: int = 0) -> dict[str, Any]:
         "planning": core.planning.summary(),
         "messages": {"received": c.received, "rejected": c.rejected, "bytes": c.bytes,
                      "rejected_by_reason": dict(c.rejected_by_reason), "inbox_depth_max": inbox_depth_max},
+        "memory_mb": core.memory_mb(),
         "end_reason": core.end_reason,
     }

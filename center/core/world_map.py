@@ -87,6 +87,11 @@ class WorldMap:
         self._combined_version = -1
         self._robot_discs = np.zeros((0, 3))
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the fixed-extent occupancy grids (allocated once, at the start)."""
+        return int(sum(g.logodds.nbytes for g in (self.lidar, self.depth, self._combined)))
+
     def integrate_lidar(self, scan: LidarScan, exclude: np.ndarray) -> None:
         self.lidar.integrate_lidar(scan.pose.x, scan.pose.y, scan.pose.theta, scan.angles, scan.ranges,
                                    scan.max_range, exclude_discs=exclude)

@@ -129,6 +129,11 @@ class ObjectMap:
         self.merges: dict[int, int] = {}
         """Merged-away instance id -> the id it was merged into."""
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the per-voxel votes and attributes (the object map's share of the center's memory)."""
+        return self._votes.nbytes
+
     # ------------------------------------------------------------------ integration
     def integrate_frame(self, frame, segmenter: Segmenter, mask: np.ndarray | None = None) -> Segmentation:
         """Back-project a ``protocol.DepthFrame`` (with ``stride``), segment it and integrate it."""

@@ -103,6 +103,12 @@ class VoxelVotes:
     def __len__(self) -> int:
         return int(len(self.keys))
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the vote arrays (what the soak benchmark reads as map memory)."""
+        return int(self._pairs.nbytes + self._pair_counts.nbytes + self.keys.nbytes + self.label.nbytes
+                   + self.votes.nbytes + self.values.nbytes)
+
     def add(self, points: np.ndarray, labels: np.ndarray, values: np.ndarray | None = None) -> None:
         """One vote per point (N, 3) for its label (N,), and its ``values`` (N, channels) summed into the
         voxel; points with NaN or label < 0 are ignored."""
@@ -389,6 +395,14 @@ class TSDFMap:
         sub_mask = mask[::s, ::s] if mask is not None else None
         intr = (k.fx / s, k.fy / s, k.cx / s, k.cy / s)
         self.integrate(depth, intr, np.asarray(frame.camera_pose), depth_max, sub_mask, labels)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the voxel block hash map as allocated (its capacity, not only the used blocks) plus the
+        label store: the TSDF's share of the center's memory."""
+        h = self._grid.hashmap()
+        tensors = [*h.value_tensors(), h.key_tensor()]
+        return int(sum(int(np.prod(tuple(t.shape))) * t.dtype.byte_size() for t in tensors)) + self.labels.nbytes
 
     @property
     def block_count(self) -> int:

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
 FORMAT_VERSION = 1
 CATEGORIES: tuple[str, ...] = ("table", "chair", "sofa", "bed", "shelf", "desk", "cabinet", "lamp", "plant")
-SIZE_CLASSES: tuple[str, ...] = ("small", "medium", "large", "custom")
+SIZE_CLASSES: tuple[str, ...] = ("small", "medium", "large", "xlarge", "custom")
 
 CLASS_FLOOR = 0
 CLASS_WALL = 1

@@ -23,3 +23,4 @@ def test_eight_agent_processes_lose_no_scan(tmp_path) -> None:
     assert result.dropped == 0, result.details
     assert result.queue_depth_max < 400
     assert result.rss_end_mb < 3000
+    assert 0 < result.maps_start_mb <= result.maps_end_mb < result.rss_end_mb  # the maps' share is accounted
