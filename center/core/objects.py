@@ -143,7 +143,7 @@ class ObjectReconstruction:
         released = self._offer_released()
         candidates = [s for s in self.states.values()
                       if s.dirty and not s.pending and s.points >= self.params.recon_min_points
-                      and not self.history.no_more_tasks(s.instance)]
+                      and self._budget_left(s) > 0 and not self.history.no_more_tasks(s.instance)]
         candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))
         chosen = candidates[: self.params.recon_objects_per_round]
         if not chosen:
@@ -166,11 +166,20 @@ class ObjectReconstruction:
             s.reason = str(a.reason)
             self._settle_history(s)
         plans = []
+        granted: dict[int, int] = {}
         for t in result.tasks:
+            instance = int(t.instance)
+            granted[instance] = granted.get(instance, 0) + 1
+            if granted[instance] > self._budget_left(self.states[instance]):
+                continue
             plans.append(ReconPlan(int(t.instance), float(t.base_x), float(t.base_y), float(t.base_theta),
                                    tuple(float(v) for v in t.viewpoint), tuple(float(v) for v in t.target),
                                    float(t.coverage)))
         return released + plans
+
+    def _budget_left(self, state: ObjectState) -> int:
+        budget = self.params.recon_task_budget
+        return 1 << 30 if budget == 0 else budget - len(state.tasks)
 
     def _offer_released(self) -> list[ReconPlan]:
         """Released viewpoints go into the next rounds again (twice at most, then the object's own
@@ -257,8 +266,15 @@ class ObjectReconstruction:
                 continue
             out.append({"instance": s.instance, "category": s.category, "points": s.points,
                         "completeness": s.completeness, "mean_score": s.mean_score, "complete": s.complete,
-                        "status": s.reason or "not assessed", "tasks": list(s.tasks)})
+                        "status": self._status(s), "tasks": list(s.tasks)})
         return out
+
+    def _status(self, state: ObjectState) -> str:
+        if not state.complete and not state.pending and self._budget_left(state) <= 0:
+            return "task budget spent"
+        if not state.complete and self.history.no_more_tasks(state.instance):
+            return "given up (no gain from the last tasks)"
+        return state.reason or "not assessed"
 
     def clouds(self) -> dict[int, np.ndarray]:
         return {i: self.map.points(i) for i in self.map.instance_ids()}

@@ -81,6 +81,10 @@ class MissionParams:
     recon_give_up_after: int = 6
     """An object gets no more reconstruction tasks after this many useless ones in a row (diminishing
     returns); three useless ones near each other already block their neighbourhood (paper 4.2)."""
+    recon_task_budget: int = 12
+    """Reconstruction tasks one object may get over the whole mission (0: no limit), four rounds of the
+    generator's three per object: a bound for objects whose gain never settles below ``recon_min_gain``
+    (scans that keep adding a little noisy surface, or a single robot whose exploration keeps growing them)."""
     tsdf_head_stride: int = 2
     """Head-camera frames feed the TSDF at every n-th pixel (hand frames always at full resolution)."""
     hole_max_m2: float = 0.5

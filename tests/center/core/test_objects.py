@@ -1,0 +1,44 @@
+"""The mission core's object component: which objects get reconstruction tasks, and when no more."""
+
+from __future__ import annotations
+
+import pytest
+
+import center.core.objects as objects_module
+from center.core.objects import ObjectReconstruction, ObjectState
+from center.core.params import MissionParams
+
+
+class Generated(Exception):
+    """Raised by the stand-in generator: the object was handed to task generation."""
+
+
+def _component(budget: int, tasks: int, monkeypatch) -> ObjectReconstruction:
+    def generator(observations, *_args, **_kw):
+        raise Generated([o.instance for o in observations])
+
+    monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
+    monkeypatch.setattr(ObjectReconstruction, "refresh", lambda self: None)
+    comp = ObjectReconstruction(MissionParams(mission_id="m", recon_task_budget=budget))
+    comp.states[5] = ObjectState(5, "sofa", points=5000, dirty=True, tasks=[f"t{i}" for i in range(tasks)])
+    monkeypatch.setattr(comp.map, "points", lambda _i: None)
+    monkeypatch.setattr(comp.map, "normals", lambda _i: None)
+    return comp
+
+
+def test_an_object_within_its_task_budget_is_assessed(monkeypatch) -> None:
+    comp = _component(budget=3, tasks=2, monkeypatch=monkeypatch)
+    with pytest.raises(Generated):
+        comp.plan(None, None)
+
+
+def test_an_object_that_spent_its_task_budget_gets_no_more(monkeypatch) -> None:
+    comp = _component(budget=2, tasks=2, monkeypatch=monkeypatch)
+    assert comp.plan(None, None) == []
+    assert [v["status"] for v in comp.views()] == ["task budget spent"]  # what GET /objects shows
+
+
+def test_no_budget_means_no_limit(monkeypatch) -> None:
+    comp = _component(budget=0, tasks=500, monkeypatch=monkeypatch)
+    with pytest.raises(Generated):
+        comp.plan(None, None)
