@@ -14,33 +14,18 @@ import numpy as np
 from protocol import TaskKind
 
 from .base import Assignment, AssignmentProblem
+from .claims import claim_in_turns
 
 
 class NextBestObjectAssigner:
     name = "nbo"
 
     def assign(self, problem: AssignmentProblem) -> Assignment:
-        r = len(problem.robots)
-        tours: dict[str, list[int]] = {robot.id: [] for robot in problem.robots}
-        if r == 0 or not problem.tasks:
-            return Assignment(tours)
-        is_object = np.array([t.kind is TaskKind.RECONSTRUCTION for t in problem.tasks])
-        free = np.ones(len(problem.tasks), dtype=bool)
-        position = list(range(r))
-        active = [True] * r
-        while free.any() and any(active):
-            for i in range(r):
-                if not active[i] or not free.any():
-                    continue
-                d = problem.cost[position[i], r:].copy()
-                d[~free] = np.inf
-                if np.isfinite(d[is_object]).any():  # an object waiting: it comes first
-                    d[~is_object] = np.inf
-                j = int(np.argmin(d))
-                if not np.isfinite(d[j]):
-                    active[i] = False
-                    continue
-                tours[problem.robots[i].id].append(j)
-                free[j] = False
-                position[i] = r + j
-        return Assignment(tours)
+        is_object = np.array([t.kind is TaskKind.RECONSTRUCTION for t in problem.tasks], dtype=bool)
+
+        def objects_first(_i: int, d: np.ndarray) -> np.ndarray:
+            if np.isfinite(d[is_object]).any():  # an object waiting: it comes first
+                return np.where(is_object, d, np.inf)
+            return d
+
+        return claim_in_turns(problem, range(len(problem.robots)), objects_first)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Assignment, AssignmentProblem
+from .claims import claim_in_turns, hungry_first
 
 
 class NearestRobotAssigner:
@@ -20,31 +21,13 @@ class NearestRobotAssigner:
         self.single_mode = single_mode
 
     def assign(self, problem: AssignmentProblem) -> Assignment:
-        r = len(problem.robots)
-        tours: dict[str, list[int]] = {robot.id: [] for robot in problem.robots}
-        if not problem.tasks or r == 0:
-            return Assignment(tours)
-        cost = problem.cost
-        unassigned = np.ones(len(problem.tasks), dtype=bool)
-        position = np.arange(r)  # node index of each robot's current tour end
-        order = sorted(range(r), key=lambda i: (not problem.robots[i].hungry, problem.robots[i].remaining, i))
-        active = [True] * r
         kinds = np.array([t.kind for t in problem.tasks], dtype=object)
-        committed: list[object | None] = [None] * r
-        while unassigned.any() and any(active):
-            for i in order:
-                if not active[i] or not unassigned.any():
-                    continue
-                d = cost[position[i], r:].copy()
-                d[~unassigned] = np.inf
-                if self.single_mode and committed[i] is not None:
-                    d[kinds != committed[i]] = np.inf
-                j = int(np.argmin(d))
-                if not np.isfinite(d[j]):
-                    active[i] = False
-                    continue
-                tours[problem.robots[i].id].append(j)
-                committed[i] = kinds[j]
-                unassigned[j] = False
-                position[i] = r + j
-        return Assignment(tours)
+        committed: dict[int, object] = {}  # the kind of a robot's first claim of the round
+
+        def restrict(i: int, d: np.ndarray) -> np.ndarray:
+            if self.single_mode and i in committed:
+                return np.where(kinds == committed[i], d, np.inf)
+            return d
+
+        return claim_in_turns(problem, hungry_first(problem), restrict,
+                              lambda i, j: committed.setdefault(i, kinds[j]))
