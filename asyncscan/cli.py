@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="a whole simulated mission: center + simulated robots")
     run.add_argument("--lockstep", action="store_true",
                      help="one process on a virtual clock, deterministic by seed (no Zenoh)")
-    run.add_argument("--scene-size", choices=("small", "medium", "large"), default="medium")
+    run.add_argument("--scene-size", choices=("small", "medium", "large", "xlarge"), default="medium")
     run.add_argument("--scene", default=None, metavar="DIR", help="a saved scene folder instead of generating one")
     run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--robots", type=_count, default=4)

@@ -33,7 +33,7 @@ def add_scene_commands(subparsers: argparse._SubParsersAction) -> argparse.Argum
     scene = subparsers.add_parser("scene", help="generate or inspect simulated scenes")
     scene_sub = scene.add_subparsers(dest="scene_command", metavar="{generate,info}")
     gen = scene_sub.add_parser("generate", help="generate a furnished apartment scene folder")
-    gen.add_argument("--size", default="medium", help="small | medium | large (default medium)")
+    gen.add_argument("--size", default="medium", help="small | medium | large | xlarge (default medium)")
     gen.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     gen.add_argument("-o", "--output", required=True, type=Path, help="output scene folder")
     gen.add_argument("--plan", dest="plan", action=argparse.BooleanOptionalAction, default=True,

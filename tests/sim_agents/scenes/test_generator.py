@@ -36,7 +36,7 @@ def test_different_seeds_differ(small_scene: Scene) -> None:
     assert small_scene.floor_area_m2() != pytest.approx(other.floor_area_m2())
 
 
-@pytest.mark.parametrize("size", ["small", "medium", "large"])
+@pytest.mark.parametrize("size", ["small", "medium", "large", "xlarge"])
 @pytest.mark.parametrize("seed", [3, 11])
 def test_area_and_rooms_in_size_class(size: str, seed: int) -> None:
     scene = generate_scene(size, seed=seed)
