@@ -117,6 +117,7 @@ class AgentCore:
         self.path: list[Task] = []
         self.revision = -1
         self.index = 0  # tasks of ``path`` finished (done or failed), a prefix
+        self.offset = 0  # tasks of the whole path ahead of ``path`` (finished; the center left them out)
         self.finished_ids: set[str] = set()
         self.failed_ids: list[str] = []
         self.mode = Mode.EXPLORER
@@ -142,6 +143,7 @@ class AgentCore:
             return False
         current = self.current_task()
         self.path = list(path.tasks)
+        self.offset = path.offset
         self.revision = path.revision
         self.stats.paths_received += 1
         # finished tasks form a prefix of every revision the center sends; recompute it by id, and skip
@@ -149,7 +151,7 @@ class AgentCore:
         index = 0
         while index < len(self.path) and self.path[index].id in self.finished_ids:
             index += 1
-        self.index = max(index, min(path.finished, len(self.path)))
+        self.index = max(index, min(path.finished - path.offset, len(self.path)))
         self.finished_ids.update(t.id for t in self.path[: self.index])
         new_current = self.current_task()
         if current is not None and (new_current is None or new_current.id != current.id):
@@ -383,7 +385,7 @@ class AgentCore:
         return RobotStatus(
             mission_id=self.mission_id, robot_id=self.robot_id, seq=self._status_seq, sim_time=now,
             pose=Pose2D(x=x, y=y, theta=theta), mode=self.mode, state=self.robot_state(),
-            path_revision=self.revision, task_index=self.index, failed_task_ids=self.failed_ids[-32:],
+            path_revision=self.revision, task_index=self.offset + self.index, failed_task_ids=self.failed_ids[-32:],
             distance_m=self.driver.distance_travelled(), busy_s=self.stats.busy_s,
             idle_s=self.stats.idle_s, mode_switches=self.stats.mode_switches,
         )

@@ -117,8 +117,18 @@ class TaskPath(Message):
     tasks: list[Task] = Field(max_length=5_000)
     sim_time: SimTime = 0.0
     finished: Annotated[int, Field(ge=0)] = 0
-    """Tasks at the head of ``tasks`` the center already counts as finished: an agent that restarted (and
+    """Tasks at the head of the path the center already counts as finished: an agent that restarted (and
     forgot what it did) skips them instead of doing them twice."""
+    offset: Annotated[int, Field(ge=0)] = 0
+    """Tasks at the head of the whole path left out of ``tasks`` (all of them finished): a long mission's
+    path is sent from near its first unfinished task, so that it stays within ``tasks``' bound. Indices
+    (``finished`` here, ``RobotStatus.task_index``) count from the head of the whole path."""
+
+    @model_validator(mode="after")
+    def _offset_within_finished(self) -> TaskPath:
+        if self.offset > self.finished:
+            raise ValueError(f"offset {self.offset} leaves out tasks that are not finished ({self.finished})")
+        return self
 
 
 class RobotStatus(Message):

@@ -44,6 +44,8 @@ from .robots import RobotRecord
 from .world_map import WorldMap
 
 log = logging.getLogger(__name__)
+PATH_KEEP_FINISHED = 4
+"""Finished tasks still sent ahead of a long path's first unfinished one (context for a restarted agent)."""
 
 
 class MissionState(StrEnum):
@@ -594,8 +596,13 @@ class MissionCore:
         self.events.emit(self.now, "robot_back", robot=robot.id, revision=robot.revision)
 
     def _path_message(self, robot: RobotRecord) -> TaskPath:
+        """The path as sent: whole while short; a long one from a few tasks before its first unfinished one
+        (``TaskPath.offset``), so that a mission of any length stays within the message's bound."""
+        finished = min(robot.task_index, len(robot.path))
+        window = self.params.path_window_tasks
+        offset = 0 if len(robot.path) <= window else max(0, finished - PATH_KEEP_FINISHED)
         return TaskPath(mission_id=self.params.mission_id, robot_id=robot.id, revision=robot.revision,
-                        tasks=list(robot.path), sim_time=self.now, finished=min(robot.task_index, len(robot.path)))
+                        tasks=robot.path[offset:], sim_time=self.now, finished=finished, offset=offset)
 
     # ------------------------------------------------------------------ views
     def summary(self) -> MissionSummary:

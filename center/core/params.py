@@ -85,6 +85,9 @@ class MissionParams:
     """Reconstruction tasks one object may get over the whole mission (0: no limit), four rounds of the
     generator's three per object: a bound for objects whose gain never settles below ``recon_min_gain``
     (scans that keep adding a little noisy surface, or a single robot whose exploration keeps growing them)."""
+    path_window_tasks: int = 1000
+    """A robot's path longer than this is sent from shortly before its first unfinished task on (the
+    finished head left out, ``TaskPath.offset``); the protocol bounds a message to 5000 tasks."""
     tsdf_head_stride: int = 2
     """Head-camera frames feed the TSDF at every n-th pixel (hand frames always at full resolution)."""
     hole_max_m2: float = 0.5
@@ -117,6 +120,8 @@ class MissionParams:
                 raise ValueError(f"MissionParams.{f.name} must be finite and >= 0, got {value!r}")
         if self.map_resolution_m <= 0 or self.planning_resolution_m < self.map_resolution_m:
             raise ValueError("need 0 < map_resolution_m <= planning_resolution_m")
+        if not 1 <= self.path_window_tasks <= 4000:
+            raise ValueError(f"path_window_tasks must be in [1, 4000], got {self.path_window_tasks}")
         if self.recon_give_up_after < 1:
             raise ValueError(f"recon_give_up_after must be >= 1, got {self.recon_give_up_after}")
         if self.tasks_per_robot < 1 or self.depth_stride < 1:

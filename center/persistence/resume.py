@@ -13,7 +13,7 @@ import logging
 import time
 from dataclasses import dataclass
 
-from protocol import ProtocolError, TaskPath, decode, decode_scan
+from protocol import ProtocolError, Task, TaskPath, decode, decode_scan
 
 from ..core.mission import MissionCore
 from .records import robot_from_dict
@@ -49,6 +49,26 @@ def resumable_state(store: MissionStore) -> dict:
     return data
 
 
+def whole_path(store: MissionStore, latest: TaskPath) -> list[Task]:
+    """The robot's whole path: a long one was stored as sent, without its finished head
+    (``TaskPath.offset``); the head comes back from older revisions, the newest one covering each index
+    (a finished task never changes, an unfinished one may have been withdrawn and replaced since)."""
+    tasks: list[Task | None] = [None] * latest.offset + list(latest.tasks)
+    missing = latest.offset
+    if missing:
+        for payload in store.path_payloads_newest_first(latest.robot_id, latest.revision):
+            older = decode(payload, TaskPath)
+            for i in range(older.offset, min(latest.offset, older.offset + len(older.tasks))):
+                if tasks[i] is None:
+                    tasks[i] = older.tasks[i - older.offset]
+                    missing -= 1
+            if missing == 0:
+                break
+    if missing:
+        raise ResumeError(f"the stored paths of {latest.robot_id} do not hold its first {latest.offset} tasks")
+    return [t for t in tasks if t is not None]
+
+
 def resume_mission(core: MissionCore, store: MissionStore, now: float) -> ResumeReport:
     """Bring ``core`` (fresh, built from the stored parameters) to where the stored mission was."""
     data = resumable_state(store)
@@ -60,7 +80,7 @@ def resume_mission(core: MissionCore, store: MissionStore, now: float) -> Resume
         payload = paths.get(rid)
         if payload is not None:
             path = decode(payload, TaskPath)
-            robot.path, robot.revision = list(path.tasks), path.revision
+            robot.path, robot.revision = whole_path(store, path), path.revision
         robot.task_index = min(robot.task_index, len(robot.path))
         robot.trail = list(trails.get(rid, []))
         core.robots[rid] = robot

@@ -189,6 +189,19 @@ class MissionStore:
                 " GROUP BY robot) m ON p.robot = m.robot AND p.revision = m.rev").fetchall()
         return {r: bytes(b) for r, b in rows}
 
+    def path_payloads_newest_first(self, robot: str, below: int) -> Iterator[bytes]:
+        """Encoded task paths of ``robot`` older than revision ``below``, newest first (read in pages)."""
+        page = 64
+        while True:
+            with self.lock:
+                rows = self.db.execute("SELECT revision, payload FROM paths WHERE robot = ? AND revision < ? "
+                                       "ORDER BY revision DESC LIMIT ?", (robot, int(below), page)).fetchall()
+            for revision, payload in rows:
+                below = int(revision)
+                yield bytes(payload)
+            if len(rows) < page:
+                return
+
     def path_revisions(self, robot: str) -> list[int]:
         with self.lock:
             return [int(r) for (r,) in self.db.execute(

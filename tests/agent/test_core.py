@@ -136,3 +136,15 @@ def test_a_restarted_agent_skips_what_the_center_counts_as_finished(make_agent) 
     tasks = [Task(id=i, kind=TaskKind.EXPLORATION, x=1.5, y=4.2, theta=0.0) for i in ("a", "b", "c")]
     assert agent.on_path(TaskPath(mission_id="m", robot_id="r0", revision=4, tasks=tasks, finished=2))
     assert agent.index == 2 and agent.current_task().id == "c"
+
+
+def test_a_path_sent_from_an_offset_is_followed_in_whole_path_indices(make_agent) -> None:
+    """A long mission's path comes without its finished head; the agent still counts from the whole path."""
+    agent, _, out = make_agent()
+    tasks = [Task(id=i, kind=TaskKind.EXPLORATION, x=1.5, y=4.2, theta=0.0) for i in ("t1000", "t1001", "t1002")]
+    path = TaskPath(mission_id="m", robot_id="r0", revision=9, tasks=tasks, finished=1001, offset=1000)
+    assert agent.on_path(path)
+    assert agent.current_task().id == "t1001"
+    agent.publish_status(0.0)
+    status = out.of("status")[-1]
+    assert status.task_index == 1001 and status.path_revision == 9

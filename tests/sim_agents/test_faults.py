@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from center.core.mission import MissionState
-from protocol import TaskKind
+from protocol import TaskKind, TaskPath, decode
 from sim_agents import faults
 from sim_agents.lockstep import LockstepConfig, LockstepWorld, build_lockstep
 from sim_agents.scenes import Scene, two_room_scene
@@ -86,16 +86,21 @@ def test_killed_and_cut_off_agents(two_rooms: Scene) -> None:
 
 
 def test_center_restart_keeps_every_scan(two_rooms: Scene, tmp_path) -> None:
-    world = build_lockstep(two_rooms, LockstepConfig(robots=2), "m")
+    # paths beyond 3 tasks go out (and are stored) without their finished head: resume must rebuild them
+    world = build_lockstep(two_rooms, LockstepConfig(robots=2, mission={"path_window_tasks": 3}), "m")
     events = _events(world)
     faults.record_center(world, tmp_path)
-    world.run_until_done(25.0)
+    world.run_until_done(60.0)
+    paths = {rid: [t.id for t in r.path] for rid, r in world.core.robots.items()}
+    latest = [decode(p, TaskPath) for p in world.service.recorder.store.latest_paths().values()]
+    assert any(p.offset > 0 for p in latest), [(p.offset, len(p.tasks)) for p in latest]
     stored = faults.stop_center(world)
     assert stored == world.core.counters.scans > 0
     faults.step_agents_only(world, 50)  # ten simulated seconds without a center
     assert all(not n.online and len(n.buffer) > 0 for n in world.nodes)
     report = faults.resume_center(world, tmp_path)
     assert report.scans == stored and report.skipped == 0
+    assert {rid: [t.id for t in r.path] for rid, r in world.core.robots.items()} == paths
     assert any(e["type"] == "mission_restored" for e in events)  # the resumed core writes to the same log
     world.run_until_done(900.0)
     assert world.core.state is MissionState.FINISHED, world.core.end_reason

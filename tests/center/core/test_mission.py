@@ -56,7 +56,7 @@ def test_silent_robot_is_marked_lost_and_its_tasks_released(mini_mission) -> Non
 
 
 def test_two_robot_mission_explores_and_ends_by_itself(mini_mission) -> None:
-    mm = mini_mission(robots=2)
+    mm = mini_mission(robots=2, path_window_tasks=6)  # long paths go out without their finished head
     mm.run_until_done(900)
     core = mm.core
     assert core.state is MissionState.FINISHED, core.end_reason
@@ -72,6 +72,10 @@ def test_two_robot_mission_explores_and_ends_by_itself(mini_mission) -> None:
     done = [e for e in core.events.recent if e["type"] == "task_done"]
     ids = [e["task"] for e in done]
     assert len(ids) == len(set(ids))  # no task done twice
+    assert any(p.offset > 0 for p in mm.paths), [len(p.tasks) for p in mm.paths]
+    for rid in ("r0", "r1"):  # the agents counted in whole-path indices all along
+        robot = core.robots[rid]
+        assert robot.task_index == len(robot.path)
     # the map covers both rooms: west (x<4) and east (x>4) interiors are known
     state, win = core.map.state()
     assert core.map.known_at(np.array([[2.0, 4.0], [6.0, 3.5], [7.5, 4.5], [0.5, 0.5]])).all()
@@ -154,3 +158,20 @@ def test_the_viewpoint_history_survives_a_restart() -> None:
     assert fresh.objects.history.to_dict() == core.objects.history.to_dict()
     assert fresh.objects.history.is_blocked(7, np.array([vp])).tolist() == [True]
     assert fresh.objects._awaiting == [(9, vp, 120.0)]
+
+
+def test_a_long_path_is_sent_from_near_its_first_unfinished_task() -> None:
+    """Paths only grow; past ``path_window_tasks`` the finished head is left out (``TaskPath.offset``)."""
+    from protocol import Task
+
+    core = MissionCore(MissionParams(mission_id="m", path_window_tasks=10))
+    core.handle_status(_status("r0", 1, 0.0))
+    robot = core.robots["r0"]
+    robot.path = [Task(id=f"t{i}", kind=TaskKind.EXPLORATION, x=1.0, y=1.0, theta=0.0) for i in range(30)]
+    robot.task_index = 25
+    msg = core.path_of("r0")
+    assert msg.offset == 21 and msg.finished == 25 and [t.id for t in msg.tasks][:5] == ["t21", "t22", "t23",
+                                                                                        "t24", "t25"]
+    robot.path = robot.path[:8]
+    robot.task_index = 5
+    assert core.path_of("r0").offset == 0  # a short path goes whole
