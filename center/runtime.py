@@ -20,6 +20,7 @@ from .core.mission import MissionCore, MissionState
 from .core.params import MissionParams
 from .core.planner import ExplorationPlanner
 from .core.views import mission_view
+from .malloc_tuning import trim_heap, tune_heap
 from .monitor import MonitorFeed, map_grid, monitor_snapshot
 from .persistence import MissionRecorder, MissionStore, ResumeError, ResumeReport, resume_mission
 from .persistence.resume import resumable_state
@@ -160,6 +161,9 @@ class CenterRuntime:
     # ------------------------------------------------------------- lifecycle
     def run(self) -> int:
         """Serve the mission until it ends (or ``stop_event``); write the report; 0 if it finished."""
+        tune_heap()
+        trim_stop = threading.Event()
+        threading.Thread(target=self._trim_heap, args=(trim_stop,), name="heap-trim", daemon=True).start()
         self.service.start()
         if self.settings.api_enabled:
             self.api = ApiServer(create_app(self.backend, self.settings.api_token), self.settings.api_host,
@@ -168,8 +172,15 @@ class CenterRuntime:
         try:
             self.service.run(self.stop_event)
         finally:
+            trim_stop.set()
             self.finish()
         return 0 if self.core.state is MissionState.FINISHED else 1
+
+    @staticmethod
+    def _trim_heap(stop: threading.Event, period_s: float = 10.0) -> None:
+        """Give freed heap memory back every few seconds (see ``malloc_tuning``)."""
+        while not stop.wait(period_s):
+            trim_heap()
 
     def finish(self) -> None:
         with self.service.lock:
