@@ -336,12 +336,18 @@ class MissionCore:
         if replan_now or self._should_plan(active):
             updates += self._plan_round(active)[0]
         elif self._quiet_and_idle(active):
-            if self._end_check_done_at is None or self._scans_since_plan > 0:
+            checked_at = self._end_check_done_at
+            if checked_at is None or self._scans_since_plan > 0 or self._last_plan_time > checked_at:
                 outcome_updates, generated = self._plan_round(active, final_check=True)
                 updates += outcome_updates
                 self._end_check_done_at = self.now
                 if generated == 0 and self._enough_robots():
                     self._finish("no task left to generate and all paths done")
+            elif self._empty_rounds > 0 and self._enough_robots():
+                # every robot idle, nothing new scanned, and the last rounds' tasks went to no one: no later
+                # round can differ (it would see the same maps), so waiting would only run out the clock
+                self._finish(f"no task any robot can take ({self._empty_rounds} empty rounds) and the maps "
+                             "no longer change")
         return updates
 
     def _enough_robots(self) -> bool:

@@ -175,3 +175,31 @@ def test_a_long_path_is_sent_from_near_its_first_unfinished_task() -> None:
     robot.path = robot.path[:8]
     robot.task_index = 5
     assert core.path_of("r0").offset == 0  # a short path goes whole
+
+
+def test_a_mission_whose_tasks_no_robot_takes_ends_instead_of_waiting_out_the_clock(monkeypatch) -> None:
+    """Every robot idle, nothing new scanned, and the end check's tasks went to no one: a later round would
+    see the same maps, so the mission ends (an NBO x1 run used to sit idle until its time limit)."""
+    core = MissionCore(MissionParams(mission_id="m", expected_robots=1, end_quiet_s=2.0))
+    core.handle_status(_status("r0", 1, 0.0))
+    core.tick(0.0)  # the turn-around path
+    core.now = 1.0
+    core.handle_status(_status("r0", 2, 1.0, path_revision=0, task_index=1))  # done, idle
+    rounds = []
+
+    def unassignable_round(active, final_check=False):
+        rounds.append(core.now)  # what a real round leaves behind: three tasks generated, none assigned
+        core._last_plan_time, core._scans_since_plan = core.now, 0
+        core._empty_rounds += 1
+        for robot in active:
+            robot.planned_key = (robot.revision, robot.task_index)
+        return [], 3
+
+    monkeypatch.setattr(core, "_plan_round", unassignable_round)
+    t = 1.0
+    while core.state is MissionState.RUNNING and t < 60.0:
+        t += 0.5
+        core.handle_status(_status("r0", int(t * 10), t, path_revision=0, task_index=1))
+        core.tick(t)
+    assert core.state is MissionState.FINISHED and "no task any robot can take" in core.end_reason
+    assert t < 10.0 and len(rounds) <= 2  # one round, one end check, then the end
