@@ -219,8 +219,8 @@ WHY: dict[str, str] = {
                "coordination costs (mode switches between robots' queues, assignment detours)",
     "nbo1-dc": "NBO×1's distance is divided by the fleet size: one robot walks each corridor once, a fleet "
                "walks its shared corridors once per robot",
-    "nbo4-tc": "an isolated robot only explores its own region; the longest region decides, and single-robot "
-               "NBO missions can run long when reconstruction tasks keep coming",
+    "nbo4-tc": "an isolated robot only explores its own region and the longest region decides (a robot "
+               "done with its region idles); with three seeds the gap is not significant",
     "nbo4-dc": "an isolated robot only travels within its own region and never crosses the others'",
     "noflow-tc": "NoFlow leaves robots idle (its T-LB is two to three times Ours') but, planning in batches, "
                  "also runs fewer reconstruction tasks: it pays in O-Comp more than in time",
