@@ -11,6 +11,9 @@ import pytest
 from sim_agents.lockstep import LockstepConfig, LockstepWorld, build_lockstep
 from sim_agents.scenes import Scene, two_room_scene
 
+QUARTER_CAMERAS = {"head_camera": {"width": 160, "height": 120}, "hand_camera": {"width": 160, "height": 120}}
+"""Mission-logic tests need the maps, not full-size depth images (a quarter of the pixels)."""
+
 
 @pytest.fixture(scope="session")
 def two_rooms() -> Scene:
@@ -24,7 +27,7 @@ def mini_mission(two_rooms: Scene):
     worlds: list[LockstepWorld] = []
 
     def build(robots: int = 2, **params) -> LockstepWorld:
-        world = build_lockstep(two_rooms, LockstepConfig(robots=robots, mission=params), "m")
+        world = build_lockstep(two_rooms, LockstepConfig(robots=robots, mission=params, sim=QUARTER_CAMERAS), "m")
         worlds.append(world)
         return world
 

@@ -8,6 +8,7 @@ from typing import Any
 
 import pytest
 
+from sim_agents.experiments.suite import SMALL_CAMERAS
 from sim_agents.lockstep import LockstepConfig, run_lockstep
 from sim_agents.scenes import generate_scene, two_room_scene
 
@@ -27,14 +28,15 @@ def _comparable(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def test_same_seed_same_mission(tmp_path: Path) -> None:
     scene = two_room_scene(samples_per_object=200)
-    a = run_lockstep(scene, LockstepConfig(robots=2, seed=5), "a", tmp_path / "a")
-    b = run_lockstep(scene, LockstepConfig(robots=2, seed=5), "b", tmp_path / "b")
+    tiny = SMALL_CAMERAS["sim"]  # determinism does not need full-size depth images
+    a = run_lockstep(scene, LockstepConfig(robots=2, seed=5, sim=tiny), "a", tmp_path / "a")
+    b = run_lockstep(scene, LockstepConfig(robots=2, seed=5, sim=tiny), "b", tmp_path / "b")
     assert a.metrics["terminated"]
     assert _comparable(a.metrics) == _comparable(b.metrics)
     paths_a = {r.id: [(t.kind, t.x, t.y, t.theta) for t in r.path] for r in a.core.robots.values()}
     paths_b = {r.id: [(t.kind, t.x, t.y, t.theta) for t in r.path] for r in b.core.robots.values()}
     assert paths_a == paths_b
-    c = run_lockstep(scene, LockstepConfig(robots=2, seed=6), "c", None)
+    c = run_lockstep(scene, LockstepConfig(robots=2, seed=6, sim=tiny), "c", None)
     assert _comparable(c.metrics) != _comparable(a.metrics)  # the seed matters (sensor noise)
 
 
