@@ -116,12 +116,7 @@ def kill_agent(world: LockstepWorld, robot_id: str) -> AgentNode:
 
 def step_agents_only(world: LockstepWorld, n: int = 1) -> None:
     """Steps of the mission while the center is down: the agents and their bodies go on."""
-    for _ in range(n):
-        world.steps += 1
-        world.t = world.steps * world.dt
-        world.clock.advance(world.dt)
-        for node in world.nodes:
-            node.step(world.t, world.dt)
+    world.step(n, center=False)
 
 
 def record_center(world: LockstepWorld, directory: Path) -> MissionStore:

@@ -90,15 +90,17 @@ class LockstepWorld:
     paths: list[Any] = field(default_factory=list)
     """Every task path the center published, in order."""
 
-    def step(self, n: int = 1) -> None:
+    def step(self, n: int = 1, center: bool = True) -> None:
+        """``n`` steps of every agent and body, then the center (``center=False``: the center is down)."""
         for _ in range(n):
             self.steps += 1
             self.t = self.steps * self.dt
             self.clock.advance(self.dt)
             for node in self.nodes:
                 node.step(self.t, self.dt)
-            self.service.pump()
-            self.service.tick()
+            if center:
+                self.service.pump()
+                self.service.tick()
 
     def run_until_done(self, max_sim_s: float, progress: Progress | None = None) -> None:
         while not self.core.done and self.t < max_sim_s:

@@ -167,6 +167,19 @@ def _get_json(url: str) -> dict[str, Any] | None:
         return None
 
 
+def _interrupt(procs: list[subprocess.Popen[bytes]], timeout_s: float = 30.0) -> None:
+    """SIGINT to every running process (a clean stop), SIGKILL to the group of any still there after."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=10)
+
+
 _SUMMARY = re.compile(r"(?P<robot>\S+): link summary: last_seq=(?P<seq>\d+) still_buffered=(?P<left>\d+) "
                       r"dropped=(?P<dropped>\d+)")
 
@@ -240,14 +253,7 @@ def distributed_soak(agents: int = 16, sim_s: float = 600.0, size: str = "large"
         wall = time.monotonic() - wall0
         ended = view is not None and view.get("state") in ("finished", "aborted", "failed")
         sim_end = float(view.get("mission_time_s", sim_now())) if ended and view else min(sim_now(), sim_s)
-        for proc in agent_procs:  # the agents stop first: whatever they sent is in the center by now
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in agent_procs:
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        _interrupt(agent_procs)  # the agents stop first: whatever they sent is in the center by now
         deadline = time.monotonic() + 60
         metrics = None
         stable_since, last_count = time.monotonic(), -1
@@ -264,14 +270,7 @@ def distributed_soak(agents: int = 16, sim_s: float = 600.0, size: str = "large"
         if rss_end != rss_end:  # the center has ended (the mission finished): its last sample
             rss_end = samples[-1][1] if samples else float("nan")
     finally:
-        for proc in procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in procs:
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+        _interrupt(procs)
     if metrics is None:
         metrics = json.loads((out / mission / "metrics.json").read_text())
     sent = {}
