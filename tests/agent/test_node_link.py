@@ -79,14 +79,20 @@ def test_scans_wait_for_the_center_and_arrive_in_order(two_rooms) -> None:
     node.close()
 
 
-def test_unacknowledged_scans_are_sent_again_after_a_silent_loss(two_rooms) -> None:
-    """Scans that vanished on the way (the center took nothing since) go out again; duplicates are harmless."""
+def _resending_node(two_rooms) -> tuple[FakeCenter, AgentNode]:
+    """A started agent that asks for acks every second and re-sends after two, one step in."""
     bus = InMemoryBus()
     center = FakeCenter(bus)
     node = AgentNode("m", "r0", SimDriver(two_rooms, (0.8, 4.2, 0.0), SimParams(), seed=1), bus.endpoint(),
                      AgentParams(ack_period_s=1.0, resend_after_s=2.0))
     node.start()
     node.step(0.1, 0.1)
+    return center, node
+
+
+def test_unacknowledged_scans_are_sent_again_after_a_silent_loss(two_rooms) -> None:
+    """Scans that vanished on the way (the center took nothing since) go out again; duplicates are harmless."""
+    center, node = _resending_node(two_rooms)
     node.core.send("scan", _scan(1))
     center.seqs.clear()  # lost on the way
     for i in range(2, 60):
@@ -98,12 +104,7 @@ def test_unacknowledged_scans_are_sent_again_after_a_silent_loss(two_rooms) -> N
 def test_a_scan_lost_between_two_that_arrived_is_sent_again(two_rooms) -> None:
     """The acknowledgement covers only what has no gap below it: later scans arriving must not make the
     agent forget one that vanished on the way (a frozen center's link closed with it in the queue)."""
-    bus = InMemoryBus()
-    center = FakeCenter(bus)
-    node = AgentNode("m", "r0", SimDriver(two_rooms, (0.8, 4.2, 0.0), SimParams(), seed=1), bus.endpoint(),
-                     AgentParams(ack_period_s=1.0, resend_after_s=2.0))
-    node.start()
-    node.step(0.1, 0.1)
+    center, node = _resending_node(two_rooms)
     for seq in (1, 2, 3, 4):
         node.core.send("scan", _scan(seq))
     center.seqs.remove(2)  # lost on the way; 3 and 4 arrived
