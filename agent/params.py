@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
-from typing import Any
+from typing import Any, TypeVar
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -45,22 +47,39 @@ class AgentParams:
     """Wall seconds to wait for the center's state queryable."""
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool):
-                continue
-            if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"AgentParams.{f.name} must be a positive finite number, got {value!r}")
+        check_fields(self)
         if self.sweep_frames < 1 or self.turnaround_frames < 1 or self.recon_frames < 1:
             raise ValueError("sweep_frames, turnaround_frames and recon_frames must be >= 1")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> AgentParams:
-        known = {f.name for f in fields(cls)}
-        unknown = set(data) - known
-        if unknown:
-            raise ValueError(f"unknown agent parameters: {sorted(unknown)}")
-        return cls(**data)
+        return from_table(cls, data, "agent")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def check_fields(params: Any) -> None:
+    """Each field of a frozen parameter dataclass has its default's kind: a flag, a string, or a positive
+    finite number (what the agent's and the drivers' settings all are)."""
+    name = type(params).__name__
+    for f in fields(params):
+        value = getattr(params, f.name)
+        if isinstance(f.default, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"{name}.{f.name} must be true or false, got {value!r}")
+        elif isinstance(f.default, str):
+            if not isinstance(value, str):
+                raise ValueError(f"{name}.{f.name} must be a string, got {value!r}")
+        elif isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+            raise ValueError(f"{name}.{f.name} must be a positive finite number, got {value!r}")
+
+
+def from_table(cls: type[T], data: Any, table: str) -> T:
+    """``cls`` from a config table, refusing keys it does not have."""
+    if not isinstance(data, dict):
+        raise ValueError(f"the [{table}] table must be a table, got {type(data).__name__}")
+    unknown = set(data) - {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    if unknown:
+        raise ValueError(f"unknown {table} parameters: {sorted(unknown)}")
+    return cls(**data)

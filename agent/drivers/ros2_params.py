@@ -8,9 +8,10 @@ limit and a near range (closer, denser frames of an object).
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
+
+from ..params import check_fields, from_table
 
 NAV_ACTIONS = ("navigate_through_poses", "navigate_to_pose")
 
@@ -55,14 +56,7 @@ class Ros2Params:
     """Metres per unit of a 16UC1 depth image (REP 118: millimetres)."""
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(f.default, str):
-                if not isinstance(value, str):
-                    raise ValueError(f"Ros2Params.{f.name} must be a string, got {value!r}")
-                continue
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"Ros2Params.{f.name} must be a positive finite number, got {value!r}")
+        check_fields(self)
         for name in ("map_frame", "base_frame", "scan_topic", "depth_topic", "camera_info_topic",
                      "spin_action", "speed_limit_topic"):
             if not getattr(self, name):
@@ -86,12 +80,7 @@ class Ros2Params:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Ros2Params:
-        if not isinstance(data, dict):
-            raise ValueError(f"the [ros2] table must be a table, got {type(data).__name__}")
-        unknown = set(data) - {f.name for f in fields(cls)}
-        if unknown:
-            raise ValueError(f"unknown ros2 parameters: {sorted(unknown)}")
-        return cls(**data)
+        return from_table(cls, data, "ros2")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
