@@ -23,10 +23,10 @@ from __future__ import annotations
 import numpy as np
 
 from .architecture import Opening, WallSegment, build_structure
+from .exposure import sample_exposed_instances
 from .furniture import build_chair, build_shelf, build_table
 from .model import CLASS_OBJECT, Room, Scene, SceneObject
 from .primitives import MeshBuilder, transform_part
-from .sampling import sample_instances
 
 TWO_ROOM_SHELF_BOARDS = 4
 
@@ -67,8 +67,9 @@ def two_room_scene(samples_per_object: int = 2000) -> Scene:
     vertices, triangles, tri_inst, tri_cls = builder.build()
     start = np.array([[0.8, 4.2, 0.0], [1.8, 4.2, 0.0], [2.8, 4.2, 0.0], [0.8, 3.4, 0.0],
                       [1.8, 3.4, 0.0], [2.8, 3.4, 0.0], [0.7, 2.3, 0.0], [3.4, 2.5, 0.0]], dtype=np.float64)
-    gt = sample_instances(vertices, triangles, tri_inst, [o.instance_id for o in objects],
-                          np.random.default_rng(0), samples_per_object)
-    return Scene(name="two_room", vertices=vertices, triangles=triangles, triangle_instance=tri_inst,
-                 triangle_class=tri_cls, objects=objects, start_poses=start, gt_samples=gt,
-                 size_class="custom", seed=0, wall_height=height, rooms=rooms)
+    scene = Scene(name="two_room", vertices=vertices, triangles=triangles, triangle_instance=tri_inst,
+                  triangle_class=tri_cls, objects=objects, start_poses=start, gt_samples={},
+                  size_class="custom", seed=0, wall_height=height, rooms=rooms)
+    scene.gt_samples = sample_exposed_instances(scene, [o.instance_id for o in objects], np.random.default_rng(0),
+                                                samples_per_object)
+    return scene

@@ -24,7 +24,7 @@ from .layout import Layout, bsp_split, place_doors, place_windows, scale_layout
 from .model import CLASS_OBJECT, Room, Scene, SceneError, SceneObject
 from .placement import BlockedRaster, FurniturePlacer, Placed, RoomContext
 from .primitives import MeshBuilder
-from .sampling import sample_instances
+from .exposure import sample_exposed_instances
 
 
 @dataclass(frozen=True)
@@ -258,8 +258,8 @@ def _furnish(layout: Layout, size: str, seed: int, params: GeneratorParams, rng:
         return None
     grid.reachable = reach
     scene.start_poses = np.ascontiguousarray(poses, dtype=np.float64)
-    scene.gt_samples = sample_instances(scene.vertices, scene.triangles, scene.triangle_instance,
-                                        [o.instance_id for o in objects], rng, params.samples_per_object)
+    scene.gt_samples = sample_exposed_instances(scene, [o.instance_id for o in objects], rng,
+                                                params.samples_per_object)
     return scene
 
 

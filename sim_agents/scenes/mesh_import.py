@@ -32,7 +32,7 @@ import numpy as np
 from .ground_truth import reachable_from, select_start_poses
 from .mesh_io import read_mesh
 from .model import CLASS_CEILING, CLASS_FLOOR, CLASS_OBJECT, CLASS_WALL, Scene, SceneError, SceneObject
-from .sampling import sample_instances
+from .exposure import sample_exposed_instances
 
 STRUCTURE_BAND = 0.1
 
@@ -136,6 +136,5 @@ def scene_from_mesh(
     scene.start_poses = np.ascontiguousarray(poses)
     for grid in scene._grids.values():
         grid.reachable = reachable_from(grid, scene.start_poses[:1, :2])
-    scene.gt_samples = sample_instances(vertices, triangles, tri_inst, [o.instance_id for o in objects], rng,
-                                        samples_per_object)
+    scene.gt_samples = sample_exposed_instances(scene, [o.instance_id for o in objects], rng, samples_per_object)
     return scene

@@ -36,20 +36,3 @@ def sample_surface(
     points = (1.0 - r1)[:, None] * tri[:, 0] + (r1 * (1.0 - r2))[:, None] * tri[:, 1] + (r1 * r2)[:, None] * tri[:, 2]
     return points.astype(np.float32)
 
-
-def sample_instances(
-    vertices: np.ndarray,
-    triangles: np.ndarray,
-    triangle_instance: np.ndarray,
-    instance_ids: list[int],
-    rng: np.random.Generator,
-    samples_per_object: int = DEFAULT_SAMPLES_PER_OBJECT,
-) -> dict[int, np.ndarray]:
-    """Ground-truth surface samples for each listed instance (same count per object)."""
-    order = np.argsort(triangle_instance, kind="stable")
-    sorted_ids = triangle_instance[order]
-    out: dict[int, np.ndarray] = {}
-    for inst in instance_ids:
-        lo, hi = np.searchsorted(sorted_ids, [inst, inst + 1])
-        out[int(inst)] = sample_surface(vertices, triangles[order[lo:hi]], samples_per_object, rng)
-    return out

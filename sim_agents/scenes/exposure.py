@@ -1,0 +1,143 @@
+"""Ground-truth object surface as a sensor could ever see it: area-uniform samples of *exposed* surface.
+
+Why: generated furniture is a union of closed parts (boxes, cylinders) and rests on the floor. Sampling
+every face of every part counts surface no sensor can observe — the underside of a box standing on the
+floor, the top of a leg buried in the table top, the back of a vase's base on a shelf board — so O-Comp
+against such samples caps below 100 % for any planner, and the cap differs per object. The metric the
+paper defines (eq. 7) is against the object's surface; a real scanned ground-truth model has no buried
+faces either. This module keeps a sample only when a short free ray leaves it:
+
+* the sample is pushed ``offset`` metres out along its face normal (a point on a face pressed against
+  another solid lands inside that solid);
+* ``rays`` directions are cast over the hemisphere of the normal; the sample is exposed when at least one
+  of them travels ``min_free`` metres before it meets a *front* face (a first hit on a back face means the
+  pushed point lies inside a closed solid), or escapes the mesh altogether above floor level.
+
+This is geometry only (works for user meshes with consistent outward winding too); it does not ask
+whether a robot can reach a viewpoint — that is the planner's job, and what O-Comp then measures.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .sampling import DEFAULT_SAMPLES_PER_OBJECT, triangle_areas
+
+if TYPE_CHECKING:
+    from .model import Scene
+
+EXPOSURE_RAYS = 16
+EXPOSURE_OFFSET_M = 1e-3
+EXPOSURE_MIN_FREE_M = 0.03
+_FIRST_SHARE = 0.9  # typical exposed share of generated furniture
+_MARGIN = 1.1
+_MAX_ROUNDS = 4
+
+
+def hemisphere_directions(count: int) -> np.ndarray:
+    """(count,3) unit directions spread over the +z hemisphere (Fibonacci spiral, the pole first)."""
+    k = np.arange(count, dtype=np.float64)
+    z = 1.0 - k / count  # z in (0, 1]: from the normal down to near-grazing
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    phi = k * np.pi * (3.0 - np.sqrt(5.0))
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def _frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents per normal, so that (t1, t2, n) is orthonormal."""
+    helper = np.where(np.abs(normals[:, 2:3]) < 0.9, np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
+    t1 = np.cross(normals, helper)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    return t1, np.cross(normals, t1)
+
+
+def exposed_mask(
+    scene: Scene,
+    points: np.ndarray,
+    normals: np.ndarray,
+    rays: int = EXPOSURE_RAYS,
+    offset: float = EXPOSURE_OFFSET_M,
+    min_free: float = EXPOSURE_MIN_FREE_M,
+    floor_z: float = 0.0,
+) -> np.ndarray:
+    """Which surface points (N,3) with outward normals (N,3) a short free ray leaves (module docstring)."""
+    import open3d as o3d
+
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    local = hemisphere_directions(rays)
+    t1, t2 = _frames(normals)
+    dirs = (local[None, :, 0:1] * t1[:, None, :] + local[None, :, 1:2] * t2[:, None, :]
+            + local[None, :, 2:3] * normals[:, None, :])  # (N, rays, 3)
+    origins = np.broadcast_to((points + offset * normals)[:, None, :], dirs.shape)
+    batch = np.concatenate([origins, dirs], axis=2).reshape(-1, 6).astype(np.float32)
+    hits = scene.raycasting_scene().cast_rays(o3d.core.Tensor(batch))
+    t_hit = hits["t_hit"].numpy().reshape(len(points), rays)
+    hit_normals = hits["primitive_normals"].numpy().reshape(len(points), rays, 3)
+    missed = ~np.isfinite(t_hit)
+    front = np.einsum("nkj,nkj->nk", dirs, hit_normals) < 0.0
+    above_floor = (points[:, 2] + offset * normals[:, 2]) > floor_z
+    free = (front & (t_hit >= min_free)) | (missed & above_floor[:, None])
+    return free.any(axis=1)
+
+
+def _draw(vertices: np.ndarray, triangles: np.ndarray, cdf: np.ndarray, count: int,
+          rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    picks = np.minimum(np.searchsorted(cdf, rng.random(count) * cdf[-1], side="right"), len(triangles) - 1)
+    tri = vertices[triangles[picks]].astype(np.float64)
+    r1 = np.sqrt(rng.random(count))
+    r2 = rng.random(count)
+    pts = (1.0 - r1)[:, None] * tri[:, 0] + (r1 * (1.0 - r2))[:, None] * tri[:, 1] + (r1 * r2)[:, None] * tri[:, 2]
+    return pts, picks
+
+
+def sample_exposed_instances(
+    scene: Scene,
+    instance_ids: list[int],
+    rng: np.random.Generator,
+    samples_per_object: int = DEFAULT_SAMPLES_PER_OBJECT,
+) -> dict[int, np.ndarray]:
+    """Ground-truth samples (float32, same count per object) uniform by area on each object's exposed surface.
+
+    Draws candidates area-uniformly on the object's triangles, keeps the exposed ones and subsamples them;
+    an object with hardly any exposed surface (fully enclosed) keeps what it has, and one with none keeps
+    its plain samples so that it still counts in the metrics (a scene bug, not a planner's fault).
+    """
+    normals = scene.triangle_normals().astype(np.float64)
+    order = np.argsort(scene.triangle_instance, kind="stable")
+    sorted_ids = scene.triangle_instance[order]
+    out: dict[int, np.ndarray] = {}
+    for inst in instance_ids:
+        lo, hi = np.searchsorted(sorted_ids, [inst, inst + 1])
+        tri_idx = order[lo:hi]
+        if len(tri_idx) == 0 or samples_per_object <= 0:
+            out[int(inst)] = np.zeros((0, 3), dtype=np.float32)
+            continue
+        tris = scene.triangles[tri_idx]
+        areas = triangle_areas(scene.vertices, tris)
+        if areas.sum() <= 0.0:
+            raise ValueError(f"object {inst} has a surface with zero area")
+        cdf = np.cumsum(areas) / areas.sum()
+        kept: list[np.ndarray] = []
+        have = drawn = 0
+        plain = None
+        for _ in range(_MAX_ROUNDS):
+            share = max(have / drawn, 0.25) if drawn else _FIRST_SHARE  # exposed share seen so far
+            want = int(np.ceil(_MARGIN * (samples_per_object - have) / share))
+            pts, picks = _draw(scene.vertices, tris, cdf, want, rng)
+            plain = pts if plain is None else plain
+            ok = exposed_mask(scene, pts, normals[tri_idx[picks]])
+            kept.append(pts[ok])
+            have += int(ok.sum())
+            drawn += want
+            if have >= samples_per_object:
+                break
+        pool = np.concatenate(kept) if have else plain[:samples_per_object]
+        if len(pool) > samples_per_object:
+            pool = pool[rng.choice(len(pool), samples_per_object, replace=False)]
+        out[int(inst)] = pool.astype(np.float32)
+    return out
