@@ -70,6 +70,32 @@ class _Progress:
     tilts: list[float] = field(default_factory=list)
     views: list[tuple[float, float, float, float, float]] = field(default_factory=list)
     next_turn_frame_angle: float = 0.0
+    legs: list[_Leg] = field(default_factory=list)  # what is still to drive, in order
+
+
+@dataclass(frozen=True)
+class _Leg:
+    """A stretch of a task's route driven in one mode (``waypoints`` None: no motion, only the mode)."""
+
+    mode: Mode
+    waypoints: np.ndarray | None
+    heading: float | None
+
+
+def split_route(waypoints: np.ndarray, at: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The polyline cut ``at`` metres along it: (head, tail), sharing the cut point; None when the cut
+    leaves either part empty."""
+    pts = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2 or at <= 0.0:
+        return None
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    if at >= cum[-1] - 1e-6:
+        return None
+    k = int(np.searchsorted(cum, at, side="right")) - 1  # the segment [k, k+1] holds the cut
+    f = (at - cum[k]) / max(seg[k], 1e-12)
+    cut = pts[k] + f * (pts[k + 1] - pts[k])
+    return np.vstack([pts[: k + 1], cut]), np.vstack([cut, pts[k + 1 :]])
 
 
 def reconstruction_views(
@@ -191,7 +217,7 @@ class AgentCore:
             if prog.phase is Phase.SWITCHING:
                 if now < prog.until:
                     return
-                self._start_motion(task, now)
+                self._next_leg(task, now)
                 continue
             if prog.phase is Phase.MOVING:
                 status = self.driver.motion_status()
@@ -200,7 +226,7 @@ class AgentCore:
                 if status is MotionStatus.BLOCKED:
                     self._finish_task(task, ok=False, now=now)
                     continue
-                self._start_scanning(task, now)
+                self._next_leg(task, now)
                 continue
             if prog.phase is Phase.TURNING:
                 self._track_turn(now)
@@ -223,26 +249,43 @@ class AgentCore:
             return
 
     def _start_task(self, task: Task, now: float) -> None:
-        wanted = task.run_mode
-        if wanted is not self.mode:
-            duration = self.driver.set_mode(wanted)
-            self.mode = wanted
-            self.stats.mode_switches += 1
-            self._progress = _Progress(phase=Phase.SWITCHING, until=now + duration)
-            return
-        self._start_motion(task, now)
+        self._progress = _Progress(legs=self._legs(task))
+        self._next_leg(task, now)
 
-    def _start_motion(self, task: Task, now: float) -> None:
+    def _legs(self, task: Task) -> list[_Leg]:
+        """How to drive to a task: its route in the task's mode, or — when the center marked a transit —
+        the first ``transit_m`` metres as an explorer (arm tucked, fast) and the rest in the task's mode."""
         x, y, _ = self.driver.pose()
         if task.kind is TaskKind.TURNAROUND and not task.route and math.hypot(task.x - x, task.y - y) < 0.3:
-            self._start_scanning(task, now)
-            return
+            return [_Leg(task.run_mode, None, None)]
         waypoints = np.asarray(task.route if task.route else [(task.x, task.y)], dtype=np.float64)
         if waypoints.shape[0] == 0 or np.hypot(*(waypoints[-1] - (task.x, task.y))) > 1e-6:
             waypoints = np.vstack([waypoints.reshape(-1, 2), [[task.x, task.y]]])
         heading = None if task.kind is TaskKind.TURNAROUND else task.theta
-        self.driver.move_along(waypoints, self.driver.speed(self.mode), heading)
-        self._progress = _Progress(phase=Phase.MOVING)
+        parts = split_route(waypoints, task.transit_m) if task.transit_m and task.run_mode is not Mode.EXPLORER else None
+        if parts is None:
+            return [_Leg(task.run_mode, waypoints, heading)]
+        return [_Leg(Mode.EXPLORER, parts[0], None), _Leg(task.run_mode, parts[1], heading)]
+
+    def _next_leg(self, task: Task, now: float) -> None:
+        """Switch mode for the next leg if it needs another, else drive it; scan once every leg is driven."""
+        prog = self._progress
+        if not prog.legs:
+            self._start_scanning(task, now)
+            return
+        leg = prog.legs[0]
+        if leg.mode is not self.mode:
+            duration = self.driver.set_mode(leg.mode)
+            self.mode = leg.mode
+            self.stats.mode_switches += 1
+            prog.phase, prog.until = Phase.SWITCHING, now + duration
+            return
+        prog.legs.pop(0)
+        if leg.waypoints is None:
+            self._next_leg(task, now)
+            return
+        self.driver.move_along(leg.waypoints, self.driver.speed(self.mode), leg.heading)
+        prog.phase = Phase.MOVING
 
     def _start_scanning(self, task: Task, now: float) -> None:
         if task.kind is TaskKind.TURNAROUND:

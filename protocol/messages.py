@@ -101,6 +101,10 @@ class Task(WireModel):
     mode: Mode | None = None
     """The mode to run it in; None = the kind's own (exploration: explorer, reconstruction: reconstructor).
     Set by methods that freeze modes, e.g. NoEx runs exploration tasks with reconstructor properties."""
+    transit_m: NonNegFloat | None = None
+    """Drive the first ``transit_m`` metres of ``route`` in explorer mode (arm tucked, explorer speed), then
+    switch to the task's mode for the rest: a far reconstruction viewpoint is reached fast. None: the
+    whole route in the task's mode."""
 
     @property
     def run_mode(self) -> Mode:

@@ -36,16 +36,19 @@ from protocol import (
 )
 
 from ..assignment import Assigner, make_assigner
+from .bumps import BUMP_RADIUS_M, Bumps, bump_point
 from .events import EventLog
 from .objects import ObjectReconstruction
 from .params import MissionParams
 from .planner import ExplorationPlanner, PlanOutcome
 from .robots import RobotRecord
+from .transit import drive_seconds, with_transits
 from .world_map import WorldMap
 
 log = logging.getLogger(__name__)
 PATH_KEEP_FINISHED = 4
 """Finished tasks still sent ahead of a long path's first unfinished one (context for a restarted agent)."""
+_TASK_OVERHEAD_S = 5.0  # rough per-task (and per mode switch) seconds beyond driving, for queue estimates
 
 
 class MissionState(StrEnum):
@@ -121,6 +124,7 @@ class MissionCore:
         self._task_seq = 0
         self._task_targets: dict[str, np.ndarray] = {}  # exploration task id -> frontier points it covers
         self._attempts: list[np.ndarray] = []  # frontier points targeted by finished tasks
+        self.bumps = Bumps()  # contacts with obstacles no sensor mapped (center/core/bumps.py)
         self._last_plan_time = -math.inf
         self._scans_since_plan = 0
         self._last_scan_time = 0.0
@@ -426,6 +430,16 @@ class MissionCore:
             self._attempts.append(targets)
         if task.kind is TaskKind.RECONSTRUCTION:
             self.objects.task_finished(task, ok)
+        if not ok:
+            self._remember_bump(robot, task)
+
+    def _remember_bump(self, robot: RobotRecord, task: Task) -> None:
+        """A failed task is a robot stopped against something on its route: mark the spot for planning."""
+        route = np.vstack([np.asarray(task.route, dtype=np.float64).reshape(-1, 2), [[task.x, task.y]]])
+        spot = bump_point(route, np.array([robot.x, robot.y]), self.params.robot_radius_m + BUMP_RADIUS_M)
+        if spot is not None and self.bumps.add(spot):
+            self.events.emit(self.now, "obstacle_bumped", robot=robot.id, task=task.id,
+                             x=round(float(spot[0]), 3), y=round(float(spot[1]), 3))
 
     def _attempt_points(self) -> np.ndarray:
         """Frontier points targeted by finished tasks (overtried ones get blocked by the planner)."""
@@ -448,7 +462,7 @@ class MissionCore:
         self._scans_since_plan = 0
         changed: set[str] = set()  # robots whose path gets a new revision
         discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
-        snapshot = self.map.snapshot(discs)
+        snapshot = self.map.snapshot(discs, self.bumps.discs)
         if self.params.prune_stale_tasks:
             for robot in active:
                 if self._prune_stale(robot, snapshot):
@@ -466,6 +480,7 @@ class MissionCore:
             new = outcome.appended.get(robot.id, [])
             if not new:
                 continue
+            first_new = len(robot.path)
             for planned in new:
                 task = Task(id=self._new_task_id(), kind=planned.kind, x=planned.x, y=planned.y,
                             theta=planned.theta, route=[tuple(p) for p in planned.route],
@@ -478,6 +493,7 @@ class MissionCore:
                     self._task_targets[task.id] = planned.targets
                 robot.path.append(task)
                 assigned += 1
+            self._set_transits(robot, first_new)
             changed.add(robot.id)
         if self.params.work_stealing and not self.params.synchronous:
             changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
@@ -503,9 +519,11 @@ class MissionCore:
 
         The task-flow only appends, so near the end of a mission one robot can hold a long queue
         (often slow reconstruction scans) while the others wait: the makespan is that queue. The donor
-        keeps its task in progress and the first half of the rest; the idle robot gets the second half,
-        in the order (or the reverse order) that starts nearer to it. Frozen roles (NoSw) only trade
-        within a role. Returns the robots whose paths changed.
+        keeps its task in progress and the first half (rounded down) of the rest; the idle robot gets
+        the second half, in the order (or the reverse order) that starts nearer to it — but only when it
+        would reach the first stolen task sooner than the donor would (a single queued task far from
+        the idle robot stays where it is). Frozen roles (NoSw) only trade within a role. Returns the
+        robots whose paths changed.
         """
         changed: set[str] = set()
         idle = [r for r in sorted(active, key=lambda r: r.id)
@@ -518,7 +536,7 @@ class MissionCore:
             if not donors:
                 continue
             donor = max(donors, key=lambda d: (self._queue_time(d), d.id))
-            keep_to = donor.task_index + 1 + (len(donor.path) - donor.task_index - 1 + 1) // 2
+            keep_to = donor.task_index + 1 + (len(donor.path) - donor.task_index - 1) // 2
             tail = donor.path[keep_to:]
             if not tail:
                 continue
@@ -528,23 +546,40 @@ class MissionCore:
             moved = self.planner.reroute(snapshot, robot, None, tail)
             if not moved:
                 continue
-            donor.path = donor.path[:keep_to]
             robot.path = robot.path + moved
+            self._set_transits(robot, len(robot.path) - len(moved))
+            if self._steal_delay(robot, robot.path[-len(moved)]) >= self._queue_time(donor, until=keep_to):
+                robot.path = robot.path[: len(robot.path) - len(moved)]
+                continue
+            donor.path = donor.path[:keep_to]
             changed |= {robot.id, donor.id}
             self.planning.tasks_stolen += len(moved)
             self.events.emit(self.now, "tasks_stolen", robot=robot.id, donor=donor.id,
                              tasks=[t.id for t in moved])
         return changed
 
-    def _queue_time(self, robot: RobotRecord) -> float:
-        """Rough seconds of work left on a robot's path (route length over the mode's speed)."""
-        total = 0.0
-        for task in robot.path[robot.task_index :]:
-            speed = self.params.reconstructor_speed if task.run_mode is Mode.RECONSTRUCTOR else self.params.explorer_speed
-            route = np.asarray(task.route, dtype=np.float64).reshape(-1, 2)
-            length = float(np.linalg.norm(np.diff(route, axis=0), axis=1).sum()) if len(route) > 1 else 0.0
-            total += length / speed + 5.0
-        return total
+    def _queue_time(self, robot: RobotRecord, until: int | None = None) -> float:
+        """Rough seconds of work left on a robot's path (route length over the mode's speed), up to the
+        task at index ``until`` (exclusive; the whole path by default)."""
+        p = self.params
+        return sum(drive_seconds(task, p.explorer_speed, p.reconstructor_speed) + _TASK_OVERHEAD_S
+                   for task in robot.path[robot.task_index : until])
+
+    def _steal_delay(self, robot: RobotRecord, task: Task) -> float:
+        """Rough seconds before ``robot`` would start ``task`` routed from where it stands (plus a mode
+        switch when the task runs in another mode)."""
+        switch = _TASK_OVERHEAD_S if task.run_mode is not robot.mode else 0.0
+        return drive_seconds(task, self.params.explorer_speed, self.params.reconstructor_speed) + switch
+
+    def _set_transits(self, robot: RobotRecord, start: int) -> None:
+        """Mark the robot's tasks from ``start`` on (none of them started) with their transit, judged by
+        the mode it arrives in: the previous unfinished task's, or its own mode when that is finished."""
+        p = self.params
+        if not p.recon_transit or p.mode_policy != "switch" or start >= len(robot.path):
+            return
+        before = robot.path[start - 1].run_mode if start - 1 >= robot.task_index else robot.mode
+        robot.path = with_transits(robot.path, start, before, p.explorer_speed, p.reconstructor_speed,
+                                   p.recon_approach_m, p.mode_switch_estimate_s)
 
     def _roles(self, robots: list[RobotRecord]) -> dict[str, Mode]:
         return {r.id: self.role_of(r.id) or Mode.EXPLORER for r in robots}
@@ -564,6 +599,7 @@ class MissionCore:
         start = keep_prefix[-1] if keep_prefix else None
         rerouted = self.planner.reroute(snapshot, robot, start, rest)
         robot.path = keep_prefix + rerouted
+        self._set_transits(robot, len(keep_prefix))
         for tid in stale:
             self._task_targets.pop(tid, None)
         self.planning.tasks_pruned += len(stale)
@@ -667,6 +703,7 @@ class MissionCore:
             "planning": {"latencies_ms": list(p.latencies_ms), "tasks_generated": p.tasks_generated,
                          "tasks_assigned": p.tasks_assigned, "tasks_pruned": p.tasks_pruned},
             "objects": self.objects.bookkeeping(),
+            "bumps": self.bumps.to_json(),
         }
 
     def restore(self, data: dict[str, Any], targets: dict[str, np.ndarray], now: float) -> None:
@@ -696,6 +733,7 @@ class MissionCore:
         for name in ("tasks_generated", "tasks_assigned", "tasks_pruned"):
             setattr(self.planning, name, int(pl.get(name, 0)))
         self.objects.restore(data.get("objects", {}))
+        self.bumps = Bumps(data.get("bumps") or None)
         for robot in self.robots.values():
             for i, task in enumerate(robot.path):
                 pts = targets.get(task.id)

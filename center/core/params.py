@@ -55,8 +55,9 @@ class MissionParams:
     prune_stale_tasks: bool = True
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""
-    steal_min_queue: int = 2
-    """A queue is only split when it holds at least this many tasks beyond the one in progress."""
+    steal_min_queue: int = 1
+    """A queue is only split when it holds at least this many tasks beyond the one in progress (and the idle
+    robot would reach the first of them before the donor would)."""
     synchronous: bool = False
     """NoFlow: plan only when every robot has finished its path (the synchronous baseline)."""
     depth_stride: int = 4
@@ -85,6 +86,13 @@ class MissionParams:
     """Reconstruction tasks one object may get over the whole mission (0: no limit), four rounds of the
     generator's three per object: a bound for objects whose gain never settles below ``recon_min_gain``
     (scans that keep adding a little noisy surface, or a single robot whose exploration keeps growing them)."""
+    recon_transit: bool = True
+    """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
+    reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""
+    recon_approach_m: float = 1.5
+    """The last stretch of a reconstruction route driven as a reconstructor (the hand camera's range)."""
+    mode_switch_estimate_s: float = 5.0
+    """What one mode switch is taken to cost when judging a transit (the simulated arm's default)."""
     path_window_tasks: int = 1000
     """A robot's path longer than this is sent from shortly before its first unfinished task on (the
     finished head left out, ``TaskPath.offset``); the protocol bounds a message to 5000 tasks."""

@@ -125,8 +125,9 @@ class WorldMap:
             self._combined_version = self._version
         return self._combined
 
-    def snapshot(self, robot_discs: np.ndarray | None = None) -> MapSnapshot:
-        """A copy of the fused map to plan on; robots' own footprints count as free floor.
+    def snapshot(self, robot_discs: np.ndarray | None = None, obstacle_discs: np.ndarray | None = None) -> MapSnapshot:
+        """A copy of the fused map to plan on; robots' own footprints count as free floor, and
+        ``obstacle_discs`` (contacts no sensor mapped, center/core/bumps.py) as occupied.
 
         Small unknown holes inside known space (the shadows other robots cast on a lidar, gaps between
         beams) are filled as free: left unknown, the planner would inflate them by the robot radius and
@@ -135,6 +136,8 @@ class WorldMap:
         grid = self.combined().copy()
         if robot_discs is not None and len(robot_discs):
             grid.mark_free_discs(robot_discs)
+        if obstacle_discs is not None and len(obstacle_discs):
+            grid.mark_occupied_discs(obstacle_discs)
         fill_small_unknown_holes(grid, self.params.hole_max_m2)
         return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m)
 

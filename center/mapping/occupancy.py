@@ -366,6 +366,13 @@ class OccupancyGrid:
     def mark_free_discs(self, discs: np.ndarray) -> None:
         """Force robots' own footprints to FREE: the floor a robot stands on is traversable
         by definition but may never have been observed (e.g. depth-only robots)."""
+        self._force_discs(discs, free=True)
+
+    def mark_occupied_discs(self, discs: np.ndarray) -> None:
+        """Force discs to OCCUPIED: obstacles a robot ran into that no sensor mapped (center/core/bumps.py)."""
+        self._force_discs(discs, free=False)
+
+    def _force_discs(self, discs: np.ndarray, free: bool) -> None:
         d = _as_discs(discs)
         if d.shape[0] == 0:
             return
@@ -383,7 +390,10 @@ class OccupancyGrid:
         cy = self.origin_y + (yy + 0.5) * res
         inside = _in_discs(cx.ravel(), cy.ravel(), d).reshape(cx.shape)
         win = self.logodds[iy0:iy1, ix0:ix1]
-        win[inside] = np.minimum(win[inside], self.params.l_min)
+        if free:
+            win[inside] = np.minimum(win[inside], self.params.l_min)
+        else:
+            win[inside] = np.maximum(win[inside], self.params.l_max)
         self._grow_touched(yy[inside], xx[inside])
 
     # ------------------------------------------------------------------ export

@@ -1,20 +1,24 @@
-"""Ground-truth object surface as a sensor could ever see it: area-uniform samples of *exposed* surface.
+"""Ground-truth object surface as a sensor could ever see it: area-uniform samples of *observable* surface.
 
-Why: generated furniture is a union of closed parts (boxes, cylinders) and rests on the floor. Sampling
-every face of every part counts surface no sensor can observe — the underside of a box standing on the
-floor, the top of a leg buried in the table top, the back of a vase's base on a shelf board — so O-Comp
-against such samples caps below 100 % for any planner, and the cap differs per object. The metric the
-paper defines (eq. 7) is against the object's surface; a real scanned ground-truth model has no buried
-faces either. This module keeps a sample only when a short free ray leaves it:
+Why: generated furniture is a union of closed parts (boxes, cylinders) that rests on the floor and
+often stands against a wall. Sampling every face of every part counts surface no sensor can observe —
+the underside of a box standing on the floor, the top of a leg buried in the table top, the back of a
+sofa 15 cm from the wall — so O-Comp against such samples caps well below 100 % for any planner, and the
+cap differs per object. A real scanned ground-truth model holds none of that surface either. This module
+keeps a sample only when a camera could stand in free space and see it:
 
 * the sample is pushed ``offset`` metres out along its face normal (a point on a face pressed against
   another solid lands inside that solid);
-* ``rays`` directions are cast over the hemisphere of the normal; the sample is exposed when at least one
-  of them travels ``min_free`` metres before it meets a *front* face (a first hit on a back face means the
-  pushed point lies inside a closed solid), or escapes the mesh altogether above floor level.
+* ``rays`` directions are cast within ``max_incidence_deg`` of the normal (depth cameras return little
+  at more grazing angles); the sample is observable when at least one of them runs ``min_free`` metres
+  (the hand camera's minimum range: no camera sees anything closer) before it meets a *front* face — a
+  first hit on a back face means the pushed point lies inside a closed solid — or escapes the mesh
+  altogether above floor level.
 
 This is geometry only (works for user meshes with consistent outward winding too); it does not ask
-whether a robot can reach a viewpoint — that is the planner's job, and what O-Comp then measures.
+whether a robot can bring a camera there — that is the planner's job, and what O-Comp then measures.
+On generated scenes about 18 % of the faces' area is unobservable (sofas and beds against walls the
+most, tables the least).
 """
 
 from __future__ import annotations
@@ -28,18 +32,20 @@ from .sampling import DEFAULT_SAMPLES_PER_OBJECT, triangle_areas
 if TYPE_CHECKING:
     from .model import Scene
 
-EXPOSURE_RAYS = 16
+EXPOSURE_RAYS = 24
 EXPOSURE_OFFSET_M = 1e-3
-EXPOSURE_MIN_FREE_M = 0.03
-_FIRST_SHARE = 0.9  # typical exposed share of generated furniture
+EXPOSURE_MIN_FREE_M = 0.2
+EXPOSURE_MAX_INCIDENCE_DEG = 70.0
+_FIRST_SHARE = 0.8  # typical observable share of generated furniture
 _MARGIN = 1.1
 _MAX_ROUNDS = 4
 
 
-def hemisphere_directions(count: int) -> np.ndarray:
-    """(count,3) unit directions spread over the +z hemisphere (Fibonacci spiral, the pole first)."""
+def cone_directions(count: int, max_deg: float = EXPOSURE_MAX_INCIDENCE_DEG) -> np.ndarray:
+    """(count,3) unit directions spread evenly by solid angle within ``max_deg`` of +z (Fibonacci spiral,
+    the pole first)."""
     k = np.arange(count, dtype=np.float64)
-    z = 1.0 - k / count  # z in (0, 1]: from the normal down to near-grazing
+    z = 1.0 - (1.0 - np.cos(np.radians(max_deg))) * k / count  # from the normal out towards the cone's rim
     r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
     phi = k * np.pi * (3.0 - np.sqrt(5.0))
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
@@ -60,16 +66,17 @@ def exposed_mask(
     rays: int = EXPOSURE_RAYS,
     offset: float = EXPOSURE_OFFSET_M,
     min_free: float = EXPOSURE_MIN_FREE_M,
+    max_incidence_deg: float = EXPOSURE_MAX_INCIDENCE_DEG,
     floor_z: float = 0.0,
 ) -> np.ndarray:
-    """Which surface points (N,3) with outward normals (N,3) a short free ray leaves (module docstring)."""
+    """Which surface points (N,3) with outward normals (N,3) a camera could see (module docstring)."""
     import open3d as o3d
 
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
-    local = hemisphere_directions(rays)
+    local = cone_directions(rays, max_incidence_deg)
     t1, t2 = _frames(normals)
     dirs = (local[None, :, 0:1] * t1[:, None, :] + local[None, :, 1:2] * t2[:, None, :]
             + local[None, :, 2:3] * normals[:, None, :])  # (N, rays, 3)

@@ -148,3 +148,40 @@ def test_a_path_sent_from_an_offset_is_followed_in_whole_path_indices(make_agent
     agent.publish_status(0.0)
     status = out.of("status")[-1]
     assert status.task_index == 1001 and status.path_revision == 9
+
+
+def test_a_transit_drives_fast_as_an_explorer_then_switches_near_the_viewpoint(make_agent) -> None:
+    route = [(0.8, 4.2), (3.2, 4.2), (3.2, 2.5)]  # 4.1 m from the start to the table's east side
+    task = Task(id="far", kind=TaskKind.RECONSTRUCTION, x=3.2, y=2.5, theta=math.pi,
+                viewpoint=(2.9, 2.5, 1.1, math.pi, -0.6), target=(2.4, 2.5, 0.75), target_instance=1,
+                route=route, transit_m=2.6)
+    agent, driver, out = make_agent()
+    agent.on_path(_path(0, task))
+    run_for(agent, driver, 2.0)
+    assert agent.mode is Mode.EXPLORER and agent.robot_state() is RobotState.MOVING  # no switch first
+    t = run_for(agent, driver, 6.0, t0=2.0)  # 2.6 m at explorer speed (0.6 m/s) take ~4.3 s
+    assert agent.mode is Mode.RECONSTRUCTOR
+    x, y, _ = driver.pose()
+    assert x > 3.0 and y > 3.5  # switched near where the transit ends, (3.2, 4.0)
+    head_on_the_way = [f for f in out.of("depth") if f.sensor == "head" and f.task_id == "far"]
+    assert head_on_the_way  # an explorer on the way streams head frames
+    run_for(agent, driver, 30.0, t0=t)
+    assert agent.index == 1 and agent.stats.mode_switches == 1
+    assert math.hypot(driver.pose()[0] - 3.2, driver.pose()[1] - 2.5) < 0.05
+    slow = [a for a, b in zip(out.of("status"), out.of("status")[1:]) if a.mode is Mode.RECONSTRUCTOR]
+    assert slow  # the last 1.5 m went at reconstructor speed
+    crawl, _, _ = make_agent()
+    crawl.on_path(_path(0, task.model_copy(update={"transit_m": None})))
+    run_for(crawl, crawl.driver, 40.0)
+    assert crawl.index == 1
+    # 2.6 m at 0.6 instead of 0.2 m/s saves ~8.7 s
+    assert agent.stats.busy_s < crawl.stats.busy_s - 7.0
+
+
+def test_split_route_cuts_a_polyline_at_a_length() -> None:
+    from agent.core import split_route
+
+    head, tail = split_route(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]]), 3.0)
+    assert np.allclose(head, [[0, 0], [2, 0], [2, 1]]) and np.allclose(tail, [[2, 1], [2, 2]])
+    assert split_route(np.array([[0.0, 0.0], [1.0, 0.0]]), 1.0) is None  # nothing left after the cut
+    assert split_route(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.0) is None

@@ -109,7 +109,11 @@ class _StraightPlanner:
     """Stands in for the planner's rerouting only: straight routes, every task reachable."""
 
     def reroute(self, snapshot, robot, start, rest):
-        return list(rest)
+        out, prev = [], (robot.x, robot.y) if start is None else (start.x, start.y)
+        for task in rest:
+            out.append(task.model_copy(update={"route": [prev, (task.x, task.y)]}))
+            prev = (task.x, task.y)
+        return out
 
 
 def _core_with_queue(queue: int, **params) -> MissionCore:
@@ -134,16 +138,26 @@ def test_an_idle_robot_takes_the_tail_of_the_longest_queue() -> None:
     r0, r1 = core.robots["r0"], core.robots["r1"]
     changed = core._steal_for_idle([r0, r1], {"r1"}, None, set())
     assert changed == {"r0", "r1"}
-    assert [t.id for t in r0.path] == ["t0", "t1", "t2", "t3"]  # in progress + half of the 5 queued
-    assert [t.id for t in r1.path] == ["t5", "t4"]  # the tail, from its end nearer to r1 (x = 10)
-    assert core.planning.tasks_stolen == 2
+    assert [t.id for t in r0.path] == ["t0", "t1", "t2"]  # in progress + half (rounded down) of the 5 queued
+    assert [t.id for t in r1.path] == ["t5", "t4", "t3"]  # the tail, from its end nearer to r1 (x = 10)
+    assert r1.path[0].route[0] == (10.0, 0.0)  # rerouted from where the idle robot stands
+    assert core.planning.tasks_stolen == 3
     assert any(e["type"] == "tasks_stolen" for e in core.events.recent)
 
 
-def test_short_queues_frozen_roles_and_busy_robots_are_left_alone() -> None:
-    core = _core_with_queue(1)
+def test_a_single_queued_task_moves_only_when_the_idle_robot_gets_there_first() -> None:
+    from protocol import Task
+
+    core = _core_with_queue(1)  # r0 at x = 0 runs t0 (here) and then t1 (x = 1); r1 idles at x = 10
     r0, r1 = core.robots["r0"], core.robots["r1"]
-    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == set()  # one queued task: nothing to split
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == set()  # r0 gets to t1 sooner
+    long_run = Task(id="t0", kind=TaskKind.EXPLORATION, x=-20.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-20.0, 0.0)])
+    r0.path = [long_run, r0.path[1].model_copy(update={"route": [(-20.0, 0.0), (1.0, 0.0)]})]
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == {"r0", "r1"}  # 20 m of work before t1
+    assert [t.id for t in r0.path] == ["t0"] and [t.id for t in r1.path] == ["t1"]
+
+
+def test_busy_robots_and_frozen_roles_are_left_alone() -> None:
     core = _core_with_queue(5)
     r0, r1 = core.robots["r0"], core.robots["r1"]
     assert core._steal_for_idle([r0, r1], {"r1"}, None, {"r1"}) == set()  # it got new tasks this round

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from sim_agents.scenes import Scene
-from sim_agents.scenes.exposure import exposed_mask, hemisphere_directions, sample_exposed_instances
+from sim_agents.scenes.exposure import exposed_mask, cone_directions, sample_exposed_instances
 from sim_agents.scenes.model import CLASS_FLOOR, CLASS_OBJECT, SceneObject
 from sim_agents.scenes.primitives import MeshBuilder, box
 from sim_agents.scenes.sampling import sample_surface
@@ -25,8 +25,8 @@ def _floor_and_parts(parts: list[tuple[tuple[float, float, float], tuple[float, 
                  start_poses=np.array([[1.5, 1.5, 0.0]]), gt_samples={}, size_class="custom", seed=0, wall_height=2.5)
 
 
-def test_hemisphere_directions_are_unit_and_face_up() -> None:
-    d = hemisphere_directions(16)
+def test_cone_directions_are_unit_and_face_up() -> None:
+    d = cone_directions(16)
     assert np.allclose(np.linalg.norm(d, axis=1), 1.0)
     assert (d[:, 2] > 0).all() and np.allclose(d[0], [0, 0, 1])
 
@@ -40,6 +40,15 @@ def test_face_on_the_floor_is_hidden_and_the_top_is_exposed() -> None:
     assert not exposed_mask(scene, bottom, np.tile([0, 0, -1.0], (len(grid), 1))).any()
     assert exposed_mask(scene, top, np.tile([0, 0, 1.0], (len(grid), 1))).all()
     assert exposed_mask(scene, side, np.tile([1.0, 0, 0], (len(grid), 1))).all()
+
+
+def test_a_back_close_to_a_wall_is_hidden_and_one_farther_off_is_seen() -> None:
+    # a 1 m box 5 cm in front of a wall (x = 0.55 .. 0.8) and another 45 cm in front of it
+    scene = _floor_and_parts([((-0.5, -1.5, 0.0), (0.5, -0.5, 0.8)), ((-0.5, 0.5, 0.0), (0.1, 1.5, 0.8)),
+                              ((0.55, -2.0, 0.0), (0.8, 2.0, 2.0))])
+    backs = np.array([[0.5, -1.0, 0.4], [0.5, -0.8, 0.2], [0.1, 1.0, 0.4], [0.1, 0.8, 0.2]])
+    seen = exposed_mask(scene, backs, np.tile([1.0, 0, 0], (4, 1)))
+    assert seen.tolist() == [False, False, True, True]
 
 
 def test_face_buried_in_another_part_is_hidden() -> None:
