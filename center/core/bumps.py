@@ -6,9 +6,10 @@ the hand camera; a real robot's camera may be tilted up), is free floor on the m
 body (like a real base's bumper or local planner) stops against it and reports the task failed. Without
 memory the planner routes the next task through the same spot; one robot in our runs failed 75 tasks in
 a row there, and the failures gave up every frontier, ending the mission at 82 % explored. ROS's
-navigation stack keeps such contacts in a costmap layer; we keep them as small discs marked occupied in
-every planning snapshot (``WorldMap.snapshot``), placed just ahead of where the robot stopped along the
-failed route.
+navigation stack keeps such contacts in a costmap layer; we keep confirmed ones (``Bumps``) as small discs
+marked occupied in the planning snapshots (``WorldMap.snapshot``), placed just ahead of where the robot
+stopped along the failed route. The round that decides the mission's end plans without them: a wrong
+contact may slow a mission down but never ends it.
 """
 
 from __future__ import annotations
@@ -43,13 +44,36 @@ def bump_point(route: np.ndarray, xy: np.ndarray, ahead_m: float) -> np.ndarray 
 
 
 class Bumps:
-    """The contacts of a mission: (x, y, radius) discs, bounded, one per spot."""
+    """The contacts of a mission: (x, y, radius) discs, bounded, one per spot.
 
-    def __init__(self, discs: np.ndarray | list[list[float]] | None = None) -> None:
+    A single failure is not trusted: a robot clipping a door frame once would otherwise close the door
+    for good (that ended one of our exploration-only missions at 75 % explored). A contact becomes an
+    obstacle when the robot fails again from within ``confirm_m`` of where it stood the first time — a
+    robot stuck against something it cannot see — and both spots are marked then.
+    """
+
+    def __init__(self, discs: np.ndarray | list[list[float]] | None = None, confirm_m: float = 0.25) -> None:
         self.discs = np.asarray(discs if discs is not None else np.zeros((0, 3)), dtype=np.float64).reshape(-1, 3)
+        self.confirm_m = confirm_m
+        self._first: list[tuple[np.ndarray, np.ndarray]] = []  # unconfirmed (where it stood, the spot)
+
+    def contact(self, robot_xy: np.ndarray, spot: np.ndarray) -> list[np.ndarray]:
+        """A robot at ``robot_xy`` stopped against ``spot``: the spots this marks as obstacles (none for a
+        first failure from a place)."""
+        robot_xy = np.asarray(robot_xy, dtype=np.float64).reshape(2)
+        spot = np.asarray(spot, dtype=np.float64).reshape(2)
+        if not (np.all(np.isfinite(robot_xy)) and np.all(np.isfinite(spot))):
+            return []
+        near = [k for k, (at, _) in enumerate(self._first) if np.hypot(*(at - robot_xy)) <= self.confirm_m]
+        if not near:
+            self._first = (self._first + [(robot_xy, spot)])[-MAX_BUMPS:]
+            return []
+        spots = [self._first[k][1] for k in near] + [spot]
+        self._first = [c for k, c in enumerate(self._first) if k not in near]
+        return [p for p in spots if self.add(p)]
 
     def add(self, xy: np.ndarray, radius: float = BUMP_RADIUS_M) -> bool:
-        """Remember a contact; False when one already covers the spot (or the store is full)."""
+        """Mark an obstacle disc; False when one already covers the spot (or the store is full)."""
         xy = np.asarray(xy, dtype=np.float64).reshape(2)
         if not np.all(np.isfinite(xy)) or len(self.discs) >= MAX_BUMPS:
             return False

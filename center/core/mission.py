@@ -437,15 +437,22 @@ class MissionCore:
         """A failed task is a robot stopped against something on its route: mark the spot for planning."""
         route = np.vstack([np.asarray(task.route, dtype=np.float64).reshape(-1, 2), [[task.x, task.y]]])
         spot = bump_point(route, np.array([robot.x, robot.y]), self.params.robot_radius_m + BUMP_RADIUS_M)
-        if spot is not None and self.bumps.add(spot):
+        if spot is None:
+            return
+        for marked in self.bumps.contact(np.array([robot.x, robot.y]), spot):
             self.events.emit(self.now, "obstacle_bumped", robot=robot.id, task=task.id,
-                             x=round(float(spot[0]), 3), y=round(float(spot[1]), 3))
+                             x=round(float(marked[0]), 3), y=round(float(marked[1]), 3))
 
-    def _attempt_points(self) -> np.ndarray:
-        """Frontier points targeted by finished tasks (overtried ones get blocked by the planner)."""
+    def _attempt_points(self, final_check: bool = False) -> np.ndarray:
+        """Frontier points given up: targeted by ``max_frontier_attempts`` finished tasks without being
+        cleared (the planner blocks them). The round that decides the mission's end gives each of them up
+        to as many attempts again: a frontier given up while robots crowded it (their bodies hide what lies
+        behind them from each other's cameras) must not end a mission with a room unexplored; and the
+        bound keeps the mission finite."""
         if not self._attempts:
             return np.zeros((0, 2))
-        return self.planner.overtried(np.vstack(self._attempts), self.params.max_frontier_attempts)
+        limit = self.params.max_frontier_attempts * (2 if final_check else 1)
+        return self.planner.overtried(np.vstack(self._attempts), limit)
 
     def _pending_points(self, active: list[RobotRecord]) -> np.ndarray:
         """Frontier points already targeted by a queued task: no second task for them."""
@@ -462,7 +469,7 @@ class MissionCore:
         self._scans_since_plan = 0
         changed: set[str] = set()  # robots whose path gets a new revision
         discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
-        snapshot = self.map.snapshot(discs, self.bumps.discs)
+        snapshot = self.map.snapshot(discs, None if final_check else self.bumps.discs)
         if self.params.prune_stale_tasks:
             for robot in active:
                 if self._prune_stale(robot, snapshot):
@@ -470,7 +477,7 @@ class MissionCore:
         hungry = {r.id for r in active if self._hungry(r)}
         recon = self.objects.plan(snapshot.planning, snapshot.grid)
         outcome: PlanOutcome = self.planner.plan(
-            snapshot, active, hungry, self._attempt_points(), self._pending_points(active),
+            snapshot, active, hungry, self._attempt_points(final_check), self._pending_points(active),
             self.params.tasks_per_robot * len(active), self.assigner, recon,
             self._roles(active) if self.params.mode_policy == "fixed" else None,
         )

@@ -5,6 +5,14 @@ height) and the depth layer (the floor band and the obstacle band of back-projec
 cell is occupied if either layer says so — the lidar sees under a table, the head camera sees its top,
 and the robot must not drive there — free if either says free and neither occupied, else unknown.
 Other robots' bodies, at their reported poses, are masked out of every update.
+
+Depth specks — an occupied patch of at most ``SPECK_MAX_CELLS`` cells that only the depth layer holds,
+where the lidar layer sees free floor, backed by no more than ``SPECK_MAX_LOGODDS`` (about two hits) — are
+left out of the combination: one outlier return (depth noise, the edge of a robot whose pose was a
+moment old) paints such a cell and nothing ever clears it, since the camera rarely looks at the same
+floor cell again; in a doorway, inflated by the robot radius, it closed a room off and ended an
+exploration mission at 75 % explored. Real obstacles above the lidar's plane (table tops, seats) are
+larger, and thin real ones are hit frame after frame.
 """
 
 from __future__ import annotations
@@ -21,6 +29,9 @@ from ..mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..mapping.segmentation import frame_points_grid
 from ..planning.grid_paths import PlanningGrid
 from .params import MissionParams
+
+SPECK_MAX_CELLS = 2
+SPECK_MAX_LOGODDS = 1.7
 
 
 def depth_frame_points(frame: DepthFrame, stride: int) -> tuple[np.ndarray, np.ndarray]:
@@ -118,12 +129,26 @@ class WorldMap:
             win = self._window()
             if win is not None:
                 a, b = self.lidar.state(win), self.depth.state(win)
+                b_occ = (b == OCCUPIED) & ~self._depth_specks(a, b, win)
                 st = np.full(a.shape, UNKNOWN, dtype=np.int8)
                 st[(a == FREE) | (b == FREE)] = FREE
-                st[(a == OCCUPIED) | (b == OCCUPIED)] = OCCUPIED
+                st[(a == OCCUPIED) | b_occ] = OCCUPIED
                 self._combined.set_states(st, win)
             self._combined_version = self._version
         return self._combined
+
+    def _depth_specks(self, lidar: np.ndarray, depth: np.ndarray, win: tuple[int, int, int, int]) -> np.ndarray:
+        """Depth-only occupied specks over lidar-free floor (module docstring), as a mask of the window."""
+        only = (depth == OCCUPIED) & (lidar == FREE)
+        if not only.any():
+            return only
+        labels, n = ndimage.label(only, structure=np.ones((3, 3), dtype=bool))
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        weak = self.depth.logodds[win[0] : win[1], win[2] : win[3]] <= SPECK_MAX_LOGODDS
+        strong = np.bincount(labels.ravel(), weights=(only & ~weak).ravel(), minlength=n + 1) > 0
+        small = (sizes <= SPECK_MAX_CELLS) & ~strong
+        small[0] = False
+        return small[labels]
 
     def snapshot(self, robot_discs: np.ndarray | None = None, obstacle_discs: np.ndarray | None = None) -> MapSnapshot:
         """A copy of the fused map to plan on; robots' own footprints count as free floor, and

@@ -271,7 +271,9 @@ class TSDFParams:
     3 m (~1.4 cm std) with margin. ``block_count`` is sized for a 300 m^2 apartment: ~1350 m^2 of
     surface (floor, ceiling, both faces of the walls, furniture) / (0.16 m)^2 block faces x ~2 blocks of
     truncation band = ~100k blocks (~400 MB of tsdf+weight) when everything is seen; we pre-allocate 20k
-    (~80 MB) and let Open3D's hash map grow as the scan does. ``weight_threshold`` 0.5 extracts surfaces seen by one frame (Open3D compares with
+    (~80 MB) and grow the hash map by ``block_growth`` (25 %) ahead of need: left to itself Open3D's hash
+    map doubles when full, so a scan a little past a power of two holds twice the memory it uses (a
+    16-robot soak: 352 MB more for a few per cent more blocks). ``weight_threshold`` 0.5 extracts surfaces seen by one frame (Open3D compares with
     ">", and each frame adds weight 1). ``label_stride`` subsamples the pixels that vote for voxel labels.
     """
 
@@ -279,6 +281,7 @@ class TSDFParams:
     sdf_trunc: float = 0.08
     block_resolution: int = 8
     block_count: int = 20_000
+    block_growth: float = 0.25
     depth_max_head: float = 5.0
     depth_max_hand: float = 1.5
     weight_threshold: float = 0.5
@@ -294,6 +297,9 @@ class TSDFParams:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
                 raise ValueError(f"TSDFParams.{name} must be a positive int, got {v!r}")
+        if isinstance(self.block_growth, bool) or not isinstance(self.block_growth, int | float) \
+                or not 0.01 <= self.block_growth <= 4.0:
+            raise ValueError(f"TSDFParams.block_growth must be in [0.01, 4], got {self.block_growth!r}")
         if self.sdf_trunc < self.voxel_size:
             raise ValueError("TSDFParams.sdf_trunc must be at least one voxel")
 
@@ -357,6 +363,7 @@ class TSDFMap:
         mult = self.params.sdf_trunc / self.params.voxel_size
         try:
             blocks = self._grid.compute_unique_block_coordinates(img, k, ext, 1.0, float(depth_max), mult)
+            self._reserve_for(int(blocks.shape[0]))
             self._grid.integrate(blocks, img, k, ext, 1.0, float(depth_max), mult)
         except RuntimeError as exc:
             # Open3D aborts when a frame touches no block (e.g. a few returns all beyond its own
@@ -378,6 +385,15 @@ class TSDFMap:
                 pts = backproject(depth, intrinsics, t, s)
                 self.labels.add(pts.reshape(-1, 3), lab)
         self.frames += 1
+
+    def _reserve_for(self, touched: int) -> None:
+        """Grow the block hash map by ``block_growth`` before a frame could overflow it (``touched``: the
+        frame's blocks, new or not), instead of letting Open3D double it."""
+        h = self._grid.hashmap()
+        need = int(h.size()) + touched
+        cap = int(h.capacity())
+        if need > cap:
+            h.reserve(max(int(cap * (1.0 + self.params.block_growth)), need + 64))
 
     def integrate_frame(self, frame, mask: np.ndarray | None = None, use_labels: bool = True,
                         stride: int = 1) -> None:

@@ -28,6 +28,15 @@ def test_bumps_are_one_per_spot_finite_and_bounded() -> None:
     assert not full.add(np.array([-5.0, -5.0]))
 
 
+def test_one_failure_marks_nothing_a_second_from_the_same_place_marks_both() -> None:
+    b = Bumps()
+    assert b.contact(np.array([0.0, 0.0]), np.array([0.4, 0.0])) == [] and len(b) == 0
+    assert b.contact(np.array([5.0, 0.0]), np.array([5.4, 0.0])) == []  # elsewhere: still unconfirmed
+    marked = b.contact(np.array([0.05, 0.0]), np.array([0.05, 0.4]))  # stuck: fails again from there
+    assert len(marked) == 2 and len(b) == 2
+    assert b.contact(np.array([np.inf, 0.0]), np.array([0.0, 0.0])) == []
+
+
 def test_a_snapshot_marks_bumps_occupied_and_keeps_robots_free() -> None:
     wm = WorldMap(MissionParams(map_extent_m=8.0))
     c = wm.lidar.shape[0] // 2

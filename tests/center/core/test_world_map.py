@@ -44,3 +44,21 @@ def test_occupied_in_either_layer_wins() -> None:
     wm._version += 1
     out = wm.combined().state(win)
     assert (out[:, 0] == OCCUPIED).all() and (out[:, 1] == FREE).all() and (out[:, 2] == FREE).all()
+
+
+def test_a_weak_depth_speck_over_lidar_free_floor_is_left_out_real_obstacles_stay() -> None:
+    wm = WorldMap(MissionParams(map_extent_m=8.0))
+    c = wm.lidar.shape[0] // 2
+    win = (c - 20, c + 20, c - 20, c + 20)
+    wm.lidar.set_states(np.full((40, 40), FREE, dtype=np.int8), win)
+    wm.depth.set_states(np.full((40, 40), FREE, dtype=np.int8), win)
+    wm.depth.logodds[c, c] = 0.9  # one outlier hit: a speck
+    wm.depth.logodds[c + 5 : c + 8, c + 5 : c + 8] = 0.9  # a 3 x 3 patch: a table top the lidar passes under
+    wm.depth.logodds[c - 6, c - 6] = 3.0  # hit again and again: a thin real obstacle
+    wm._version += 1
+    out = wm.combined()
+    st = out.state()
+    assert wm.depth.state()[c, c] == OCCUPIED  # the speck really is occupied in the depth layer alone
+    assert st[c, c] == FREE
+    assert (st[c + 5 : c + 8, c + 5 : c + 8] == OCCUPIED).all()
+    assert st[c - 6, c - 6] == OCCUPIED

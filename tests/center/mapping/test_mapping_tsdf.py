@@ -153,3 +153,16 @@ def test_params_validate() -> None:
     assert TSDFParams().depth_max("hand") == 1.5 and TSDFParams().depth_max("head") == 5.0
     with pytest.raises(ValueError):
         TSDFParams().depth_max("tail")
+
+
+def test_the_block_map_grows_in_small_steps_and_fuses_the_same(renders, fused) -> None:
+    small = TSDFMap(TSDFParams(block_count=200, block_growth=0.25))
+    for r in renders:
+        small.integrate(r.depth_m, SPEC.intrinsics(), r.world_from_camera, 5.0, labels=r.instance)
+    h = small._grid.hashmap()
+    assert small.block_count == fused.block_count  # the same blocks as one big pre-allocation
+    assert h.capacity() <= 1.25 * h.size() + 64 + max(r.depth_m.size for r in renders)  # no doubling
+    a, b = np.sort(small.extract_points(), axis=0), np.sort(fused.extract_points(), axis=0)
+    assert a.shape == b.shape and np.allclose(a, b)
+    with pytest.raises(ValueError):
+        TSDFParams(block_growth=0.0)
