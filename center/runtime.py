@@ -24,11 +24,13 @@ from .malloc_tuning import trim_heap, tune_heap
 from .monitor import MonitorFeed, map_grid, monitor_snapshot
 from .persistence import MissionRecorder, MissionStore, ResumeError, ResumeReport, resume_mission
 from .persistence.resume import resumable_state
-from .report import render_map_png, write_report
+from .report import draw_map_png, map_drawing, write_report
 from .service import CenterService
 from .settings import CenterSettings
 
 log = logging.getLogger(__name__)
+MAP_PNG_MIN_INTERVAL_S = 1.0
+"""`GET /map.png` serves the same picture for this long (a monitor polling it does not stall the center)."""
 
 
 def build_core(settings: CenterSettings, events: EventLog | None = None) -> MissionCore:
@@ -56,6 +58,9 @@ class ServiceBackend:
         self.core = service.core
         self.extra_metrics = extra_metrics if extra_metrics is not None else {}
         self.feed = MonitorFeed(self.core.events)
+        self._png_lock = threading.Lock()
+        self._png: bytes | None = None
+        self._png_at = 0.0
 
     def mission_view(self) -> dict[str, Any]:
         with self.service.lock:
@@ -68,8 +73,17 @@ class ServiceBackend:
             return m
 
     def map_png(self) -> bytes:
-        with self.service.lock:
-            return render_map_png(self.core)
+        """The map picture, drawn at most once per ``MAP_PNG_MIN_INTERVAL_S`` whatever the request rate, and
+        drawn outside the mission lock (only the copy of what it shows holds it): a quarter of a second of
+        matplotlib per request would otherwise stall scan handling for every poller."""
+        with self._png_lock:
+            now = time.monotonic()
+            if self._png is not None and now - self._png_at < MAP_PNG_MIN_INTERVAL_S:
+                return self._png
+            with self.service.lock:
+                drawing = map_drawing(self.core)
+            self._png, self._png_at = draw_map_png(drawing), now
+            return self._png
 
     def objects(self) -> list[dict[str, Any]]:
         with self.service.lock:

@@ -207,8 +207,8 @@ WHY: dict[str, str] = {
                "setup), so it never spends time on slow reconstruction scans; Ours' extra time is its "
                "reconstruction tasks (compare NoRe, the same exploration without them, and Ours' O-Comp gain)",
     "dong-tc25": "see 'Ours below Dong in T-C': the two do different amounts of work",
-    "dong-tlb": "Ours' idle time is mostly the tail of the mission, when the last queues are single slow "
-                "reconstruction scans that cannot be split (work stealing splits queues of two or more)",
+    "dong-tlb": "Ours' idle time is mostly the tail of the mission, when the last robots finish tasks the "
+                "idle ones could not reach sooner (work stealing moves a queued task only then)",
     "ours-tlb": "the remaining idle time is the mission's tail: the last robots finish single tasks the others "
                 "cannot share, and every robot waits for the end check",
     "dong-ocomp": "the head camera sees most of each object from the many exploration viewpoints, and the "
@@ -224,8 +224,9 @@ WHY: dict[str, str] = {
     "nbo4-dc": "an isolated robot only travels within its own region and never crosses the others'",
     "noflow-tc": "NoFlow leaves robots idle (its T-LB is two to three times Ours') but, planning in batches, "
                  "also runs fewer reconstruction tasks: it pays in O-Comp more than in time",
-    "noex-tc": "NoEx's short hand-camera view range can leave frontiers without any viewpoint, which ends its "
-               "exploration early (and cheaply) on some scenes",
+    "noex-tc": "NoEx's robots see only what the hand camera sees (1.5 m, narrow): obstacles above the "
+               "lidar's plane stay off the map until a robot bumps into them, and frontiers its view range "
+               "cannot reach are given up, so a NoEx mission can end with part of a scene unexplored",
 }
 """The mechanism behind each claim when it fails in our runs (the report cites it; BENCHMARKS.md has the data)."""
 

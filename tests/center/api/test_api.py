@@ -90,3 +90,28 @@ def test_commands_are_off_without_a_token(mini_mission) -> None:
         assert r.status_code == 403 and not mm.core.done
     finally:
         server.stop()
+
+
+def test_map_png_is_drawn_at_most_once_per_interval_and_outside_the_lock(mini_mission, monkeypatch) -> None:
+    import threading
+
+    import center.runtime as runtime
+    from center.report import draw_map_png, map_drawing
+
+    mm = mini_mission(robots=2)
+    mm.step(20)
+    backend = ServiceBackend(mm.service)
+    first = backend.map_png()
+    assert first[:4] == b"\x89PNG" and backend.map_png() is first  # within the interval: no new drawing
+    monkeypatch.setattr(runtime, "MAP_PNG_MIN_INTERVAL_S", 0.0)
+    mm.step(20)
+    assert backend.map_png() != first  # the robots moved: a new picture once the interval is over
+    with mm.service.lock:
+        drawing = map_drawing(mm.core)
+    out: list[bytes] = []
+    threads = [threading.Thread(target=lambda: out.append(draw_map_png(drawing))) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(out) == 2 and out[0] == out[1]  # two threads draw at once: no shared pyplot state
