@@ -37,6 +37,9 @@ def main() -> int:
     ap.add_argument("--full-cameras", action="store_true", help="the default 320x240+ cameras (heavier)")
     ap.add_argument("--out", default=None, help="distributed soak: keep its outputs here")
     ap.add_argument("--json", default=None, help="also write the figures to this file")
+    ap.add_argument("--center-config", default=None,
+                    help="distributed soak: center settings, e.g. configs/thorough-reconstruction.toml so that "
+                         "16 robots still work at 10 simulated minutes")
     args = ap.parse_args()
     results = []
     sim_s = args.sim_minutes * 60.0
@@ -46,7 +49,8 @@ def main() -> int:
         results.append(r)
     if args.mode in ("distributed", "both"):
         r = distributed_soak(args.agents, sim_s, args.size, args.seed, args.time_scale, not args.full_cameras,
-                             Path(args.out) if args.out else None)
+                             Path(args.out) if args.out else None,
+                             center_config=Path(args.center_config) if args.center_config else None)
         print("\n".join(r.lines()), flush=True)
         print(f"  details: {json.dumps({k: v for k, v in r.details.items() if k != 'rss_samples'})}")
         results.append(r)

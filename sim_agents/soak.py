@@ -186,8 +186,11 @@ _SUMMARY = re.compile(r"(?P<robot>\S+): link summary: last_seq=(?P<seq>\d+) stil
 
 def distributed_soak(agents: int = 16, sim_s: float = 600.0, size: str = "large", seed: int = 0,
                      time_scale: float = 1.0, light: bool = True, out_dir: Path | None = None,
-                     sample_s: float = 2.0) -> SoakResult:
-    """``asyncscan center`` + ``agents`` agent processes for ``sim_s`` simulated seconds (or the mission end)."""
+                     sample_s: float = 2.0, center_config: Path | None = None) -> SoakResult:
+    """``asyncscan center`` + ``agents`` agent processes for ``sim_s`` simulated seconds (or the mission end).
+
+    ``center_config`` is handed to the center (``--config``), e.g. a reconstruction profile that keeps a
+    16-robot mission going past the point where a default one has scanned the whole scene."""
     import tempfile
 
     from .experiments.suite import suite_scene
@@ -212,7 +215,8 @@ def distributed_soak(agents: int = 16, sim_s: float = 600.0, size: str = "large"
     ids = [f"r{i}" for i in range(agents)]
     center_cmd = py + ["center", "--mission-id", mission, "--listen", endpoint, "--api-port", str(aport),
                        "--data-dir", str(out), "--expected-robots", str(agents), "--robot-ids", ",".join(ids),
-                       "--max-sim-minutes", str(sim_s / 60.0 + 5.0), *timing]
+                       "--max-sim-minutes", str(sim_s / 60.0 + 5.0), *timing,
+                       *(["--config", str(center_config)] if center_config is not None else [])]
     procs: list[subprocess.Popen[bytes]] = []
 
     def spawn(cmd: list[str], name: str) -> subprocess.Popen[bytes]:
