@@ -88,5 +88,11 @@ class CenterSettings(BaseSettings):
         """Load from TOML or JSON; explicit ``overrides`` (e.g. CLI flags) win."""
         text = Path(path).read_text()
         data = tomllib.loads(text) if str(path).endswith(".toml") else json.loads(text)
+        # the tables of an `asyncscan run` config (configs/*.toml) mean the same here
+        for table in ("mission", "exploration", "reconstruction"):
+            if table in data:
+                if f"{table}_params" in data:
+                    raise ValueError(f"{path}: give [{table}] or {table}_params, not both")
+                data[f"{table}_params"] = data.pop(table)
         data.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**data)

@@ -59,3 +59,16 @@ def test_config_file_is_checked_too(tmp_path: Path) -> None:
     with pytest.raises(ValidationError, match="refusing to bind"):
         CenterSettings.from_file(cfg)
     assert CenterSettings.from_file(cfg, api_token="t").api_host == "0.0.0.0"
+
+
+def test_a_run_config_with_mission_and_reconstruction_tables_loads_for_the_center(tmp_path) -> None:
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    s = CenterSettings.from_file(repo / "configs" / "thorough-reconstruction.toml")
+    assert s.mission_params["recon_give_up_after"] == 3
+    assert s.reconstruction_params["completeness_test"] == "coverage"
+    both = tmp_path / "both.toml"
+    both.write_text("mission_params = {}\n[mission]\nrecon_min_gain = 0.1\n")
+    with pytest.raises(ValueError, match="not both"):
+        CenterSettings.from_file(both)
