@@ -18,13 +18,13 @@ import numpy as np
 from scipy import ndimage
 
 from .architecture import build_structure, wall_footprints
+from .exposure import sample_exposed_instances
 from .furniture import category_of
 from .ground_truth import reachable_from, select_start_poses
 from .layout import Layout, bsp_split, place_doors, place_windows, scale_layout
 from .model import CLASS_OBJECT, Room, Scene, SceneError, SceneObject
 from .placement import BlockedRaster, FurniturePlacer, Placed, RoomContext
 from .primitives import MeshBuilder
-from .exposure import sample_exposed_instances
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
+from .exposure import sample_exposed_instances
 from .ground_truth import reachable_from, select_start_poses
 from .mesh_io import read_mesh
 from .model import CLASS_CEILING, CLASS_FLOOR, CLASS_OBJECT, CLASS_WALL, Scene, SceneError, SceneObject
-from .exposure import sample_exposed_instances
 
 STRUCTURE_BAND = 0.1
 

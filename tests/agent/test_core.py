@@ -168,7 +168,7 @@ def test_a_transit_drives_fast_as_an_explorer_then_switches_near_the_viewpoint(m
     run_for(agent, driver, 30.0, t0=t)
     assert agent.index == 1 and agent.stats.mode_switches == 1
     assert math.hypot(driver.pose()[0] - 3.2, driver.pose()[1] - 2.5) < 0.05
-    slow = [a for a, b in zip(out.of("status"), out.of("status")[1:]) if a.mode is Mode.RECONSTRUCTOR]
+    slow = [s for s in out.of("status") if s.mode is Mode.RECONSTRUCTOR]
     assert slow  # the last 1.5 m went at reconstructor speed
     crawl, _, _ = make_agent()
     crawl.on_path(_path(0, task.model_copy(update={"transit_m": None})))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from sim_agents.scenes import Scene
-from sim_agents.scenes.exposure import exposed_mask, cone_directions, sample_exposed_instances
+from sim_agents.scenes.exposure import cone_directions, exposed_mask, sample_exposed_instances
 from sim_agents.scenes.model import CLASS_FLOOR, CLASS_OBJECT, SceneObject
 from sim_agents.scenes.primitives import MeshBuilder, box
 from sim_agents.scenes.sampling import sample_surface
