@@ -78,18 +78,29 @@ def exposed_mask(
         return np.zeros(0, dtype=bool)
     local = cone_directions(rays, max_incidence_deg)
     t1, t2 = _frames(normals)
-    dirs = (local[None, :, 0:1] * t1[:, None, :] + local[None, :, 1:2] * t2[:, None, :]
-            + local[None, :, 2:3] * normals[:, None, :])  # (N, rays, 3)
-    origins = np.broadcast_to((points + offset * normals)[:, None, :], dirs.shape)
-    batch = np.concatenate([origins, dirs], axis=2).reshape(-1, 6).astype(np.float32)
-    hits = scene.raycasting_scene().cast_rays(o3d.core.Tensor(batch))
-    t_hit = hits["t_hit"].numpy().reshape(len(points), rays)
-    hit_normals = hits["primitive_normals"].numpy().reshape(len(points), rays, 3)
-    missed = ~np.isfinite(t_hit)
-    front = np.einsum("nkj,nkj->nk", dirs, hit_normals) < 0.0
-    above_floor = (points[:, 2] + offset * normals[:, 2]) > floor_z
-    free = (front & (t_hit >= min_free)) | (missed & above_floor[:, None])
-    return free.any(axis=1)
+    origins = points + offset * normals
+    above_floor = origins[:, 2] > floor_z
+    seen = np.zeros(len(points), dtype=bool)
+    rc = scene.raycasting_scene()
+    # the same any-of-the-rays test, cast in stages: most visible points pass on the normal itself, so
+    # only the rest get the next directions (several times fewer rays than casting all of them at once)
+    for lo, hi in ((0, 1), (1, 4), (4, rays)):
+        todo = np.flatnonzero(~seen)
+        if hi <= lo or len(todo) == 0:
+            continue
+        d = local[lo:hi]
+        dirs = (d[None, :, 0:1] * t1[todo, None, :] + d[None, :, 1:2] * t2[todo, None, :]
+                + d[None, :, 2:3] * normals[todo, None, :])  # (n, k, 3)
+        org = np.broadcast_to(origins[todo, None, :], dirs.shape)
+        batch = np.concatenate([org, dirs], axis=2).reshape(-1, 6).astype(np.float32)
+        hits = rc.cast_rays(o3d.core.Tensor(batch))
+        t_hit = hits["t_hit"].numpy().reshape(len(todo), hi - lo)
+        hit_normals = hits["primitive_normals"].numpy().reshape(len(todo), hi - lo, 3)
+        missed = ~np.isfinite(t_hit)
+        front = np.einsum("nkj,nkj->nk", dirs, hit_normals) < 0.0
+        free = (front & (t_hit >= min_free)) | (missed & above_floor[todo, None])
+        seen[todo] = free.any(axis=1)
+    return seen
 
 
 def _draw(vertices: np.ndarray, triangles: np.ndarray, cdf: np.ndarray, count: int,
