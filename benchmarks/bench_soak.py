@@ -56,7 +56,8 @@ def main() -> int:
         results.append(r)
     if args.json:
         Path(args.json).write_text(json.dumps([r.as_dict() for r in results], indent=2, default=str))
-    ok = all(r.dropped == 0 and r.sim_s >= sim_s - 1.0 and r.rss_beyond_maps_growth_pct < 20.0 for r in results)
+    ok = all(r.dropped == 0 and r.unaccounted_agents == 0 and r.sim_s >= sim_s - 1.0
+             and r.rss_beyond_maps_growth_pct < 20.0 for r in results)
     literal = all(r.rss_growth_pct < 20.0 for r in results)
     print(f"whole-RSS growth < 20 %: {'yes' if literal else 'no'} (the maps grow with the scanned surface)")
     print("bars met" if ok else "bars NOT met")

@@ -74,11 +74,20 @@ class SoakResult:
                 "rss_second_half_growth_pct": self.rss_second_half_growth_pct,
                 "rss_beyond_maps_growth_pct": self.rss_beyond_maps_growth_pct}
 
+    @property
+    def unaccounted_agents(self) -> int:
+        """Agent processes whose exit summary is missing (distributed soak): ``dropped`` cannot count what
+        they still held, so a zero there is a lower bound."""
+        reporting = self.details.get("agents_reporting")
+        return 0 if reporting is None else max(0, self.robots - int(reporting))
+
     def lines(self) -> list[str]:
         return [
             f"{self.mode} soak: {self.robots} robots, {self.sim_s / 60:.1f} simulated min in {self.wall_s:.0f} s wall "
             f"(mission {self.state})",
-            f"  scans integrated {self.scans} ({self.scans_per_s:.1f} /s wall), dropped scans {self.dropped}",
+            f"  scans integrated {self.scans} ({self.scans_per_s:.1f} /s wall), dropped scans {self.dropped}"
+            + (f" — {self.unaccounted_agents} agent(s) printed no link summary: their unsent tail is unknown"
+               if self.unaccounted_agents else ""),
             f"  center queue depth max {self.queue_depth_max}",
             f"  RSS start {self.rss_start_mb:.0f} MB, end {self.rss_end_mb:.0f} MB, peak {self.rss_peak_mb:.0f} MB, "
             f"growth {self.rss_growth_pct:+.1f} % (over the second half: {self.rss_mid_mb:.0f} -> "
