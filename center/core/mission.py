@@ -553,11 +553,10 @@ class MissionCore:
             moved = self.planner.reroute(snapshot, robot, None, tail)
             if not moved:
                 continue
-            robot.path = robot.path + moved
-            self._set_transits(robot, len(robot.path) - len(moved))
-            if self._steal_delay(robot, robot.path[-len(moved)]) >= self._queue_time(donor, until=keep_to):
-                robot.path = robot.path[: len(robot.path) - len(moved)]
+            taken = self._transited(robot, robot.path + moved, len(robot.path))
+            if self._steal_delay(robot, taken[-len(moved)]) >= self._queue_time(donor, until=keep_to):
                 continue
+            robot.path = taken
             donor.path = donor.path[:keep_to]
             changed |= {robot.id, donor.id}
             self.planning.tasks_stolen += len(moved)
@@ -579,14 +578,18 @@ class MissionCore:
         return drive_seconds(task, self.params.explorer_speed, self.params.reconstructor_speed) + switch
 
     def _set_transits(self, robot: RobotRecord, start: int) -> None:
-        """Mark the robot's tasks from ``start`` on (none of them started) with their transit, judged by
-        the mode it arrives in: the previous unfinished task's, or its own mode when that is finished."""
+        """Mark the robot's tasks from ``start`` on (none of them started) with their transit."""
+        robot.path = self._transited(robot, robot.path, start)
+
+    def _transited(self, robot: RobotRecord, path: list[Task], start: int) -> list[Task]:
+        """``path`` (the robot's, or one it may get) with transits from ``start`` on, each judged by the mode
+        the robot arrives in: the previous unfinished task's, or its own mode when that is finished."""
         p = self.params
-        if not p.recon_transit or p.mode_policy != "switch" or start >= len(robot.path):
-            return
-        before = robot.path[start - 1].run_mode if start - 1 >= robot.task_index else robot.mode
-        robot.path = with_transits(robot.path, start, before, p.explorer_speed, p.reconstructor_speed,
-                                   p.recon_approach_m, p.mode_switch_estimate_s)
+        if not p.recon_transit or p.mode_policy != "switch" or start >= len(path):
+            return path
+        before = path[start - 1].run_mode if start - 1 >= robot.task_index else robot.mode
+        return with_transits(path, start, before, p.explorer_speed, p.reconstructor_speed,
+                             p.recon_approach_m, p.mode_switch_estimate_s)
 
     def _roles(self, robots: list[RobotRecord]) -> dict[str, Mode]:
         return {r.id: self.role_of(r.id) or Mode.EXPLORER for r in robots}

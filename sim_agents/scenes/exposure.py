@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .sampling import DEFAULT_SAMPLES_PER_OBJECT, triangle_areas
+from .sampling import DEFAULT_SAMPLES_PER_OBJECT, sample_surface_faces
 
 if TYPE_CHECKING:
     from .model import Scene
@@ -103,16 +103,6 @@ def exposed_mask(
     return seen
 
 
-def _draw(vertices: np.ndarray, triangles: np.ndarray, cdf: np.ndarray, count: int,
-          rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    picks = np.minimum(np.searchsorted(cdf, rng.random(count) * cdf[-1], side="right"), len(triangles) - 1)
-    tri = vertices[triangles[picks]].astype(np.float64)
-    r1 = np.sqrt(rng.random(count))
-    r2 = rng.random(count)
-    pts = (1.0 - r1)[:, None] * tri[:, 0] + (r1 * (1.0 - r2))[:, None] * tri[:, 1] + (r1 * r2)[:, None] * tri[:, 2]
-    return pts, picks
-
-
 def sample_exposed_instances(
     scene: Scene,
     instance_ids: list[int],
@@ -136,17 +126,13 @@ def sample_exposed_instances(
             out[int(inst)] = np.zeros((0, 3), dtype=np.float32)
             continue
         tris = scene.triangles[tri_idx]
-        areas = triangle_areas(scene.vertices, tris)
-        if areas.sum() <= 0.0:
-            raise ValueError(f"object {inst} has a surface with zero area")
-        cdf = np.cumsum(areas) / areas.sum()
         kept: list[np.ndarray] = []
         have = drawn = 0
         plain = None
         for _ in range(_MAX_ROUNDS):
             share = max(have / drawn, 0.25) if drawn else _FIRST_SHARE  # exposed share seen so far
             want = int(np.ceil(_MARGIN * (samples_per_object - have) / share))
-            pts, picks = _draw(scene.vertices, tris, cdf, want, rng)
+            pts, picks = sample_surface_faces(scene.vertices, tris, want, rng)
             plain = pts if plain is None else plain
             ok = exposed_mask(scene, pts, normals[tri_idx[picks]])
             kept.append(pts[ok])

@@ -21,8 +21,15 @@ def sample_surface(
     Uniform-by-area (not per triangle) so that completeness/accuracy metrics weight every
     square centimetre of an object equally regardless of how it was tessellated.
     """
+    return sample_surface_faces(vertices, triangles, count, rng)[0].astype(np.float32)
+
+
+def sample_surface_faces(
+    vertices: np.ndarray, triangles: np.ndarray, count: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """``sample_surface`` in float64 plus the index of the triangle each point lies on (for its normal)."""
     if count <= 0 or len(triangles) == 0:
-        return np.zeros((0, 3), dtype=np.float32)
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
     areas = triangle_areas(vertices, triangles)
     total = areas.sum()
     if total <= 0.0:
@@ -34,5 +41,4 @@ def sample_surface(
     r1 = np.sqrt(rng.random(count))
     r2 = rng.random(count)
     points = (1.0 - r1)[:, None] * tri[:, 0] + (r1 * (1.0 - r2))[:, None] * tri[:, 1] + (r1 * r2)[:, None] * tri[:, 2]
-    return points.astype(np.float32)
-
+    return points, picks
