@@ -69,12 +69,13 @@ class MessagesOut(BaseModel):
 
 
 class MemoryOut(BaseModel):
-    """What the center's maps hold, MB (they grow with the scanned surface)."""
+    """What the center's maps hold in memory, MB, and the TSDF tiles paged out to disk (not in ``maps``)."""
 
     tsdf: float
     objects: float
     occupancy: float
     maps: float
+    tsdf_paged_to_disk: float = 0.0
 
 
 class MissionOut(BaseModel):

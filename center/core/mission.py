@@ -677,12 +677,15 @@ class MissionCore:
         return max(0.0, end - self.started_at)
 
     def memory_mb(self) -> dict[str, float]:
-        """What the maps hold, in MB: they grow with the scanned surface by design (the TSDF's hash map in
-        doublings), so a center's RSS growth beyond them is what would be a leak."""
+        """What the maps hold in memory, in MB (and the TSDF tiles paged to disk, not in ``maps``): the object
+        votes grow with the scanned objects and the TSDF up to ``tsdf_resident_mb``, so a center's RSS
+        growth beyond them is what would be a leak."""
         mb = 1.0 / (1024 * 1024)
         parts = {"tsdf": self.objects.tsdf.nbytes * mb, "objects": self.objects.map.nbytes * mb,
                  "occupancy": self.map.nbytes * mb}
-        return {**{k: round(v, 1) for k, v in parts.items()}, "maps": round(sum(parts.values()), 1)}
+        paged = self.objects.tsdf.paging.get("bytes_on_disk", 0) * mb
+        return {**{k: round(v, 1) for k, v in parts.items()}, "maps": round(sum(parts.values()), 1),
+                "tsdf_paged_to_disk": round(paged, 1)}
 
     def explored_fraction(self) -> float | None:
         """Explored share of the reachable free area, when a ground-truth evaluator was given."""

@@ -9,7 +9,7 @@ proposes reconstruction tasks for the incomplete ones; finished tasks feed the v
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +23,7 @@ from ..generation.viewpoint_history import ViewpointHistory
 from ..mapping.body_mask import body_mask
 from ..mapping.instances import ObjectMap
 from ..mapping.segmentation import GeometricSegmenter, GroundTruthSegmenter, Segmenter
-from ..mapping.tsdf import TSDFMap
+from ..mapping.tsdf import TSDFMap, TSDFParams
 from ..params_mapping import params_from_mapping
 from .params import MissionParams
 
@@ -83,11 +83,21 @@ class ReconPlan:
     coverage: float
 
 
+def tsdf_params(params: MissionParams) -> TSDFParams:
+    """The TSDF's settings from the mission's: its memory bound in blocks (0: unbounded)."""
+    base = TSDFParams()
+    block_bytes = base.block_resolution ** 3 * 8  # float32 tsdf + float32 weight per voxel
+    blocks = int(params.tsdf_resident_mb * 1024 * 1024 // block_bytes)
+    if params.tsdf_resident_mb and blocks < 1000:
+        raise ValueError(f"tsdf_resident_mb {params.tsdf_resident_mb} is below 4 MB (1000 blocks)")
+    return replace(base, resident_blocks=blocks)
+
+
 class ObjectReconstruction:
     def __init__(self, params: MissionParams, overrides: dict[str, Any] | None = None) -> None:
         self.params = params
         self.recon_params = reconstruction_params(params, overrides)
-        self.tsdf = TSDFMap()
+        self.tsdf = TSDFMap(tsdf_params(params), page_dir=params.tsdf_page_dir or None)
         self.map = ObjectMap()
         self.segmenter = make_segmenter(params.segmenter)
         self._completer: Any = None

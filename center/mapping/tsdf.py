@@ -12,11 +12,14 @@ Conventions: world z up, metres; ``world_from_camera`` is the OpenCV camera-to-w
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import open3d as o3d
+
+from center.mapping.tsdf_pages import BlockPager, PagedTile, tile_codes, tile_index
 
 __all__ = ["TSDFParams", "TSDFMap", "VoxelVotes", "pack_voxel_keys", "unpack_voxel_keys", "backproject"]
 
@@ -273,8 +276,14 @@ class TSDFParams:
     truncation band = ~100k blocks (~400 MB of tsdf+weight) when everything is seen; we pre-allocate 20k
     (~80 MB) and grow the hash map by ``block_growth`` (25 %) ahead of need: left to itself Open3D's hash
     map doubles when full, so a scan a little past a power of two holds twice the memory it uses (a
-    16-robot soak: 352 MB more for a few per cent more blocks). ``weight_threshold`` 0.5 extracts surfaces seen by one frame (Open3D compares with
-    ">", and each frame adds weight 1). ``label_stride`` subsamples the pixels that vote for voxel labels.
+    16-robot soak: 352 MB more for a few per cent more blocks). ``weight_threshold`` 0.5 extracts surfaces
+    seen by one frame (Open3D compares with ">", and each frame adds weight 1). ``label_stride`` subsamples
+    the pixels that vote for voxel labels.
+
+    ``resident_blocks`` > 0 bounds the blocks held in memory: when a frame would exceed it, the least
+    recently touched tiles of ``tile_blocks``^3 blocks are written to disk (down to ``page_low_water`` of
+    the bound, so that paging happens in batches) and read back when a frame touches them again (see
+    :mod:`center.mapping.tsdf_pages`). 0 keeps everything in memory.
     """
 
     voxel_size: float = 0.02
@@ -287,16 +296,25 @@ class TSDFParams:
     weight_threshold: float = 0.5
     label_stride: int = 2
     label_structure: bool = False
+    resident_blocks: int = 0
+    tile_blocks: int = 8
+    page_low_water: float = 0.85
 
     def __post_init__(self) -> None:
         for name in ("voxel_size", "sdf_trunc", "depth_max_head", "depth_max_hand", "weight_threshold"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
                 raise ValueError(f"TSDFParams.{name} must be a positive number, got {v!r}")
-        for name in ("block_resolution", "block_count", "label_stride"):
+        for name in ("block_resolution", "block_count", "label_stride", "tile_blocks"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
                 raise ValueError(f"TSDFParams.{name} must be a positive int, got {v!r}")
+        if isinstance(self.resident_blocks, bool) or not isinstance(self.resident_blocks, int) \
+                or self.resident_blocks < 0:
+            raise ValueError(f"TSDFParams.resident_blocks must be an int >= 0, got {self.resident_blocks!r}")
+        if isinstance(self.page_low_water, bool) or not isinstance(self.page_low_water, int | float) \
+                or not 0.1 <= self.page_low_water <= 1.0:
+            raise ValueError(f"TSDFParams.page_low_water must be in [0.1, 1], got {self.page_low_water!r}")
         if isinstance(self.block_growth, bool) or not isinstance(self.block_growth, int | float) \
                 or not 0.01 <= self.block_growth <= 4.0:
             raise ValueError(f"TSDFParams.block_growth must be in [0.01, 4], got {self.block_growth!r}")
@@ -318,19 +336,30 @@ def _intrinsic_tensor(intrinsics: tuple[float, float, float, float]) -> o3d.core
 
 
 class TSDFMap:
-    """The center's volumetric map: a TSDF of every integrated frame plus per-voxel instance labels."""
+    """The center's volumetric map: a TSDF of every integrated frame plus per-voxel instance labels.
 
-    def __init__(self, params: TSDFParams | None = None) -> None:
+    ``page_dir``: where paged-out blocks go when ``params.resident_blocks`` bounds the memory (a fresh
+    temporary directory inside it, removed with the map; the system's temporary directory by default).
+    """
+
+    def __init__(self, params: TSDFParams | None = None, page_dir: str | Path | None = None) -> None:
         self.params = params or TSDFParams()
         self._device = o3d.core.Device("CPU:0")
         p = self.params
-        self._grid = o3d.t.geometry.VoxelBlockGrid(
-            attr_names=("tsdf", "weight"), attr_dtypes=(o3d.core.float32, o3d.core.float32),
-            attr_channels=(1, 1), voxel_size=p.voxel_size, block_resolution=p.block_resolution,
-            block_count=p.block_count, device=self._device)
+        self._grid = self._new_grid(p.block_count if not p.resident_blocks else min(p.block_count,
+                                                                                      p.resident_blocks))
         self.labels = VoxelVotes(p.voxel_size)
         self.frames = 0
         self.skipped_frames = 0
+        self._pager = BlockPager(p.tile_blocks, page_dir) if p.resident_blocks else None
+        self._stamp = 0
+
+    def _new_grid(self, block_count: int) -> o3d.t.geometry.VoxelBlockGrid:
+        p = self.params
+        return o3d.t.geometry.VoxelBlockGrid(
+            attr_names=("tsdf", "weight"), attr_dtypes=(o3d.core.float32, o3d.core.float32),
+            attr_channels=(1, 1), voxel_size=p.voxel_size, block_resolution=p.block_resolution,
+            block_count=max(1, int(block_count)), device=self._device)
 
     def integrate(self, depth_m: np.ndarray, intrinsics: tuple[float, float, float, float],
                   world_from_camera: np.ndarray, depth_max: float, mask: np.ndarray | None = None,
@@ -363,6 +392,8 @@ class TSDFMap:
         mult = self.params.sdf_trunc / self.params.voxel_size
         try:
             blocks = self._grid.compute_unique_block_coordinates(img, k, ext, 1.0, float(depth_max), mult)
+            if self._pager is not None:
+                self._make_room(blocks)
             self._reserve_for(int(blocks.shape[0]))
             self._grid.integrate(blocks, img, k, ext, 1.0, float(depth_max), mult)
         except RuntimeError as exc:
@@ -393,7 +424,119 @@ class TSDFMap:
         need = int(h.size()) + touched
         cap = int(h.capacity())
         if need > cap:
-            h.reserve(max(int(cap * (1.0 + self.params.block_growth)), need + 64))
+            grown = max(int(cap * (1.0 + self.params.block_growth)), need + 64)
+            if self.params.resident_blocks:
+                grown = max(min(grown, self.params.resident_blocks), need + 64)
+            h.reserve(grown)
+
+    # ------------------------------------------------------------------ paging
+    def _make_room(self, blocks: o3d.core.Tensor) -> None:
+        """Before a frame: read back the paged tiles it touches, then page out the least recently touched
+        other tiles if its new blocks would take the resident blocks past the bound."""
+        assert self._pager is not None
+        p = self.params
+        self._stamp += 1
+        coords = blocks.numpy()
+        codes = tile_codes(coords, p.tile_blocks)
+        back = self._pager.on_disk(codes)
+        if back:
+            self._page_in(back)
+        self._pager.touch(codes, self._stamp)
+        h = self._grid.hashmap()
+        _, found = h.find(blocks)
+        incoming = int(len(coords) - int(found.numpy().sum()))
+        size = int(h.size())
+        if size + incoming > p.resident_blocks:
+            target = int(p.resident_blocks * p.page_low_water) - incoming
+            self._page_out(size - max(target, 0), keep=np.unique(codes))
+
+    def _page_in(self, codes: list[int]) -> None:
+        assert self._pager is not None
+        h = self._grid.hashmap()
+        n_attr = len(h.value_tensors())
+        for code in codes:
+            tile = self._pager.read(code, n_attr)
+            self._reserve_for(len(tile.keys))
+            h.insert(o3d.core.Tensor(tile.keys), [o3d.core.Tensor(np.ascontiguousarray(v)) for v in tile.values])
+
+    def _page_out(self, free_blocks: int, keep: np.ndarray) -> None:
+        """Write whole tiles (oldest touch first, none of ``keep``) holding >= ``free_blocks`` blocks to
+        disk and drop them from the hash map. Freed slots are zeroed: Open3D hands a reused slot to a new
+        block with its old values (tested), which would fuse stale distances into it."""
+        assert self._pager is not None
+        h = self._grid.hashmap()
+        act = h.active_buf_indices().numpy().astype(np.int64)
+        if len(act) == 0:
+            return
+        keys = h.key_tensor()[o3d.core.Tensor(act)].numpy()
+        codes = tile_codes(keys, self.params.tile_blocks)
+        victims = self._pager.victims(codes, keep, free_blocks)
+        if not victims:
+            return
+        sel = np.flatnonzero(np.isin(codes, victims))
+        sel = sel[np.argsort(codes[sel], kind="stable")]
+        vkeys, vcodes = keys[sel], codes[sel]
+        idx = o3d.core.Tensor(act[sel])
+        values = [h.value_tensor(i)[idx].numpy() for i in range(len(h.value_tensors()))]
+        starts = np.flatnonzero(np.r_[True, vcodes[1:] != vcodes[:-1]])
+        ends = np.r_[starts[1:], len(vcodes)]
+        for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+            self._pager.write(int(vcodes[a]), PagedTile(vkeys[a:b], [v[a:b] for v in values]))
+        for i, v in enumerate(values):
+            h.value_tensor(i)[idx] = o3d.core.Tensor(np.zeros_like(v))
+        h.erase(o3d.core.Tensor(np.ascontiguousarray(vkeys)))
+
+    def _slab_grids(self) -> Iterator[tuple[o3d.t.geometry.VoxelBlockGrid, float, float]]:
+        """Temporary grids covering the whole map (resident and paged blocks) one x-slab of tiles at a time,
+        each with a one-block halo so that marching cubes across the slab's faces sees both sides; yields
+        ``(grid, x_lo, x_hi)`` in metres: what a grid produces at x in [x_lo, x_hi) belongs to the slab."""
+        assert self._pager is not None
+        p = self.params
+        h = self._grid.hashmap()
+        act = h.active_buf_indices().numpy().astype(np.int64)
+        keys = h.key_tensor()[o3d.core.Tensor(act)].numpy() if len(act) else np.empty((0, 3), np.int32)
+        codes = tile_codes(keys, p.tile_blocks)
+        tiles = self._pager.all_tiles(codes)
+        paged = self._pager.paged_codes()
+        paged_x = tile_index(paged)[:, 0]
+        n_attr = len(h.value_tensors())
+        block_m = p.voxel_size * p.block_resolution
+        t = p.tile_blocks
+        for tx in np.unique(tile_index(tiles)[:, 0]).tolist():
+            lo_b, hi_b = tx * t - 1, (tx + 1) * t  # blocks [lo_b, hi_b] inclusive: the slab and its halo
+            parts_k: list[np.ndarray] = []
+            parts_v: list[list[np.ndarray]] = []
+            rsel = np.flatnonzero((keys[:, 0] >= lo_b) & (keys[:, 0] <= hi_b))
+            if len(rsel):
+                idx = o3d.core.Tensor(act[rsel])
+                parts_k.append(keys[rsel])
+                parts_v.append([h.value_tensor(i)[idx].numpy() for i in range(n_attr)])
+            for code in paged[np.abs(paged_x - tx) <= 1].tolist():
+                tile = self._pager.read(int(code), n_attr, take=False)
+                m = (tile.keys[:, 0] >= lo_b) & (tile.keys[:, 0] <= hi_b)
+                if np.any(m):
+                    parts_k.append(tile.keys[m])
+                    parts_v.append([v[m] for v in tile.values])
+            if not parts_k:
+                continue
+            k = np.ascontiguousarray(np.concatenate(parts_k).astype(np.int32))
+            grid = self._new_grid(len(k) + 16)
+            grid.hashmap().insert(o3d.core.Tensor(k), [o3d.core.Tensor(np.ascontiguousarray(
+                np.concatenate([pv[i] for pv in parts_v]))) for i in range(n_attr)])
+            yield grid, tx * t * block_m, (tx + 1) * t * block_m
+
+    def _paged(self) -> bool:
+        return self._pager is not None and self._pager.paged_tiles > 0
+
+    @property
+    def paging(self) -> dict[str, int]:
+        """Paging counters (tiles on disk, tiles written and read back, bytes on disk); empty when off."""
+        return self._pager.stats() if self._pager is not None else {}
+
+    def close(self) -> None:
+        """Remove the paged blocks' files now (also done when the map is garbage-collected)."""
+        if self._pager is not None:
+            self._pager.close()
 
     def integrate_frame(self, frame, mask: np.ndarray | None = None, use_labels: bool = True,
                         stride: int = 1) -> None:
@@ -422,28 +565,72 @@ class TSDFMap:
 
     @property
     def block_count(self) -> int:
-        """Allocated voxel blocks (memory use is ~block_resolution^3 * 8 bytes per block)."""
+        """Voxel blocks of the map, in memory and paged out (memory use is ~block_resolution^3 * 8 bytes
+        per resident block)."""
+        return self.resident_block_count + (self._pager.paged_blocks if self._pager is not None else 0)
+
+    @property
+    def resident_block_count(self) -> int:
+        """Voxel blocks held in memory now."""
         return int(self._grid.hashmap().size())
+
+    def _grid_points(self, grid: o3d.t.geometry.VoxelBlockGrid) -> np.ndarray:
+        try:
+            pcd = grid.extract_point_cloud(weight_threshold=self.params.weight_threshold)
+        except RuntimeError:  # Open3D raises when no point passes the threshold
+            return np.empty((0, 3))
+        return pcd.point.positions.numpy().astype(np.float64)
+
+    def _grid_mesh(self, grid: o3d.t.geometry.VoxelBlockGrid) -> o3d.geometry.TriangleMesh:
+        try:
+            return grid.extract_triangle_mesh(weight_threshold=self.params.weight_threshold).to_legacy()
+        except RuntimeError:
+            return o3d.geometry.TriangleMesh()
 
     def extract_points(self) -> np.ndarray:
         """Zero-crossing surface points (N, 3) float64 of voxels observed with weight >= threshold."""
         if self.block_count == 0:
             return np.empty((0, 3))
-        try:
-            pcd = self._grid.extract_point_cloud(weight_threshold=self.params.weight_threshold)
-        except RuntimeError:  # Open3D raises when no point passes the threshold
-            return np.empty((0, 3))
-        return pcd.point.positions.numpy().astype(np.float64)
+        if not self._paged():
+            return self._grid_points(self._grid)
+        parts = []
+        for grid, lo, hi in self._slab_grids():
+            pts = self._grid_points(grid)
+            parts.append(pts[(pts[:, 0] >= lo) & (pts[:, 0] < hi)])
+        return np.concatenate(parts) if parts else np.empty((0, 3))
 
     def extract_mesh(self) -> o3d.geometry.TriangleMesh:
-        """Marching-cubes mesh as a legacy ``TriangleMesh`` (what ``write_triangle_mesh`` writes)."""
+        """Marching-cubes mesh as a legacy ``TriangleMesh`` (what ``write_triangle_mesh`` writes). With
+        blocks paged out it is built slab by slab (memory: one slab's blocks at a time) and the slabs'
+        shared seam vertices are merged, so it is the mesh of the whole map in memory."""
         if self.block_count == 0:
             return o3d.geometry.TriangleMesh()
-        try:
-            mesh = self._grid.extract_triangle_mesh(weight_threshold=self.params.weight_threshold)
-        except RuntimeError:
+        if not self._paged():
+            return self._grid_mesh(self._grid)
+        verts, normals, tris, offset = [], [], [], 0
+        for grid, lo, hi in self._slab_grids():
+            m = self._grid_mesh(grid)
+            v, f = np.asarray(m.vertices), np.asarray(m.triangles)
+            if len(f) == 0:
+                continue
+            f = f[(v[f].mean(axis=1)[:, 0] >= lo) & (v[f].mean(axis=1)[:, 0] < hi)]
+            used, f = np.unique(f, return_inverse=True)
+            verts.append(v[used])
+            if m.has_vertex_normals():
+                normals.append(np.asarray(m.vertex_normals)[used])
+            tris.append(f.reshape(-1, 3) + offset)
+            offset += len(used)
+        if not tris:
             return o3d.geometry.TriangleMesh()
-        return mesh.to_legacy()
+        v_all = np.concatenate(verts)
+        uniq, inv = np.unique(v_all, axis=0, return_inverse=True)  # seam vertices appear in both slabs
+        mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(uniq),
+                                         o3d.utility.Vector3iVector(inv.reshape(-1)[np.concatenate(tris)]))
+        if len(normals) == len(verts):
+            first = np.full(len(uniq), -1, dtype=np.int64)
+            first[inv.reshape(-1)[::-1]] = np.arange(len(v_all))[::-1]
+            mesh.vertex_normals = o3d.utility.Vector3dVector(np.concatenate(normals)[first])
+        return mesh
 
     def save_mesh(self, path: str | Path) -> None:
         """Write the mesh (PLY/OBJ/... by extension)."""

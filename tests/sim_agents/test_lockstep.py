@@ -83,3 +83,22 @@ def test_generated_apartment_is_explored_and_reconstructed_by_four_robots() -> N
     assert m["explored_fraction"] >= 0.95
     assert m["t_lb"] < 0.5 and all(r["tasks_done"] > 0 for r in m["robots"])
     assert m["o_comp"] > 40 and m["reconstruction"]["assessments"] > 0
+
+
+def test_a_memory_bound_tsdf_gives_the_same_scene_mesh(tmp_path: Path) -> None:
+    """A mission whose TSDF may hold only 4 MB pages tiles out and back and still writes the same scene.ply."""
+    import open3d as o3d
+
+    scene = two_room_scene(samples_per_object=200)
+    tiny = SMALL_CAMERAS["sim"]
+    free = run_lockstep(scene, LockstepConfig(robots=2, seed=1, sim=tiny), "free", tmp_path / "free")
+    bounded = run_lockstep(scene, LockstepConfig(robots=2, seed=1, sim=tiny, mission={"tsdf_resident_mb": 4.0}),
+                           "bounded", tmp_path / "bounded")
+    paging = bounded.core.objects.tsdf.paging
+    assert paging["tiles_written"] > 0 and paging["tiles_read"] > 0, paging
+    assert bounded.metrics["memory_mb"]["tsdf_paged_to_disk"] > 0
+    assert _comparable(free.metrics)["o_comp"] == _comparable(bounded.metrics)["o_comp"]
+    a = o3d.io.read_triangle_mesh(str(tmp_path / "free" / "scene.ply"))
+    b = o3d.io.read_triangle_mesh(str(tmp_path / "bounded" / "scene.ply"))
+    assert len(a.triangles) == len(b.triangles) > 10_000
+    assert abs(a.get_surface_area() - b.get_surface_area()) < 1e-6 * a.get_surface_area()
