@@ -98,7 +98,7 @@ class MissionParams:
     finished head left out, ``TaskPath.offset``); the protocol bounds a message to 5000 tasks."""
     tsdf_head_stride: int = 2
     """Head-camera frames feed the TSDF at every n-th pixel (hand frames always at full resolution)."""
-    tsdf_resident_mb: float = 256.0
+    tsdf_resident_mb: float = 192.0
     """TSDF voxel blocks kept in memory at most (MB of distances and weights, 4 KB a 16 cm block); past it
     the least recently scanned 1.28 m tiles go to disk and come back when scanned again
     (center/mapping/tsdf_pages.py), so the center's memory does not grow with the scene. 0: no bound."""

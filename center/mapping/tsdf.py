@@ -265,6 +265,22 @@ def _merge_counts(store: VoxelVotes, key_attr: str, count_attr: str, keys: np.nd
     return np.searchsorted(have, keys)
 
 
+def _merge_seam_vertices(v: np.ndarray, edges: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Merge the vertices two neighbouring slabs' meshes both hold (exact duplicates, within ``tol`` of a
+    slab edge at x in ``edges``, sorted). Returns ``(new index of every vertex, rows of v kept)``: only the
+    vertices near an edge are compared, so this stays linear in the mesh."""
+    pos = np.clip(np.searchsorted(edges, v[:, 0]), 1, max(len(edges) - 1, 1))
+    d = np.minimum(np.abs(v[:, 0] - edges[np.minimum(pos - 1, len(edges) - 1)]),
+                   np.abs(v[:, 0] - edges[np.minimum(pos, len(edges) - 1)]))
+    near = d < tol
+    far_rows, near_rows = np.flatnonzero(~near), np.flatnonzero(near)
+    _, first, inv = np.unique(v[near_rows], axis=0, return_index=True, return_inverse=True)
+    new_id = np.empty(len(v), dtype=np.int64)
+    new_id[far_rows] = np.arange(len(far_rows))
+    new_id[near_rows] = len(far_rows) + inv.reshape(-1)
+    return new_id, np.concatenate([far_rows, near_rows[first]])
+
+
 @dataclass(frozen=True)
 class TSDFParams:
     """TSDF settings.
@@ -431,60 +447,67 @@ class TSDFMap:
 
     # ------------------------------------------------------------------ paging
     def _make_room(self, blocks: o3d.core.Tensor) -> None:
-        """Before a frame: read back the paged tiles it touches, then page out the least recently touched
-        other tiles if its new blocks would take the resident blocks past the bound."""
+        """Before a frame: if the blocks it adds (new ones and those of paged tiles it touches, which come
+        back whole) would take the resident blocks past the bound, page out the least recently touched
+        other tiles first; then read the touched paged tiles back."""
         assert self._pager is not None
         p = self.params
         self._stamp += 1
-        coords = blocks.numpy()
-        codes = tile_codes(coords, p.tile_blocks)
+        codes = tile_codes(blocks.numpy(), p.tile_blocks)
         back = self._pager.on_disk(codes)
+        h = self._grid.hashmap()
+        _, found = h.find(blocks)
+        missing = ~found.numpy().astype(bool)
+        growth = int(missing.sum())
+        if back:  # blocks of returning tiles count whole, not only those this frame touches
+            growth += self._pager.blocks_in(back) - int(np.isin(codes[missing], back).sum())
+        size = int(h.size())
+        if size + growth > p.resident_blocks:
+            target = max(int(p.resident_blocks * p.page_low_water) - growth, 0)
+            self._page_out(size - target, keep=np.unique(codes))
         if back:
             self._page_in(back)
         self._pager.touch(codes, self._stamp)
-        h = self._grid.hashmap()
-        _, found = h.find(blocks)
-        incoming = int(len(coords) - int(found.numpy().sum()))
-        size = int(h.size())
-        if size + incoming > p.resident_blocks:
-            target = int(p.resident_blocks * p.page_low_water) - incoming
-            self._page_out(size - max(target, 0), keep=np.unique(codes))
 
     def _page_in(self, codes: list[int]) -> None:
         assert self._pager is not None
         h = self._grid.hashmap()
-        n_attr = len(h.value_tensors())
-        for code in codes:
-            tile = self._pager.read(code, n_attr)
-            self._reserve_for(len(tile.keys))
-            h.insert(o3d.core.Tensor(tile.keys), [o3d.core.Tensor(np.ascontiguousarray(v)) for v in tile.values])
+        tiles = [self._pager.read(code) for code in codes]
+        keys = np.ascontiguousarray(np.concatenate([t.keys for t in tiles]))
+        self._reserve_for(len(keys))
+        h.insert(o3d.core.Tensor(keys), [o3d.core.Tensor(np.ascontiguousarray(np.concatenate(
+            [t.values[i] for t in tiles]))) for i in range(len(h.value_tensors()))])
+
+    def _resident(self) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """``(buffer slots, block keys, attribute buffers)`` of the resident blocks; the buffers are numpy
+        views of Open3D's memory (valid until the hash map is next reserved or written)."""
+        h = self._grid.hashmap()
+        slots = h.active_buf_indices().numpy().astype(np.int64)
+        return slots, h.key_tensor().numpy()[slots], [t.numpy() for t in h.value_tensors()]
 
     def _page_out(self, free_blocks: int, keep: np.ndarray) -> None:
         """Write whole tiles (oldest touch first, none of ``keep``) holding >= ``free_blocks`` blocks to
         disk and drop them from the hash map. Freed slots are zeroed: Open3D hands a reused slot to a new
         block with its old values (tested), which would fuse stale distances into it."""
         assert self._pager is not None
-        h = self._grid.hashmap()
-        act = h.active_buf_indices().numpy().astype(np.int64)
-        if len(act) == 0:
+        slots, keys, buffers = self._resident()
+        if len(slots) == 0:
             return
-        keys = h.key_tensor()[o3d.core.Tensor(act)].numpy()
         codes = tile_codes(keys, self.params.tile_blocks)
         victims = self._pager.victims(codes, keep, free_blocks)
         if not victims:
             return
         sel = np.flatnonzero(np.isin(codes, victims))
         sel = sel[np.argsort(codes[sel], kind="stable")]
-        vkeys, vcodes = keys[sel], codes[sel]
-        idx = o3d.core.Tensor(act[sel])
-        values = [h.value_tensor(i)[idx].numpy() for i in range(len(h.value_tensors()))]
+        vkeys, vcodes, vslots = np.ascontiguousarray(keys[sel]), codes[sel], slots[sel]
+        values = [buf[vslots] for buf in buffers]
         starts = np.flatnonzero(np.r_[True, vcodes[1:] != vcodes[:-1]])
         ends = np.r_[starts[1:], len(vcodes)]
         for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
             self._pager.write(int(vcodes[a]), PagedTile(vkeys[a:b], [v[a:b] for v in values]))
-        for i, v in enumerate(values):
-            h.value_tensor(i)[idx] = o3d.core.Tensor(np.zeros_like(v))
-        h.erase(o3d.core.Tensor(np.ascontiguousarray(vkeys)))
+        for buf in buffers:
+            buf[vslots] = 0
+        self._grid.hashmap().erase(o3d.core.Tensor(vkeys))
 
     def _slab_grids(self) -> Iterator[tuple[o3d.t.geometry.VoxelBlockGrid, float, float]]:
         """Temporary grids covering the whole map (resident and paged blocks) one x-slab of tiles at a time,
@@ -492,14 +515,12 @@ class TSDFMap:
         ``(grid, x_lo, x_hi)`` in metres: what a grid produces at x in [x_lo, x_hi) belongs to the slab."""
         assert self._pager is not None
         p = self.params
-        h = self._grid.hashmap()
-        act = h.active_buf_indices().numpy().astype(np.int64)
-        keys = h.key_tensor()[o3d.core.Tensor(act)].numpy() if len(act) else np.empty((0, 3), np.int32)
+        slots, keys, buffers = self._resident()
         codes = tile_codes(keys, p.tile_blocks)
         tiles = self._pager.all_tiles(codes)
         paged = self._pager.paged_codes()
         paged_x = tile_index(paged)[:, 0]
-        n_attr = len(h.value_tensors())
+        n_attr = len(buffers)
         block_m = p.voxel_size * p.block_resolution
         t = p.tile_blocks
         for tx in np.unique(tile_index(tiles)[:, 0]).tolist():
@@ -508,11 +529,10 @@ class TSDFMap:
             parts_v: list[list[np.ndarray]] = []
             rsel = np.flatnonzero((keys[:, 0] >= lo_b) & (keys[:, 0] <= hi_b))
             if len(rsel):
-                idx = o3d.core.Tensor(act[rsel])
                 parts_k.append(keys[rsel])
-                parts_v.append([h.value_tensor(i)[idx].numpy() for i in range(n_attr)])
+                parts_v.append([buf[slots[rsel]] for buf in buffers])
             for code in paged[np.abs(paged_x - tx) <= 1].tolist():
-                tile = self._pager.read(int(code), n_attr, take=False)
+                tile = self._pager.read(int(code), take=False)
                 m = (tile.keys[:, 0] >= lo_b) & (tile.keys[:, 0] <= hi_b)
                 if np.any(m):
                     parts_k.append(tile.keys[m])
@@ -607,13 +627,15 @@ class TSDFMap:
             return o3d.geometry.TriangleMesh()
         if not self._paged():
             return self._grid_mesh(self._grid)
-        verts, normals, tris, offset = [], [], [], 0
+        verts, normals, tris, edges, offset = [], [], [], [], 0
         for grid, lo, hi in self._slab_grids():
+            edges += [lo, hi]
             m = self._grid_mesh(grid)
             v, f = np.asarray(m.vertices), np.asarray(m.triangles)
             if len(f) == 0:
                 continue
-            f = f[(v[f].mean(axis=1)[:, 0] >= lo) & (v[f].mean(axis=1)[:, 0] < hi)]
+            cx = v[f].mean(axis=1)[:, 0]
+            f = f[(cx >= lo) & (cx < hi)]
             used, f = np.unique(f, return_inverse=True)
             verts.append(v[used])
             if m.has_vertex_normals():
@@ -623,13 +645,11 @@ class TSDFMap:
         if not tris:
             return o3d.geometry.TriangleMesh()
         v_all = np.concatenate(verts)
-        uniq, inv = np.unique(v_all, axis=0, return_inverse=True)  # seam vertices appear in both slabs
-        mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(uniq),
-                                         o3d.utility.Vector3iVector(inv.reshape(-1)[np.concatenate(tris)]))
+        new_id, keep = _merge_seam_vertices(v_all, np.unique(edges), self.params.voxel_size)
+        mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(v_all[keep]),
+                                         o3d.utility.Vector3iVector(new_id[np.concatenate(tris)]))
         if len(normals) == len(verts):
-            first = np.full(len(uniq), -1, dtype=np.int64)
-            first[inv.reshape(-1)[::-1]] = np.arange(len(v_all))[::-1]
-            mesh.vertex_normals = o3d.utility.Vector3dVector(np.concatenate(normals)[first])
+            mesh.vertex_normals = o3d.utility.Vector3dVector(np.concatenate(normals)[keep])
         return mesh
 
     def save_mesh(self, path: str | Path) -> None:

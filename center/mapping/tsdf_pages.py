@@ -66,6 +66,7 @@ class BlockPager:
         self._cleanup: weakref.finalize | None = None
         self._stamp: dict[int, int] = {}  # resident tile -> last touch
         self._paged: dict[int, int] = {}  # tile on disk -> blocks in its file
+        self._layout: list[tuple[tuple[int, ...], str]] | None = None  # per attribute: block shape, dtype
         self.tiles_written = 0
         self.tiles_read = 0
         self.bytes_on_disk = 0
@@ -119,33 +120,51 @@ class BlockPager:
                 self._parent.mkdir(parents=True, exist_ok=True)
             self._dir = Path(tempfile.mkdtemp(prefix="tsdf-pages-", dir=self._parent))
             self._cleanup = weakref.finalize(self, shutil.rmtree, str(self._dir), True)
-        return self._dir / f"{code:016x}.npz"
+        return self._dir / f"{code:016x}.tile"
 
     def write(self, code: int, tile: PagedTile) -> None:
-        """Store a tile's blocks (replacing an older file of it) and mark it paged out."""
+        """Store a tile's blocks (replacing an older file of it) and mark it paged out.
+
+        A tile file is the raw arrays back to back (keys, then each attribute): the block count follows
+        from the file size and the layout, which every tile of a map shares (checked)."""
+        layout = [(v.shape[1:], v.dtype.str) for v in tile.values]
+        if self._layout is None:
+            self._layout = layout
+        elif layout != self._layout:
+            raise ValueError(f"tile layout {layout} differs from the map's {self._layout}")
         path = self._path(code)
-        arrays = {"keys": np.ascontiguousarray(tile.keys, dtype=np.int32)}
-        arrays.update({f"v{i}": np.ascontiguousarray(v) for i, v in enumerate(tile.values)})
-        tmp = path.with_suffix(".tmp")
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
-        tmp.replace(path)
-        self.bytes_on_disk += path.stat().st_size
-        self._paged[code] = int(len(tile.keys))
+        with open(path, "wb") as fh:
+            np.ascontiguousarray(tile.keys, dtype=np.int32).tofile(fh)
+            for v in tile.values:
+                np.ascontiguousarray(v).tofile(fh)
+        n = int(len(tile.keys))
+        self.bytes_on_disk += n * self._block_bytes()
+        self._paged[code] = n
         self._stamp.pop(code, None)
         self.tiles_written += 1
 
-    def read(self, code: int, n_values: int, take: bool = True) -> PagedTile:
-        """A paged tile's blocks; with ``take`` the tile becomes resident again (its file is removed)."""
-        path = self._path(code)
-        with np.load(path) as data:
-            tile = PagedTile(keys=data["keys"], values=[data[f"v{i}"] for i in range(n_values)])
+    def _block_bytes(self) -> int:
+        assert self._layout is not None
+        return 12 + sum(int(np.prod(shape)) * np.dtype(dt).itemsize for shape, dt in self._layout)
+
+    def blocks_in(self, codes: list[int]) -> int:
+        """Blocks held by these paged tiles together."""
+        return int(sum(self._paged[c] for c in codes))
+
+    def read(self, code: int, take: bool = True) -> PagedTile:
+        """A paged tile's blocks; with ``take`` the tile becomes resident again (its file stays until the
+        tile is written again or the pager closes: rewriting it costs less than removing it)."""
+        assert self._layout is not None
+        n = self._paged[code]
+        with open(self._path(code), "rb") as fh:
+            keys = np.fromfile(fh, dtype=np.int32, count=3 * n).reshape(n, 3)
+            values = [np.fromfile(fh, dtype=np.dtype(dt), count=n * int(np.prod(shape))).reshape(n, *shape)
+                      for shape, dt in self._layout]
         if take:
-            self.bytes_on_disk -= path.stat().st_size
-            path.unlink()
+            self.bytes_on_disk -= n * self._block_bytes()
             del self._paged[code]
             self.tiles_read += 1
-        return tile
+        return PagedTile(keys=keys, values=values)
 
     def close(self) -> None:
         """Remove the page files now (they are removed at garbage collection otherwise)."""

@@ -46,7 +46,7 @@ def test_no_budget_means_no_limit(monkeypatch) -> None:
 
 def test_the_tsdf_memory_bound_comes_from_the_mission(tmp_path) -> None:
     bounded = ObjectReconstruction(MissionParams(mission_id="m", tsdf_page_dir=str(tmp_path)))
-    assert bounded.tsdf.params.resident_blocks == 256 * 1024 * 1024 // (8 ** 3 * 8)  # 65 536 blocks of 4 KB
+    assert bounded.tsdf.params.resident_blocks == 192 * 1024 * 1024 // (8 ** 3 * 8)  # 49 152 blocks of 4 KB
     assert bounded.tsdf.paging["paged_tiles"] == 0
     unbounded = ObjectReconstruction(MissionParams(mission_id="m", tsdf_resident_mb=0.0))
     assert unbounded.tsdf.params.resident_blocks == 0 and unbounded.tsdf.paging == {}

@@ -58,7 +58,7 @@ def _all_blocks(tsdf: TSDFMap) -> dict[tuple[int, int, int], tuple[np.ndarray, n
         out[tuple(k)] = (vals[0][j], vals[1][j])
     if tsdf._pager is not None:
         for code in tsdf._pager.paged_codes().tolist():
-            tile = tsdf._pager.read(code, 2, take=False)
+            tile = tsdf._pager.read(code, take=False)
             for j, k in enumerate(tile.keys.tolist()):
                 assert tuple(k) not in out, "a block is both resident and paged"
                 out[tuple(k)] = (tile.values[0][j], tile.values[1][j])
@@ -81,7 +81,7 @@ def test_bounded_map_holds_the_same_voxels(renders, unbounded, tmp_path) -> None
         np.testing.assert_array_equal(tsdf_a[w_a > 0], b[k][0][w_a > 0])
     assert any(tmp_path.iterdir())  # the pages live under the given directory
     paged.close()
-    assert not any(p.suffix == ".npz" for p in tmp_path.rglob("*"))
+    assert not any(p.suffix == ".tile" for p in tmp_path.rglob("*"))
 
 
 def test_bounded_map_gives_the_same_mesh_and_points(renders, unbounded) -> None:
@@ -92,9 +92,10 @@ def test_bounded_map_gives_the_same_mesh_and_points(renders, unbounded) -> None:
     tri_b = np.sort(np.asarray(m_b.vertices)[np.asarray(m_b.triangles)].mean(axis=1), axis=0)
     assert len(tri_a) == len(tri_b) > 10_000
     np.testing.assert_allclose(tri_a, tri_b, atol=1e-9)
-    # the slabs' seam vertices were merged: the same distinct vertex positions, none twice
-    used_a = np.unique(np.asarray(m_a.vertices)[np.unique(np.asarray(m_a.triangles))], axis=0)
-    np.testing.assert_array_equal(np.unique(np.asarray(m_b.vertices), axis=0), used_a)
+    # the slabs' seam vertices were merged: the same vertices as the unbounded mesh uses, as many of them
+    used_a = np.unique(np.asarray(m_a.triangles))
+    np.testing.assert_array_equal(np.unique(np.asarray(m_b.vertices), axis=0),
+                                  np.unique(np.asarray(m_a.vertices)[used_a], axis=0))
     assert len(m_b.vertices) == len(used_a) and m_b.has_vertex_normals()
     p_a, p_b = unbounded.extract_points(), paged.extract_points()
     np.testing.assert_allclose(np.sort(p_a, axis=0), np.sort(p_b, axis=0), atol=1e-9)
@@ -133,7 +134,7 @@ def test_pager_picks_the_oldest_tiles(tmp_path) -> None:
     tile = PagedTile(np.zeros((2, 3), np.int32), [np.ones((2, 8, 8, 8, 1), np.float32)])
     pager.write(int(codes[0]), tile)
     assert pager.on_disk(codes) == [int(codes[0])] and pager.paged_blocks == 2
-    back = pager.read(int(codes[0]), 1)
+    back = pager.read(int(codes[0]))
     np.testing.assert_array_equal(back.values[0], tile.values[0])
     assert pager.paged_tiles == 0 and pager.bytes_on_disk == 0
     with pytest.raises(ValueError):
