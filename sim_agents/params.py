@@ -162,6 +162,8 @@ class BodySpec:
 
     The explorer drives fast with the arm tucked; the reconstructor drives slowly with the arm deployed
     (as in the paper). ``mode_switch_s`` is the time to (un)tuck the arm when switching modes.
+    ``arm_min_height`` / ``arm_max_height``: the hand camera's height range; 0.1 m at the bottom because a
+    Fetch arm reaches the floor (the center's ``ReconstructionParams`` has the same limits, see there why).
     """
 
     radius: float = 0.3
@@ -172,7 +174,7 @@ class BodySpec:
     head_camera_height: float = 1.05
     head_tilt_range_deg: tuple[float, float] = (-35.0, 15.0)
     arm_reach_m: float = 1.0
-    arm_min_height: float = 0.3
+    arm_min_height: float = 0.1
     arm_max_height: float = 1.4
     mode_switch_s: float = 5.0
     heading_tolerance_deg: float = 5.0

@@ -175,7 +175,11 @@ def sample_uniform_surface(points: np.ndarray, n: int, rng: np.random.Generator,
 def incompleteness_scores(
     sampled: np.ndarray, completed: np.ndarray, params: ReconstructionParams
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    """(normalised scores, raw S_c, dead band) of each completed point (paper eq. 2)."""
+    """(normalised scores, raw S_c, dead band) of each completed point (paper eq. 2).
+
+    ``sampled``: the cloud S_c is measured to (P, or the whole scan with ``score_reference="scan"``);
+    the dead band follows its median nearest-neighbour spacing.
+    """
     tree = cKDTree(sampled)
     raw = tree.query(completed, k=1)[0]
     spacing = float(np.median(tree.query(sampled, k=2)[0][:, 1])) if sampled.shape[0] > 1 else 0.0
@@ -201,7 +205,7 @@ def score_object(obs: ObjectObservation, completer: CompleterLike, params: Recon
         return "completion_failed"
     if c.shape[0] > params.max_completion_points:
         c = sample_uniform_surface(c, params.max_completion_points, rng, params.sample_voxel_m)
-    scores, raw, dead = incompleteness_scores(p, c, params)
+    scores, raw, dead = incompleteness_scores(p if params.score_reference == "samples" else pts, c, params)
     return ObjectScores(p, c, raw, scores, dead, float(scores.mean()), float(np.mean(raw <= dead)))
 
 

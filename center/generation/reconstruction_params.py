@@ -3,7 +3,13 @@
 Defaults follow the paper (N = 2048, tau = 0.2, doubled range of the apex cone) and a
 Fetch-like robot: hand camera = RealSense D435i (69 x 42 deg, 0.2-1.5 m, the
 reconstructor mode), 7-DOF arm reaching 1.0 m horizontally from the base centre with
-the camera between 0.3 and 1.4 m high, base radius 0.3 m.
+the camera between 0.1 and 1.4 m high, base radius 0.3 m.  Why as low as 0.1 m: a Fetch arm
+reaches the floor (it picks objects off the ground), so its wrist camera can be held a hand's
+width above it, looking level or up; the lowest compartments of cabinets and shelves, the strip
+under a bed frame or a sofa and the undersides of low boards are only seen from there (on a
+tuning scene 1.6 of the 7.3 O-Comp points the thorough profile missed were visible only from
+below 0.3 m, benchmarks/diagnose_ocomp.py).  The simulated body's limit is the same
+(sim_agents.params.BodySpec.arm_min_height).
 """
 
 from __future__ import annotations
@@ -35,6 +41,13 @@ class ReconstructionParams:
             S_c = sampling noise, and dividing by its max gives a mean of ~0.3 (> tau),
             so no object would ever be complete.  Distances inside the dead band mean
             "observed".  Set both to 0 for the literal paper formula.
+        score_reference: what S_c(q) is measured to: "samples" (the paper: the N points P fed to the
+            completer) or "scan" (every observed point of the object, with the dead band from the
+            scan's own spacing).  Why the second: P's spacing on a large object is several cm (2048
+            points over a few m^2), so the dead band (3x that spacing) grows to 10-15 cm and holes of
+            that size -- narrow gaps, the inside of a compartment, a strip under a board -- score as
+            observed; the scan itself is dense (one point per map voxel), so against it the dead band
+            stays near the map's resolution.
         score_norm_floor_m: the normaliser is max(max_q S_c(q), this); keeps a few
             residual millimetres on a complete object from being blown up to score 1.
         max_completion_points: a larger predicted cloud is subsampled (uniformly over
@@ -87,6 +100,7 @@ class ReconstructionParams:
     completeness_test: str = "mean_score"
     observed_tol_m: float = 0.02
     observed_tol_factor: float = 3.0
+    score_reference: str = "samples"
     score_norm_floor_m: float = 0.05
     sample_voxel_m: float = 0.03
     max_completion_points: int = 2048
@@ -108,7 +122,7 @@ class ReconstructionParams:
 
     arm_reach_m: float = 1.0
     arm_min_reach_m: float = 0.35
-    arm_min_height: float = 0.3
+    arm_min_height: float = 0.1
     arm_max_height: float = 1.4
     robot_radius_m: float = 0.3
     robot_height_m: float = 1.1
@@ -130,6 +144,8 @@ class ReconstructionParams:
     def __post_init__(self) -> None:
         if self.completeness_test not in ("mean_score", "coverage"):
             raise ValueError(f"completeness_test must be 'mean_score' or 'coverage', got {self.completeness_test!r}")
+        if self.score_reference not in ("samples", "scan"):
+            raise ValueError(f"score_reference must be 'samples' or 'scan', got {self.score_reference!r}")
         positive = {
             "tau": self.tau,
             "sample_voxel_m": self.sample_voxel_m,

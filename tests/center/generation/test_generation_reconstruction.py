@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -240,7 +242,81 @@ def test_deterministic(full, half, room) -> None:
     assert a == b and a.tasks
 
 
+def test_scan_reference_sees_a_narrow_hole_the_samples_hide() -> None:
+    """A scan missing an 8 cm strip of one face: against the 2048 samples P the dead band (three
+    times P's spacing, ~5 cm) swallows the strip; against the dense scan it stays ~2 cm and the
+    strip scores (why the thorough profile scores against the scan)."""
+    full = box_surface(BOX_LO, BOX_HI, 6000)
+    dense = box_surface(BOX_LO, BOX_HI, 40000, seed=2)
+    strip = lambda pts: (pts[:, 0] > BOX_HI[0] - 1e-9) & (np.abs(pts[:, 2] - 0.4) < 0.04)  # noqa: E731
+    obs = ObjectObservation(1, "box", dense[~strip(dense)])
+    by_samples = score_object(obs, FixedCompleter(full), ReconstructionParams())
+    by_scan = score_object(obs, FixedCompleter(full), ReconstructionParams(score_reference="scan",
+                                                                           observed_tol_factor=2.0))
+    assert not isinstance(by_samples, str) and not isinstance(by_scan, str)
+    assert np.array_equal(by_samples.completed, by_scan.completed)
+    c = by_scan.completed
+    hole = strip(c)
+    assert hole.sum() > 20
+    assert by_samples.dead_band > 0.04 and np.mean(by_samples.scores[hole] > 0) < 0.35
+    assert by_scan.dead_band == pytest.approx(0.02)
+    assert np.mean(by_scan.scores[hole] > 0) > 0.45 and by_scan.completeness < by_samples.completeness
+    # elsewhere the dense scan is as observed as before
+    assert by_scan.scores[~hole & (c[:, 0] < BOX_HI[0] - 0.1)].max() == 0.0
+
+
+def slab_surface(lo, hi, n: int, seed: int = 3) -> np.ndarray:
+    """Uniform samples on all six faces of a box (a raised slab: its underside is exposed)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    s = hi - lo
+    areas = np.array([s[1] * s[2], s[1] * s[2], s[0] * s[2], s[0] * s[2], s[0] * s[1], s[0] * s[1]])
+    face = rng.choice(6, size=n, p=areas / areas.sum())
+    pts = lo + rng.random((n, 3)) * s
+    pts[face == 0, 0], pts[face == 1, 0] = lo[0], hi[0]
+    pts[face == 2, 1], pts[face == 3, 1] = lo[1], hi[1]
+    pts[face == 4, 2], pts[face == 5, 2] = hi[2], lo[2]
+    return pts
+
+
+def test_the_underside_of_a_counter_is_seen_from_a_low_camera() -> None:
+    """A counter top 0.80-0.95 m high with its underside unseen: the optic cone around the downward
+    normal puts cameras 0.2-0.3 m above the floor, held at the arm's low limit of 0.1 m (a Fetch arm
+    reaches the floor), looking up at the underside; with the old 0.3 m limit only grazing views from
+    outside the counter remain."""
+    lo, hi = (2.6, 1.7, 0.80), (3.4, 2.3, 0.95)
+    full = slab_surface(lo, hi, 6000)
+    seen = full[full[:, 2] > lo[2] + 1e-9]
+    g = make_grid([(0, 0, 6, 4)], ROOM_WALLS + [(lo[0], lo[1], hi[0], hi[1])])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
+    obs = [ObjectObservation(1, "counter", seen)]
+
+    def underside_tasks(p: ReconstructionParams) -> list:
+        res = generate_reconstruction_tasks(obs, FixedCompleter(full), pg, p, occupancy=g)
+        return [t for t in res.tasks if t.target[2] < lo[2] + 0.01]
+
+    p = ReconstructionParams(completeness_test="coverage")
+    assert p.arm_min_height == pytest.approx(0.1)
+    low = underside_tasks(p)
+    check_reachable(low, pg, p)
+    steep = [t for t in low if t.viewpoint[2] < 0.3 and t.viewpoint[4] > np.radians(55)]
+    assert steep and all(t.score_points > 100 for t in steep)
+    high = underside_tasks(replace(p, arm_min_height=0.3))
+    assert all(t.viewpoint[2] >= 0.3 and t.viewpoint[4] < np.radians(60) for t in high)
+
+
+def test_the_center_plans_with_the_simulated_arm_limits() -> None:
+    """Tasks the center plans must be what the simulated arm can hold (it clamps the rest)."""
+    from sim_agents.params import BodySpec
+
+    p, body = ReconstructionParams(), BodySpec()
+    assert (p.arm_min_height, p.arm_max_height, p.arm_reach_m) == (
+        body.arm_min_height, body.arm_max_height, body.arm_reach_m)
+
+
 def test_params_validation() -> None:
+    with pytest.raises(ValueError, match="score_reference"):
+        ReconstructionParams(score_reference="everything")
     with pytest.raises(ValueError):
         ReconstructionParams(tau=0.0)
     with pytest.raises(ValueError):
