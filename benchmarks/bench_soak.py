@@ -7,9 +7,10 @@ Prints, per soak: center queue depth max, dropped scans (gaps, lost tails, buffe
 center's RSS after the warm-up (first simulated minute), half way and at the end (growth %), what the maps
 held at the start and the end (``MissionCore.memory_mb``: the TSDF hash map, the object votes, the
 occupancy grids), the RSS growth beyond the maps, and scans integrated per wall second. Bars (issue 6):
-``--sim-minutes`` simulated minutes reached, zero dropped scans, RSS growth beyond the maps < 20 % (the maps
-grow with the scanned surface by design; what else grows would be a leak), bounded queue depth. The
-default scene is ``xlarge`` so that 16 robots are still exploring after 10 simulated minutes.
+``--sim-minutes`` simulated minutes reached, zero dropped scans, every agent's link summary, RSS growth
+< 20 % after the first minute (the TSDF is bounded by ``tsdf_resident_mb`` and pages the rest to disk) and
+< 20 % beyond the maps (what else grows would be a leak), bounded queue depth. The default scene is
+``xlarge`` so that 16 robots are still exploring after 10 simulated minutes.
 """
 
 from __future__ import annotations
@@ -57,9 +58,7 @@ def main() -> int:
     if args.json:
         Path(args.json).write_text(json.dumps([r.as_dict() for r in results], indent=2, default=str))
     ok = all(r.dropped == 0 and r.unaccounted_agents == 0 and r.sim_s >= sim_s - 1.0
-             and r.rss_beyond_maps_growth_pct < 20.0 for r in results)
-    literal = all(r.rss_growth_pct < 20.0 for r in results)
-    print(f"whole-RSS growth < 20 %: {'yes' if literal else 'no'} (the maps grow with the scanned surface)")
+             and r.rss_growth_pct < 20.0 and r.rss_beyond_maps_growth_pct < 20.0 for r in results)
     print("bars met" if ok else "bars NOT met")
     return 0 if ok else 1
 
