@@ -264,6 +264,7 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
     planning = PlanningGrid.from_occupancy(st["grid"], robot_radius=st["robot_radius"],
                                            coarse_resolution=st["planning_resolution"])
     scans = {int(i): np.asarray(p, dtype=np.float64) for i, _, p, _ in st["observations"]}
+    scan_normals = {int(i): np.asarray(n, dtype=np.float64) for i, _, _, n in st["observations"]}
     cats = {int(i): c for i, c, _, _ in st["observations"]}
     params = ReconstructionParams(**{"robot_radius_m": st["robot_radius_m"], **overrides})
     completer = _OracleCompleter(scene.gt_samples) if oracle else LearnedCompleter()
@@ -282,7 +283,8 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
     start = covered()
     out: dict[str, Any] = {"tasks": 0, "gen_s": 0.0, "rounds": []}
     for _ in range(rounds):
-        obs = [ObjectObservation(i, cats[i], p) for i, p in sorted(scans.items()) if len(p) >= st["min_points"]]
+        obs = [ObjectObservation(i, cats[i], p, scan_normals[i]) for i, p in sorted(scans.items())
+               if len(p) >= st["min_points"]]
         t0 = time.perf_counter()
         result = generate_reconstruction_tasks(obs, completer, planning, params, None, st["grid"])
         out["gen_s"] += time.perf_counter() - t0
@@ -301,10 +303,11 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
                 r = render_depth(rc, scene.triangle_instance, HAND_CAMERA, pose)
                 for inst in np.unique(r.instance[r.instance >= 0]):
                     pts = depth_to_points(np.where(r.instance == inst, r.depth_m, 0.0), HAND_CAMERA, pose)
-                    old = scans.get(int(inst), np.zeros((0, 3)))
-                    both = np.vstack([old, pts])
+                    both = np.vstack([scans.get(int(inst), np.zeros((0, 3))), pts])
+                    nrm = np.vstack([scan_normals.get(int(inst), np.zeros((0, 3))), sample_normals(scene, pts)])
                     _, keep = np.unique(np.floor(both / 0.02).astype(np.int64), axis=0, return_index=True)
-                    scans[int(inst)] = both[np.sort(keep)]
+                    keep = np.sort(keep)
+                    scans[int(inst)], scan_normals[int(inst)] = both[keep], nrm[keep]
                     cats.setdefault(int(inst), "unknown")
         out["tasks"] += len(result.tasks)
         out["rounds"].append((len(result.tasks), covered() - start))

@@ -57,6 +57,7 @@ __all__ = [
     "generate_reconstruction_tasks",
     "incompleteness_scores",
     "look_at",
+    "orient_normals_by_scan",
     "sample_uniform_surface",
     "score_object",
     "visible_points",
@@ -221,6 +222,35 @@ def estimate_normals(cloud: np.ndarray, k: int) -> np.ndarray:
     out = np.sum(n * (cloud - cloud.mean(axis=0)), axis=1) < 0
     n[out] *= -1.0
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+def orient_normals_by_scan(
+    cloud: np.ndarray,
+    normals: np.ndarray,
+    observed: np.ndarray,
+    scan: np.ndarray,
+    scan_normals: np.ndarray,
+) -> np.ndarray:
+    """C's unit normals with their signs taken from the scan (``normal_orientation="scan"``).
+
+    ``observed`` (M,) bool: the point lies within the dead band of the scan.  Its normal takes the side
+    of its nearest scan point's camera-facing normal.  An unobserved point lies behind or beside the
+    observed surface: when the offset q - p to its nearest scan point runs along its normal axis
+    (|cos| > 0.5: the underside of a seen top, the back of a seen front) the normal points along the
+    offset, away from the seen side; when it runs across (a seen face continued), it takes p's side.
+    """
+    n = np.array(normals, dtype=np.float64, copy=True)
+    if scan.shape[0] == 0:
+        return n
+    _, idx = cKDTree(scan).query(cloud, k=1)
+    pn = scan_normals[idx]
+    off = cloud - scan[idx]
+    dist = np.linalg.norm(off, axis=1)
+    along = np.sum(n * off, axis=1)
+    behind = ~observed & (np.abs(along) > 0.5 * np.maximum(dist, 1e-12))
+    sign = np.where(behind, along, np.sum(n * pn, axis=1))
+    n[sign < 0] *= -1.0
+    return n
 
 
 # ---------------------------------------------------------------------- geometry
@@ -449,6 +479,12 @@ def _select_viewpoints(
     """Greedy optic-cone viewpoint selection on one incomplete object (step 3)."""
     cloud = sc.completed
     normals = estimate_normals(cloud, params.normal_k)
+    if params.normal_orientation == "scan" and obs.normals is not None:
+        pts = np.asarray(obs.points, dtype=np.float64).reshape(-1, 3)
+        nrm = np.asarray(obs.normals, dtype=np.float64).reshape(-1, 3)
+        if nrm.shape == pts.shape:
+            ok = np.all(np.isfinite(pts), axis=1) & np.all(np.isfinite(nrm), axis=1)
+            normals = orient_normals_by_scan(cloud, normals, sc.raw <= sc.dead_band, pts[ok], nrm[ok])
     tree = cKDTree(cloud)
     allowed = planning.traversable & ~_object_block_mask(planning, cloud, params)
     m = params.los_object_margin_m

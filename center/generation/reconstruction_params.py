@@ -58,6 +58,14 @@ class ReconstructionParams:
             attract unreachable apexes.
         min_object_points: objects with fewer observed points are not assessed.
         normal_k: neighbours of the PCA normal estimate on C.
+        normal_orientation: how C's PCA normals get their sign: "centroid" (away from C's
+            centroid) or "scan" (from the scan's camera-facing normals: a predicted point within the
+            dead band of the scan takes its nearest scan point's side; an unobserved one points away
+            from the observed surface it lies behind or beside; "centroid" where the scan has no
+            normals).  Why: away-from-centroid is wrong on thin and concave parts -- a table top's
+            underside lies above the centroid of a table and gets an upward normal, the inside of a
+            cabinet faces the centroid -- so the optic cone and the front-facing test aim at the
+            wrong side.
         seed: base seed of the (deterministic) sampling of P.
 
     Candidates (optic cone with apex q and axis n):
@@ -107,6 +115,7 @@ class ReconstructionParams:
     min_point_height_m: float = 0.03
     min_object_points: int = 20
     normal_k: int = 16
+    normal_orientation: str = "centroid"
     seed: int = 0
 
     cone_half_angle_deg: float = 30.0
@@ -144,6 +153,8 @@ class ReconstructionParams:
     def __post_init__(self) -> None:
         if self.completeness_test not in ("mean_score", "coverage"):
             raise ValueError(f"completeness_test must be 'mean_score' or 'coverage', got {self.completeness_test!r}")
+        if self.normal_orientation not in ("centroid", "scan"):
+            raise ValueError(f"normal_orientation must be 'centroid' or 'scan', got {self.normal_orientation!r}")
         if self.score_reference not in ("samples", "scan"):
             raise ValueError(f"score_reference must be 'samples' or 'scan', got {self.score_reference!r}")
         positive = {

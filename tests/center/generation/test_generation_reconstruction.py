@@ -14,6 +14,7 @@ from center.generation import (
     camera_frames,
     estimate_normals,
     generate_reconstruction_tasks,
+    orient_normals_by_scan,
     score_object,
     visible_points,
 )
@@ -305,6 +306,50 @@ def test_the_underside_of_a_counter_is_seen_from_a_low_camera() -> None:
     assert all(t.viewpoint[2] >= 0.3 and t.viewpoint[4] < np.radians(60) for t in high)
 
 
+def slab_normals(pts: np.ndarray, lo, hi) -> np.ndarray:
+    """Outward normals of points on a box's faces (what the map's camera-facing normals are there)."""
+    d = np.abs(np.concatenate([pts - np.asarray(lo), np.asarray(hi) - pts], axis=1))
+    face = np.argmin(d, axis=1)
+    n = np.zeros_like(pts)
+    n[np.arange(len(pts)), face % 3] = np.where(face < 3, -1.0, 1.0)
+    return n
+
+
+def test_scan_normals_turn_a_thin_tops_underside_down() -> None:
+    """A 4 cm table top seen from above and the sides: away from C's centroid, half the underside's
+    normals point up (the two faces share their PCA neighbourhoods), so tasks look down on the top; the
+    scan's camera-facing normals orient it (the unseen underside points away from the seen top) and
+    every task looks up at it from below."""
+    lo, hi = (2.6, 1.7, 0.71), (3.4, 2.3, 0.75)
+    full = slab_surface(lo, hi, 6000)
+    dense = slab_surface(lo, hi, 30000, seed=4)
+    seen = dense[dense[:, 2] > lo[2] + 1e-9]
+    g = make_grid([(0, 0, 6, 4)], ROOM_WALLS + [(lo[0], lo[1], hi[0], hi[1])])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
+    obs = [ObjectObservation(1, "table", seen, slab_normals(seen, lo, hi))]
+    p = ReconstructionParams(completeness_test="coverage", score_reference="scan", observed_tol_factor=2.0)
+    sc = score_object(obs[0], FixedCompleter(full), p)
+    assert not isinstance(sc, str)
+    c = sc.completed
+    bottom = c[:, 2] < lo[2] + 1e-6
+    plain = estimate_normals(c, p.normal_k)
+    oriented = orient_normals_by_scan(c, plain, sc.raw <= sc.dead_band, seen, slab_normals(seen, lo, hi))
+    top = c[:, 2] > hi[2] - 1e-6
+    down, up = np.mean(oriented[bottom, 2] < 0.0), np.mean(oriented[top, 2] > 0.0)
+    assert down > 0.8 and up > 0.95
+    # the centroid rule gets many of them wrong, on the seen top too
+    assert np.mean(plain[bottom, 2] < 0.0) < down - 0.1 and np.mean(plain[top, 2] > 0.0) < 0.85
+
+    by_scan = generate_reconstruction_tasks(obs, FixedCompleter(full), pg, replace(p, normal_orientation="scan"),
+                                            occupancy=g).tasks
+    assert by_scan
+    check_reachable(by_scan, pg, p)
+    assert all(t.viewpoint[4] > np.radians(30) and t.viewpoint[2] < lo[2] for t in by_scan)  # from below
+    by_centroid = generate_reconstruction_tasks(obs, FixedCompleter(full), pg, p, occupancy=g).tasks
+    assert any(t.viewpoint[4] < 0 for t in by_centroid)  # some look down at a top they take for the underside
+    assert sum(t.score_points for t in by_scan) > sum(t.score_points for t in by_centroid)
+
+
 def test_the_center_plans_with_the_simulated_arm_limits() -> None:
     """Tasks the center plans must be what the simulated arm can hold (it clamps the rest)."""
     from sim_agents.params import BodySpec
@@ -317,6 +362,8 @@ def test_the_center_plans_with_the_simulated_arm_limits() -> None:
 def test_params_validation() -> None:
     with pytest.raises(ValueError, match="score_reference"):
         ReconstructionParams(score_reference="everything")
+    with pytest.raises(ValueError, match="normal_orientation"):
+        ReconstructionParams(normal_orientation="outward")
     with pytest.raises(ValueError):
         ReconstructionParams(tau=0.0)
     with pytest.raises(ValueError):
