@@ -43,11 +43,12 @@ class ReconstructionParams:
             "observed".  Set both to 0 for the literal paper formula.
         score_reference: what S_c(q) is measured to: "samples" (the paper: the N points P fed to the
             completer) or "scan" (every observed point of the object, with the dead band from the
-            scan's own spacing).  Why the second: P's spacing on a large object is several cm (2048
-            points over a few m^2), so the dead band (3x that spacing) grows to 10-15 cm and holes of
-            that size -- narrow gaps, the inside of a compartment, a strip under a board -- score as
-            observed; the scan itself is dense (one point per map voxel), so against it the dead band
-            stays near the map's resolution.
+            scan's own spacing).  Why the second: P's spacing on a large object is a few cm (2048
+            points over a few m^2), so the dead band (3x that spacing) grows to 5-10 cm (9.5 cm on a
+            bed of a tuning scene) and holes up to twice as wide -- narrow gaps, the inside of a
+            compartment, a strip under a board -- score as observed; the scan itself is dense (one
+            point per 2 cm map voxel), so against it (with observed_tol_factor 2) the dead band stays
+            at 2-3.5 cm, below O-Comp's 5 cm.
         score_norm_floor_m: the normaliser is max(max_q S_c(q), this); keeps a few
             residual millimetres on a complete object from being blown up to score 1.
         max_completion_points: a larger predicted cloud is subsampled (uniformly over
