@@ -24,6 +24,23 @@ class RobotSlot:
     remaining: int  # unfinished tasks already on its path
     hungry: bool  # it asked for work (its path is about to end)
     speeds: dict[Mode, float]
+    transit: tuple[float, float] | None = None
+    """``(approach_m, switch_s)`` when a reconstructor drives far routes arm tucked (center/core/transit.py):
+    the last ``approach_m`` at reconstructor speed, the rest at explorer speed, two switches of ``switch_s``."""
+
+    def travel_seconds(self, metres: np.ndarray, mode: Mode) -> np.ndarray:
+        """Seconds to drive ``metres`` (any shape) in ``mode``: what assigners weigh instead of metres,
+        since a reconstructor's far route is mostly driven at explorer speed when it transits."""
+        d = np.asarray(metres, dtype=np.float64)
+        v = max(float(self.speeds.get(mode, 1.0)), 1e-6)
+        t = d / v
+        if mode is Mode.RECONSTRUCTOR and self.transit is not None:
+            approach, switch_s = self.transit
+            v_fast = max(float(self.speeds.get(Mode.EXPLORER, v)), 1e-6)
+            if v_fast > v:
+                fast = np.maximum(d - approach, 0.0) / v_fast + np.minimum(d, approach) / v + 2.0 * switch_s
+                t = np.minimum(t, fast)
+        return t
 
 
 @dataclass(frozen=True)

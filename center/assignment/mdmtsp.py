@@ -13,8 +13,10 @@ that mode's robots, order each cluster as an open path from the robot's end poin
    group). Each step clusters each mode's tasks with a capacity-weighted GMM: every robot's
    likelihood is multiplied by ``exp(-capacity_gain · (load_r - C) / max(C, 1))``, load_r = its soft
    task count + its unfinished tasks, C the mean load of equation 3. A step is accepted on
-   ``w_distance · E'_d + w_capacity · E_c`` (E'_d: task->centroid + centroid->robot end, each divided
-   by the robot's speed in that mode; E_c: equation 3 over all robots).
+   ``w_distance · E'_d + w_capacity · E_c`` (E'_d: task->centroid + centroid->robot end, each as the
+   robot's travel seconds in that mode -- its speed, and for a reconstructor that transits far routes
+   arm tucked, explorer speed for all but the last approach, ``RobotSlot.travel_seconds``; E_c:
+   equation 3 over all robots).
 4. **TSP per cluster** as an open path from the robot's end point (:func:`~.tsp.solve_tsp`): exact
    (Held--Karp) up to 10 nodes, otherwise ILS stopped after ``tsp_stall_kicks_per_node · n`` kicks
    without improvement (TSP was ~70 % of a 4 robot / 60 task round before).
@@ -144,7 +146,10 @@ class _Evaluator:
         self.d_rt = cost[np.ix_(np.arange(r), t_nodes)]  # (R, T)
         self.d_tt = cost[np.ix_(t_nodes, t_nodes)]  # (T, T)
         fin = np.isfinite(self.d_tt)
-        big = (float(self.d_tt[fin].max()) if fin.any() else 1.0) * 10.0 + 1.0
+        # "unreachable" stands in as 10x the longest finite distance, robots' legs included (from the
+        # task distances alone, one tight cluster of tasks capped a robot 10 m away at ~1 m)
+        both = np.concatenate([self.d_tt[fin], self.d_rt[np.isfinite(self.d_rt)]])
+        big = (float(both.max()) if both.size else 1.0) * 10.0 + 1.0
         self.d_tt_f = np.where(fin, self.d_tt, big)
         self.big = big
         self.is_exp_task = np.array([problem.tasks[i].run_mode == Mode.EXPLORER for i in self.task_idx], dtype=bool)
@@ -152,6 +157,7 @@ class _Evaluator:
         self.speed = {
             m: np.array([max(float(rb.speeds.get(m, 1.0)), 1e-6) for rb in problem.robots]) for m in Mode
         }
+        self.robots = problem.robots
         self.cache: dict[tuple[bool, ...], tuple[float, np.ndarray]] = {}
 
     def _medoids(self, weights: np.ndarray, tasks: np.ndarray) -> np.ndarray:
@@ -170,10 +176,16 @@ class _Evaluator:
             if tasks.size == 0 or robots.size == 0:
                 continue
             mode = Mode.EXPLORER if mode_exp else Mode.RECONSTRUCTOR
-            owner[tasks] = self._cluster_mode(robots, tasks, self.speed[mode][robots], c_mean)
+            owner[tasks] = self._cluster_mode(robots, tasks, mode, c_mean)
         return owner
 
-    def _cluster_mode(self, robots: np.ndarray, tasks: np.ndarray, speed: np.ndarray, c_mean: float) -> np.ndarray:
+    def _seconds(self, metres: np.ndarray, robots: np.ndarray, mode: Mode) -> np.ndarray:
+        """Travel seconds of ``metres`` (T, K) for each robot's column (its speed, and transit, in ``mode``)."""
+        return np.stack([self.robots[int(rb)].travel_seconds(metres[:, k], mode) for k, rb in enumerate(robots)],
+                        axis=1)
+
+    def _cluster_mode(self, robots: np.ndarray, tasks: np.ndarray, mode: Mode, c_mean: float) -> np.ndarray:
+        speed = self.speed[mode][robots]
         d_robot = self.d_rt[np.ix_(robots, tasks)].T  # (T, K)
         reach = np.isfinite(d_robot)
         ok = reach.any(axis=1)
@@ -199,7 +211,7 @@ class _Evaluator:
             nk = resp.sum(axis=0)
             med = self._medoids(resp, tasks)
             centre_d = np.where(nk[None, :] > 1e-9, self.d_tt_f[np.ix_(tasks, med)], d_robot)
-            tdist = np.where(reach, np.minimum(centre_d, self.big), 0.0) / speed[None, :]
+            tdist = self._seconds(np.where(reach, np.minimum(centre_d, self.big), 0.0), robots, mode)
             var = (resp * tdist**2).sum(axis=0) / np.maximum(nk, 1e-9)
             sigma_t = np.maximum(np.sqrt(var), self.p.gmm_min_sigma_m / speed)
             pi = np.maximum(nk, 1e-3) / max(nk.sum(), 1e-3)
@@ -224,8 +236,9 @@ class _Evaluator:
         for rb in np.flatnonzero(counts > 0):
             members = np.flatnonzero(owner == rb)
             med = members[np.argmin(self.d_tt_f[np.ix_(members, members)].sum(axis=0))]
-            v = self.speed[Mode.EXPLORER if flags[rb] else Mode.RECONSTRUCTOR][rb]
-            e_d += float(self.d_tt_f[members, med].sum() + min(self.d_rt[rb, med], self.big)) / v
+            mode = Mode.EXPLORER if flags[rb] else Mode.RECONSTRUCTOR
+            legs = np.append(self.d_tt_f[members, med], min(self.d_rt[rb, med], self.big))
+            e_d += float(self.robots[int(rb)].travel_seconds(legs, mode).sum())
         # tasks nobody can take count as unassigned: they leave E_c's loads
         e = self.p.w_distance * e_d + self.p.w_capacity * capacity_energy(counts, self.remaining)
         self.cache[key] = (e, owner)

@@ -158,11 +158,14 @@ class ExplorationPlanner:
         recon_speed = self.params.reconstructor_speed
         explorer_speed = recon_speed if self.params.mode_policy == "reconstructor" else self.params.explorer_speed
         speeds = {Mode.EXPLORER: explorer_speed, Mode.RECONSTRUCTOR: recon_speed}
+        # robots that switch modes reach far reconstruction viewpoints arm tucked (center/core/transit.py)
+        transit = ((self.params.recon_approach_m, self.params.mode_switch_estimate_s)
+                   if self.params.recon_transit and self.params.mode_policy == "switch" else None)
         slots, ends = [], []
         for robot in robots:
             end, mode = robot.end_point()
             ends.append(end)
-            slots.append(RobotSlot(robot.id, end, mode, robot.remaining, robot.id in hungry, speeds))
+            slots.append(RobotSlot(robot.id, end, mode, robot.remaining, robot.id in hungry, speeds, transit))
         task_xy = np.array([[t.x, t.y] for t in generated])
         nodes = np.vstack([np.asarray(ends).reshape(-1, 2), task_xy])
         cost = snapshot.planning.cost_matrix(nodes)

@@ -131,3 +131,33 @@ def test_params_validate_and_from_dict() -> None:
         MDMTSPParams(time_budget_s=0)
     with pytest.raises(ValueError):
         MDMTSPParams(sa_cooling=1.5)
+
+
+def test_travel_seconds_with_transit() -> None:
+    speeds = {Mode.EXPLORER: 0.5, Mode.RECONSTRUCTOR: 0.1}
+    plain = RobotSlot("a", np.zeros(2), Mode.EXPLORER, 0, True, speeds)
+    tucked = RobotSlot("b", np.zeros(2), Mode.EXPLORER, 0, True, speeds, transit=(1.5, 5.0))
+    d = np.array([0.0, 1.0, 3.0, 10.0])
+    np.testing.assert_allclose(plain.travel_seconds(d, Mode.RECONSTRUCTOR), d / 0.1)
+    # 1 m crawls (10 s); 10 m runs: 8.5 m at 0.5 + 1.5 m at 0.1 + two 5 s switches
+    np.testing.assert_allclose(tucked.travel_seconds(d, Mode.RECONSTRUCTOR), [0.0, 10.0, 3 + 15 + 10, 17 + 15 + 10])
+    np.testing.assert_allclose(tucked.travel_seconds(d, Mode.EXPLORER), d / 0.5)
+
+
+def test_mode_split_weighs_a_transiting_reconstructor_by_its_travel_time() -> None:
+    """E'_d of the simulated annealing over modes: a reconstructor 10 m from two tasks 1 m apart costs
+    10 + 100 s crawling but 10 + 42 s with the 10 m driven arm tucked (8.5 m at 0.5 m/s, 1.5 m at 0.1 m/s,
+    two 5 s switches), so with transit a split sending a far robot as reconstructor is cheaper."""
+    from center.assignment.mdmtsp import _Evaluator
+
+    speeds = {Mode.EXPLORER: 0.5, Mode.RECONSTRUCTOR: 0.1}
+    tasks = [TaskSlot(TaskKind.RECONSTRUCTION, np.array([10.0, 0.0])),
+             TaskSlot(TaskKind.RECONSTRUCTION, np.array([10.0, 1.0]))]
+    pts = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 1.0]])
+    cost = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    energies = {}
+    for transit in (None, (1.5, 5.0)):
+        robots = [RobotSlot("a", pts[0], Mode.EXPLORER, 0, True, speeds, transit)]
+        ev = _Evaluator(AssignmentProblem(robots, tasks, cost), np.array([True, True]), MDMTSPParams(w_capacity=0.0))
+        energies[transit is not None] = ev.energy(np.array([False]))[0]
+    assert energies[False] == pytest.approx(110.0) and energies[True] == pytest.approx(52.0)
