@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import ipaddress
 import json
+import logging
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,10 @@ from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from protocol.keys import ID_PATTERN
+
+log = logging.getLogger(__name__)
+OTHER_PROCESS_TABLES = ("agent", "sim", "ros2")
+"""Tables of a shared config file that belong to agents and the simulator, skipped by the center."""
 
 
 class CenterSettings(BaseSettings):
@@ -94,5 +99,12 @@ class CenterSettings(BaseSettings):
                 if f"{table}_params" in data:
                     raise ValueError(f"{path}: give [{table}] or {table}_params, not both")
                 data[f"{table}_params"] = data.pop(table)
+        # one config file may serve every process of a mission: the agents' and simulator's tables are
+        # theirs (`asyncscan agent` / `asyncscan run` read them); anything else unknown is still refused
+        skipped = [t for t in OTHER_PROCESS_TABLES if isinstance(data.get(t), dict)]
+        for table in skipped:
+            data.pop(table)
+        if skipped:
+            log.info("%s: tables %s are for agents and the simulator; the center skips them", path, skipped)
         data.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**data)

@@ -72,3 +72,14 @@ def test_a_run_config_with_mission_and_reconstruction_tables_loads_for_the_cente
     both.write_text("mission_params = {}\n[mission]\nrecon_min_gain = 0.1\n")
     with pytest.raises(ValueError, match="not both"):
         CenterSettings.from_file(both)
+
+
+def test_one_config_file_serves_center_and_agents(tmp_path) -> None:
+    shared = tmp_path / "mission.toml"
+    shared.write_text("[mission]\nrecon_min_gain = 0.1\n[agent]\nstatus_hz = 2.0\n[sim]\nmode_switch_s = 4.0\n")
+    s = CenterSettings.from_file(shared)
+    assert s.mission_params["recon_min_gain"] == 0.1
+    typo = tmp_path / "typo.toml"
+    typo.write_text("[missoin]\nrecon_min_gain = 0.1\n")
+    with pytest.raises(ValueError, match="missoin"):
+        CenterSettings.from_file(typo)
