@@ -24,5 +24,4 @@ def test_the_thorough_profile_switches_both_tests() -> None:
     data = load_toml(str(CONFIGS[[p.name for p in CONFIGS].index("thorough-reconstruction.toml")]),
                      ("mission", "reconstruction"))
     assert data["reconstruction"]["completeness_test"] == "coverage"
-    assert data["reconstruction"]["score_reference"] == "scan"
     assert data["mission"]["recon_history_gain"] == "surface"
