@@ -523,6 +523,7 @@ class TSDFMap:
         n_attr = len(buffers)
         block_m = p.voxel_size * p.block_resolution
         t = p.tile_blocks
+        loaded: dict[int, PagedTile] = {}  # paged tiles of the slabs tx-1..tx+1: each file is read once
         for tx in np.unique(tile_index(tiles)[:, 0]).tolist():
             lo_b, hi_b = tx * t - 1, (tx + 1) * t  # blocks [lo_b, hi_b] inclusive: the slab and its halo
             parts_k: list[np.ndarray] = []
@@ -531,8 +532,9 @@ class TSDFMap:
             if len(rsel):
                 parts_k.append(keys[rsel])
                 parts_v.append([buf[slots[rsel]] for buf in buffers])
-            for code in paged[np.abs(paged_x - tx) <= 1].tolist():
-                tile = self._pager.read(int(code), take=False)
+            near = paged[np.abs(paged_x - tx) <= 1].tolist()
+            loaded = {c: loaded.get(c) or self._pager.read(c, take=False) for c in near}
+            for tile in loaded.values():
                 m = (tile.keys[:, 0] >= lo_b) & (tile.keys[:, 0] <= hi_b)
                 if np.any(m):
                     parts_k.append(tile.keys[m])

@@ -97,8 +97,7 @@ class BlockPager:
 
     def all_tiles(self, resident_codes: np.ndarray) -> np.ndarray:
         """Sorted codes of every tile holding blocks, resident (given) or on disk."""
-        paged = np.fromiter(self._paged.keys(), dtype=np.int64, count=len(self._paged))
-        return np.unique(np.concatenate([np.asarray(resident_codes, dtype=np.int64), paged]))
+        return np.unique(np.concatenate([np.asarray(resident_codes, dtype=np.int64), self.paged_codes()]))
 
     def victims(self, resident_codes: np.ndarray, keep: np.ndarray, free_blocks: int) -> list[int]:
         """Least recently touched resident tiles, not in ``keep``, holding at least ``free_blocks`` blocks

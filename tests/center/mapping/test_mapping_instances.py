@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import open3d as o3d
 import pytest
@@ -19,9 +17,11 @@ from center.mapping import (
     grid_normals,
 )
 from protocol.messages import DepthFrame, Intrinsics, Pose2D
-from sim_agents.params import HEAD_CAMERA, BodySpec, NoiseSpec
+from sim_agents.params import HEAD_CAMERA, NoiseSpec
 from sim_agents.scenes import two_room_scene
-from sim_agents.sensors import depth_to_uint16_mm, head_camera_pose, render_depth
+from sim_agents.sensors import depth_to_uint16_mm, render_depth
+
+from .views import head_pose_towards as _look
 
 SPEC = HEAD_CAMERA
 CATS = {1: "table", 2: "chair", 3: "shelf"}
@@ -31,12 +31,6 @@ VIEWS = [(0.8, 4.2, (2.0, 2.5, 0.5)), (3.4, 2.5, (2.0, 2.0, 0.5)), (0.7, 2.3, (2
          (3.3, 4.1, (2.0, 2.0, 0.4)), (0.6, 3.3, (2.0, 2.0, 0.4)), (6.0, 2.6, (6.0, 0.4, 0.8)),
          (5.0, 2.0, (6.0, 0.4, 0.8)), (7.0, 2.0, (6.0, 0.4, 0.8)), (6.0, 3.5, (6.0, 0.4, 0.8))]
 
-
-def _look(x: float, y: float, target) -> tuple[np.ndarray, float]:
-    body = BodySpec()
-    dx, dy, dz = target[0] - x, target[1] - y, target[2] - body.head_camera_height
-    theta = math.atan2(dy, dx)
-    return head_camera_pose(x, y, theta, math.atan2(dz, math.hypot(dx, dy)), body), theta
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -10,17 +9,14 @@ import pytest
 
 from center.mapping import TSDFMap, TSDFParams
 from center.mapping.tsdf_pages import BlockPager, PagedTile, tile_codes, tile_index
-from sim_agents.params import HEAD_CAMERA, BodySpec
+from sim_agents.params import HEAD_CAMERA
 from sim_agents.scenes import two_room_scene
-from sim_agents.sensors import head_camera_pose, render_depth
+from sim_agents.sensors import render_depth
+
+from .views import head_view as _look
 
 SPEC = HEAD_CAMERA
 
-
-def _look(x: float, y: float, target: tuple[float, float, float]) -> np.ndarray:
-    body = BodySpec()
-    dx, dy, dz = target[0] - x, target[1] - y, target[2] - body.head_camera_height
-    return head_camera_pose(x, y, math.atan2(dy, dx), math.atan2(dz, math.hypot(dx, dy)), body)
 
 
 @pytest.fixture(scope="module")
