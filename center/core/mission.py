@@ -49,6 +49,8 @@ log = logging.getLogger(__name__)
 PATH_KEEP_FINISHED = 4
 """Finished tasks still sent ahead of a long path's first unfinished one (context for a restarted agent)."""
 _TASK_OVERHEAD_S = 5.0  # rough per-task (and per mode switch) seconds beyond driving, for queue estimates
+_ROBOT_CONTACT_MARGIN_M = 0.15
+"""A failed route's contact spot this close to another robot's body (beyond the radii) was that robot."""
 
 
 class MissionState(StrEnum):
@@ -124,7 +126,7 @@ class MissionCore:
         self._task_seq = 0
         self._task_targets: dict[str, np.ndarray] = {}  # exploration task id -> frontier points it covers
         self._attempts: list[np.ndarray] = []  # frontier points targeted by finished tasks
-        self.bumps = Bumps()  # contacts with obstacles no sensor mapped (center/core/bumps.py)
+        self.bumps = Bumps(ttl_s=self._bump_ttl())  # contacts with obstacles no sensor mapped (center/core/bumps.py)
         self._last_plan_time = -math.inf
         self._scans_since_plan = 0
         self._last_scan_time = 0.0
@@ -174,6 +176,8 @@ class MissionCore:
             return
         if robot.lost:
             self._robot_back(robot)
+        if len(self.bumps):
+            self.bumps.clear_at(np.array([robot.x, robot.y]))  # it stands there: the spot was passable
         if status.path_revision < robot.revision and self.now - robot.path_sent_at >= self.params.path_resend_s:
             self._pending_paths.add(robot.id)  # its latest path got lost on the way (a cut, a restart)
         if robot.mode is not mode_before:  # the Gantt chart of modes (paper Fig. 9) is read off these
@@ -417,6 +421,9 @@ class MissionCore:
         return self.now - since >= self.params.end_quiet_s
 
     # ------------------------------------------------------------------ planning
+    def _bump_ttl(self) -> float:
+        return self.params.bump_ttl_s if self.params.bump_ttl_s > 0 else float("inf")
+
     def _new_task_id(self) -> str:
         self._task_seq += 1
         return f"t{self._task_seq}"
@@ -439,7 +446,11 @@ class MissionCore:
         spot = bump_point(route, np.array([robot.x, robot.y]), self.params.robot_radius_m + BUMP_RADIUS_M)
         if spot is None:
             return
-        for marked in self.bumps.contact(np.array([robot.x, robot.y]), spot):
+        reach = self.params.robot_radius_m + BUMP_RADIUS_M + _ROBOT_CONTACT_MARGIN_M
+        if any(np.hypot(o.x - spot[0], o.y - spot[1]) <= reach for o in self.robots.values()
+               if o.id != robot.id and not o.lost):
+            return  # it ran into another robot (the center knows where they are), not an unmapped obstacle
+        for marked in self.bumps.contact(np.array([robot.x, robot.y]), spot, now=self.now):
             self.events.emit(self.now, "obstacle_bumped", robot=robot.id, task=task.id,
                              x=round(float(marked[0]), 3), y=round(float(marked[1]), 3))
 
@@ -469,6 +480,7 @@ class MissionCore:
         self._scans_since_plan = 0
         changed: set[str] = set()  # robots whose path gets a new revision
         discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
+        self.bumps.expire(self.now)
         snapshot = self.map.snapshot(discs, None if final_check else self.bumps.discs)
         if self.params.prune_stale_tasks:
             for robot in active:
@@ -746,7 +758,7 @@ class MissionCore:
         for name in ("tasks_generated", "tasks_assigned", "tasks_pruned"):
             setattr(self.planning, name, int(pl.get(name, 0)))
         self.objects.restore(data.get("objects", {}))
-        self.bumps = Bumps(data.get("bumps") or None)
+        self.bumps = Bumps(data.get("bumps") or None, ttl_s=self._bump_ttl(), now=self.now)
         for robot in self.robots.values():
             for i, task in enumerate(robot.path):
                 pts = targets.get(task.id)

@@ -52,6 +52,9 @@ class MissionParams:
     path_resend_s: float = 5.0
     """A status acknowledging an older path revision than the latest gets that path re-sent, at most this often."""
     max_mission_s: float = 7200.0
+    bump_ttl_s: float = 60.0
+    """A contact with an obstacle no sensor mapped (center/core/bumps.py) stays out of routes this long after
+    it was last confirmed, and until a robot stands on the spot. 0: until a robot stands on it."""
     prune_stale_tasks: bool = True
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""

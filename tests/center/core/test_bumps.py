@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from center.core.bumps import BUMP_RADIUS_M, MAX_BUMPS, Bumps, bump_point
+from center.core.mission import MissionCore
 from center.core.params import MissionParams
 from center.core.world_map import WorldMap
 from center.mapping.occupancy import FREE, OCCUPIED
+from protocol import Mode, Pose2D, RobotState, RobotStatus, Task, TaskKind
 
 
 def test_the_bump_lies_ahead_along_the_route_segment_the_robot_stopped_on() -> None:
@@ -49,3 +52,80 @@ def test_a_snapshot_marks_bumps_occupied_and_keeps_robots_free() -> None:
     after = wm.snapshot(robot, spot)
     assert (cells(after, [[0.4, 0.0], [0.45, 0.05]]) == OCCUPIED).all()
     assert (cells(after, [[0.0, 0.0], [0.25, 0.0]]) == FREE).all()  # the robot's own footprint
+
+
+def test_a_contact_is_forgotten_ttl_after_it_was_last_confirmed() -> None:
+    b = Bumps(ttl_s=60.0)
+    assert b.add(np.array([1.0, 1.0]), now=10.0) and b.add(np.array([3.0, 1.0]), now=10.0)
+    assert not b.add(np.array([1.02, 1.0]), now=50.0)  # the same spot again: its time is renewed
+    assert b.expire(69.0) == 0 and len(b) == 2
+    assert b.expire(71.0) == 1 and np.allclose(b.discs[:, :2], [[1.0, 1.0]])
+    assert b.expire(111.0) == 1 and len(b) == 0
+
+
+def test_a_robot_standing_on_a_contact_clears_it() -> None:
+    b = Bumps()
+    b.add(np.array([1.0, 1.0]))
+    b.add(np.array([2.0, 1.0]))
+    assert b.clear_at(np.array([1.0, 1.0 + BUMP_RADIUS_M * 1.5])) == 0  # beside it: proves nothing
+    assert b.clear_at(np.array([[np.nan, 0.0], [2.05, 1.0]])) == 1
+    assert np.allclose(b.discs[:, :2], [[1.0, 1.0]])
+
+
+def test_contacts_keep_their_times_across_a_restart_and_older_stores_load() -> None:
+    b = Bumps(ttl_s=30.0)
+    b.add(np.array([1.0, 1.0]), now=5.0)
+    again = Bumps(b.to_json(), ttl_s=30.0, now=100.0)
+    assert again.stamps.tolist() == [5.0] and again.expire(100.0) == 1
+    old = Bumps([[1.0, 1.0, BUMP_RADIUS_M]], ttl_s=30.0, now=100.0)  # (x, y, r) rows: confirmed at restore
+    assert old.expire(120.0) == 0 and old.expire(131.0) == 1
+    assert len(Bumps([])) == 0
+    with pytest.raises(ValueError, match="ttl_s"):
+        Bumps(ttl_s=0.0)
+
+
+def _core_with_two_robots(ttl: float = 60.0) -> MissionCore:
+    core = MissionCore(MissionParams(mission_id="m", bump_ttl_s=ttl))
+    for rid, x in (("r0", 1.0), ("r1", 5.0)):
+        core.handle_status(RobotStatus(mission_id="m", robot_id=rid, seq=1, sim_time=0.0,
+                                       pose=Pose2D(x=x, y=1.0, theta=0.0), mode=Mode.EXPLORER, state=RobotState.IDLE))
+    return core
+
+
+def _fail_twice(core: MissionCore, to_x: float) -> None:
+    """r0 at (1, 1) fails two tasks eastwards from the same place: stuck against something."""
+    robot = core.robots["r0"]
+    for k in range(2):
+        task = Task(id=f"f{k}", kind=TaskKind.EXPLORATION, x=to_x, y=1.0, theta=0.0, route=[(1.0, 1.0), (to_x, 1.0)])
+        robot.failed.add(task.id)
+        core._task_finished(robot, task)
+
+
+def test_a_contact_next_to_another_robot_is_that_robot_not_an_obstacle() -> None:
+    core = _core_with_two_robots()
+    core.robots["r1"].x, core.robots["r1"].y = 1.75, 1.0  # r1 stands right ahead of r0
+    _fail_twice(core, 4.0)
+    assert len(core.bumps) == 0
+    core.robots["r1"].x = 5.0  # nobody there: an unmapped obstacle
+    _fail_twice(core, 4.0)
+    assert len(core.bumps) == 1 and np.allclose(core.bumps.discs[0, :2], [1.4, 1.0])  # both at one spot
+    assert [e["type"] for e in core.events.recent].count("obstacle_bumped") == 1
+
+
+def test_the_mission_forgets_contacts_a_robot_stood_on_or_ttl_after() -> None:
+    core = _core_with_two_robots(ttl=30.0)
+    _fail_twice(core, 4.0)
+    spot = core.bumps.discs[0, :2].copy()
+    assert len(core.bumps) == 1
+    for seq, x in ((2, spot[0] - 0.2), (3, spot[0])):
+        core.handle_status(RobotStatus(mission_id="m", robot_id="r1", seq=seq, sim_time=float(seq),
+                                       pose=Pose2D(x=float(x), y=float(spot[1]), theta=0.0),
+                                       mode=Mode.EXPLORER, state=RobotState.MOVING))
+        assert len(core.bumps) == (1 if seq == 2 else 0)  # r1 drove over the spot: it was passable
+    core.now = 10.0
+    core.robots["r1"].x = 5.0
+    _fail_twice(core, 4.0)
+    assert len(core.bumps) == 1
+    core.now = 41.0
+    core._plan_round(list(core.robots.values()))  # a planning round forgets what was not confirmed for 30 s
+    assert len(core.bumps) == 0
