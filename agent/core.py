@@ -38,6 +38,9 @@ from .drivers.base import DepthReading, Driver, LidarReading, MotionStatus
 from .params import AgentParams
 
 log = logging.getLogger(__name__)
+
+OFF_ROUTE_M = 0.3
+"""A route whose first waypoint is farther than this from the robot does not start where it stands."""
 Send = Callable[[str, Message], None]  # (leaf: "status" | "scan", message)
 
 
@@ -158,6 +161,8 @@ class AgentCore:
         self._turn_start_theta = 0.0
         self._turn_accum = 0.0
         self._last_theta = 0.0
+        self._reroute_until = -math.inf  # after a failure: wait this long for routes from where it stopped
+        self._failed_revision = -1
 
     # ------------------------------------------------------------------ inputs
     def on_path(self, path: TaskPath) -> bool:
@@ -212,6 +217,8 @@ class AgentCore:
                 prog.phase = Phase.WAITING
                 return
             if prog.phase is Phase.WAITING:
+                if self._awaiting_reroute(task, now):
+                    return
                 self._start_task(task, now)
                 continue
             if prog.phase is Phase.SWITCHING:
@@ -247,6 +254,15 @@ class AgentCore:
                 self._finish_task(task, ok=True, now=now)
                 continue
             return
+
+    def _awaiting_reroute(self, task: Task, now: float) -> bool:
+        """Whether to hold the next task after a failure: its route starts where the failed task was to
+        end, not where the robot stopped, and driving it from here would head straight at its first
+        waypoint — through what stopped the robot. The center sends routes from here (a new revision)."""
+        if now >= self._reroute_until or self.revision != self._failed_revision or not task.route:
+            return False
+        x, y, _ = self.driver.pose()
+        return math.hypot(task.route[0][0] - x, task.route[0][1] - y) > OFF_ROUTE_M
 
     def _start_task(self, task: Task, now: float) -> None:
         self._progress = _Progress(legs=self._legs(task))
@@ -326,6 +342,7 @@ class AgentCore:
             self.stats.tasks_failed += 1
             self.failed_ids.append(task.id)
             self.failed_ids = self.failed_ids[-128:]
+            self._reroute_until, self._failed_revision = now + self.params.reroute_wait_s, self.revision
             log.info("%s: task %s failed (blocked)", self.robot_id, task.id)
         self.index += 1
         self._progress = _Progress()

@@ -29,6 +29,9 @@ class AgentParams:
     """Frames at a reconstruction viewpoint: the viewpoint itself and neighbours rotated about the target."""
     recon_spread_deg: float = 12.0
     """Rotation about the target's vertical axis between neighbouring reconstruction frames."""
+    reroute_wait_s: float = 3.0
+    """After a failed task, how long to wait for the center's routes from where the robot stopped before
+    driving the next route from its far start anyway (a center that is away sends none)."""
     send_instance_masks: bool = True
     ack_period_s: float = 5.0
     """How often the agent asks the center's state queryable which of its scans are stored (its ack)."""

@@ -135,6 +135,7 @@ class MissionCore:
         self._first_join: float | None = None
         self.end_reason: str | None = None
         self._pending_paths: set[str] = set()
+        self._off_route: set[str] = set()  # robots that failed a task: their next routes start elsewhere
         self._replan_now = False  # a robot was lost: its released tasks go into a round at once
         self.evaluator: Callable[[WorldMap], float] | None = None
         self.object_truth: dict[int, np.ndarray] | None = None
@@ -340,6 +341,8 @@ class MissionCore:
             # tasks keep being generated that no robot can reach (and the maps no longer change)
             self._finish(f"no task any robot can reach in {self._empty_rounds} rounds, all paths done")
             return updates
+        if self._off_route:
+            updates += self._reroute_off_route(active)
         replan_now, self._replan_now = self._replan_now and not self.params.synchronous, False
         if replan_now or self._should_plan(active):
             updates += self._plan_round(active)[0]
@@ -439,6 +442,7 @@ class MissionCore:
             self.objects.task_finished(task, ok)
         if not ok:
             self._remember_bump(robot, task)
+            self._off_route.add(robot.id)
 
     def _remember_bump(self, robot: RobotRecord, task: Task) -> None:
         """A failed task is a robot stopped against something on its route: mark the spot for planning."""
@@ -606,6 +610,48 @@ class MissionCore:
     def _roles(self, robots: list[RobotRecord]) -> dict[str, Mode]:
         return {r.id: self.role_of(r.id) or Mode.EXPLORER for r in robots}
 
+    def _reroute_off_route(self, active: list[RobotRecord]) -> list[TaskPath]:
+        """Routes from where they stand for robots that failed a task.
+
+        Why: every route of a path starts at the previous task's viewpoint. A robot that stopped against
+        something stands short of it, and driving the next route from there goes straight at its first
+        waypoint — through whatever stopped it. Robots failed task after task that way (six in a row in
+        one run, each a new mark in the map). The agent waits a moment for this revision after a failure
+        (``AgentParams.reroute_wait_s``). Tasks no route reaches any more are handed back (their frontiers
+        and viewpoints are planned again).
+        """
+        ids, self._off_route = self._off_route, set()
+        robots = [r for r in active if r.id in ids and r.remaining > 0]
+        if not robots:
+            return []
+        discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
+        self.bumps.expire(self.now)
+        snapshot = self.map.snapshot(discs, self.bumps.discs)
+        out = []
+        for robot in robots:
+            keep = robot.path[: robot.task_index]
+            rest = robot.path[robot.task_index :]
+            rerouted = self.planner.reroute(snapshot, robot, None, rest)
+            self._hand_back(robot, rest, rerouted)
+            robot.path = keep + rerouted
+            self._set_transits(robot, len(keep))
+            robot.revision += 1
+            out.append(self._path_message(robot))
+            self.events.emit(self.now, "path_rerouted", robot=robot.id, tasks=len(rerouted),
+                             dropped=len(rest) - len(rerouted))
+        return out
+
+    def _hand_back(self, robot: RobotRecord, before: list[Task], after: list[Task]) -> None:
+        """Tasks a reroute dropped (no route reaches them from the robot): frontiers free to plan again,
+        reconstruction viewpoints offered to the other robots."""
+        kept = {t.id for t in after}
+        for task in before:
+            if task.id in kept:
+                continue
+            self._task_targets.pop(task.id, None)
+            if task.kind is TaskKind.RECONSTRUCTION:
+                self.objects.task_released(task)
+
     def _prune_stale(self, robot: RobotRecord, snapshot: Any) -> bool:
         """Withdraw unstarted exploration tasks whose frontiers are already explored."""
         pending = robot.exploration_pending()
@@ -620,6 +666,7 @@ class MissionCore:
         rest = [t for t in robot.path[robot.task_index + 1 :] if t.id not in stale]
         start = keep_prefix[-1] if keep_prefix else None
         rerouted = self.planner.reroute(snapshot, robot, start, rest)
+        self._hand_back(robot, rest, rerouted)
         robot.path = keep_prefix + rerouted
         self._set_transits(robot, len(keep_prefix))
         for tid in stale:

@@ -59,6 +59,39 @@ def test_blocked_route_fails_the_task_and_moves_on(make_agent) -> None:
     assert driver.pose()[0] < 3.94  # never went through the middle wall
 
 
+def test_after_a_failure_the_next_route_from_afar_waits_for_routes_from_where_the_robot_stopped(make_agent) -> None:
+    agent, driver, out = make_agent(reroute_wait_s=3.0)
+    through_wall = Task(id="bad", kind=TaskKind.EXPLORATION, x=6.0, y=4.2, theta=0.0, route=[(6.0, 4.2)])
+    beyond = Task(id="next", kind=TaskKind.EXPLORATION, x=3.0, y=3.6, theta=0.0, route=[(6.0, 4.2), (3.0, 3.6)])
+    agent.on_path(_path(0, through_wall, beyond))
+    t = run_for(agent, driver, 5.5)  # 2.8 m to the wall at 0.6 m/s
+    assert agent.failed_ids == ["bad"] and agent.index == 1
+    stopped = driver.pose()
+    assert driver.distance_travelled() > 2.0
+    t = run_for(agent, driver, 1.5, t0=t)
+    assert driver.pose() == stopped and agent.index == 1  # holding "next", not driving it into the wall
+    assert out.of("status")[-1].state is RobotState.IDLE
+    from_here = beyond.model_copy(update={"route": [tuple(stopped[:2]), (3.0, 3.6)]})
+    assert agent.on_path(_path(1, through_wall, from_here))  # the center's reroute
+    run_for(agent, driver, 12.0, t0=t)
+    assert agent.index == 2 and agent.failed_ids == ["bad"]
+    assert math.hypot(driver.pose()[0] - 3.0, driver.pose()[1] - 3.6) < 0.05
+
+
+def test_with_no_reroute_coming_the_next_route_starts_after_the_wait(make_agent) -> None:
+    agent, driver, _ = make_agent(reroute_wait_s=2.0)
+    through_wall = Task(id="bad", kind=TaskKind.EXPLORATION, x=6.0, y=4.2, theta=0.0, route=[(6.0, 4.2)])
+    back = Task(id="back", kind=TaskKind.EXPLORATION, x=3.0, y=3.6, theta=0.0, route=[(3.0, 4.0), (3.0, 3.6)])
+    agent.on_path(_path(0, through_wall, back))
+    t = run_for(agent, driver, 5.5)
+    assert agent.index == 1
+    before = driver.distance_travelled()
+    t = run_for(agent, driver, 1.0, t0=t)
+    assert driver.distance_travelled() == before  # within the wait
+    run_for(agent, driver, 14.0, t0=t)
+    assert agent.index == 2 and "back" not in agent.failed_ids
+
+
 def test_reconstruction_task_switches_mode(make_agent) -> None:
     agent, driver, out = make_agent()
     x, y, _ = driver.pose()

@@ -203,3 +203,29 @@ def test_a_mission_whose_tasks_no_robot_takes_ends_instead_of_waiting_out_the_cl
         core.tick(t)
     assert core.state is MissionState.FINISHED and "no task any robot can take" in core.end_reason
     assert t < 10.0 and len(rounds) <= 2  # one round, one end check, then the end
+
+
+def test_a_robot_that_failed_a_task_gets_its_next_routes_from_where_it_stopped(mini_mission) -> None:
+    mm = mini_mission(robots=2)
+    core = mm.core
+    for _ in range(400):
+        mm.step(5)
+        pending = [r for r in core.robots.values() if r.remaining >= 2 and r.path[r.task_index].route]
+        if pending:
+            break
+    assert pending, "no robot with two tasks queued"
+    robot = pending[0]
+    failed = robot.path[robot.task_index]
+    robot.x, robot.y = (robot.x + failed.x) / 2, (robot.y + failed.y) / 2  # stopped half-way there
+    robot.failed.add(failed.id)
+    robot.task_index += 1
+    core._task_finished(robot, failed)
+    revision = robot.revision
+    updates = core.tick(core.now)
+    nxt = robot.path[robot.task_index]
+    assert robot.revision == revision + 1 and any(p.robot_id == robot.id for p in updates)
+    assert np.allclose(nxt.route[0], (robot.x, robot.y))  # not from the failed task's viewpoint
+    assert np.allclose(nxt.route[-1], (nxt.x, nxt.y))
+    rerouted = [e for e in core.events.recent if e["type"] == "path_rerouted"]
+    assert rerouted and rerouted[-1]["robot"] == robot.id
+    assert robot.id not in core._off_route
