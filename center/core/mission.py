@@ -42,7 +42,7 @@ from .objects import ObjectReconstruction
 from .params import MissionParams
 from .planner import ExplorationPlanner, PlanOutcome
 from .robots import RobotRecord
-from .transit import drive_seconds, with_transits
+from .transit import drive_seconds, route_length, route_remaining, with_transits
 from .world_map import WorldMap
 
 log = logging.getLogger(__name__)
@@ -570,7 +570,7 @@ class MissionCore:
             if not moved:
                 continue
             taken = self._transited(robot, robot.path + moved, len(robot.path))
-            if self._steal_delay(robot, taken[-len(moved)]) >= self._queue_time(donor, until=keep_to):
+            if self._steal_delay(robot, taken[-len(moved)]) >= self._arrival_time(donor, keep_to):
                 continue
             robot.path = taken
             donor.path = donor.path[:keep_to]
@@ -586,6 +586,28 @@ class MissionCore:
         p = self.params
         return sum(drive_seconds(task, p.explorer_speed, p.reconstructor_speed) + _TASK_OVERHEAD_S
                    for task in robot.path[robot.task_index : until])
+
+    def _arrival_time(self, robot: RobotRecord, index: int) -> float:
+        """Rough seconds before ``robot`` would reach the task at ``index`` of its path: what is left of the
+        task in progress (its route from where the robot stands, then its scan), the tasks between, and
+        the drive to that one (with a mode switch when it runs in another mode). The steal compares this
+        with the idle robot's own drive: arrival against arrival (the donor's whole queue time, the task
+        in progress counted from its start and without the last drive, once sent a robot 13 m across a
+        scene for a task its donor was about to reach)."""
+        p = self.params
+        total = 0.0
+        for i in range(robot.task_index, min(index, len(robot.path) - 1) + 1):
+            task = robot.path[i]
+            drive = drive_seconds(task, p.explorer_speed, p.reconstructor_speed)
+            if i == robot.task_index and task.route:
+                length = route_length(task.route)
+                drive *= route_remaining(task.route, (robot.x, robot.y)) / length if length > 0 else 0.0
+            total += drive
+            if i < index:
+                total += _TASK_OVERHEAD_S
+            elif i > robot.task_index and task.run_mode is not robot.path[i - 1].run_mode:
+                total += _TASK_OVERHEAD_S
+        return total
 
     def _steal_delay(self, robot: RobotRecord, task: Task) -> float:
         """Rough seconds before ``robot`` would start ``task`` routed from where it stands (plus a mode

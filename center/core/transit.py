@@ -24,6 +24,19 @@ def route_length(route: list[tuple[float, float]] | np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
 
 
+def route_remaining(route: list[tuple[float, float]] | np.ndarray, xy: tuple[float, float] | np.ndarray) -> float:
+    """Metres of ``route`` left after the point on it nearest to ``xy`` (a robot part-way along it)."""
+    pts = np.asarray(route, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return 0.0
+    p = np.asarray(xy, dtype=np.float64).reshape(2)
+    a, seg = pts[:-1], np.diff(pts, axis=0)
+    lengths = np.linalg.norm(seg, axis=1)
+    t = np.clip(np.einsum("ij,ij->i", p - a, seg) / np.maximum(lengths, 1e-12) ** 2, 0.0, 1.0)
+    k = int(np.argmin(np.linalg.norm(a + t[:, None] * seg - p, axis=1)))
+    return float((1.0 - t[k]) * lengths[k] + lengths[k + 1 :].sum())
+
+
 def transit_metres(length: float, arriving_as: Mode, explorer_speed: float, reconstructor_speed: float,
                    approach_m: float, switch_s: float) -> float | None:
     """Metres of a reconstruction route worth driving as an explorer, or None (drive it all as a

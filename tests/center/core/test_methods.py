@@ -157,6 +157,32 @@ def test_a_single_queued_task_moves_only_when_the_idle_robot_gets_there_first() 
     assert [t.id for t in r0.path] == ["t0"] and [t.id for t in r1.path] == ["t1"]
 
 
+def test_a_task_stays_with_a_donor_that_is_nearly_there() -> None:
+    from protocol import Task
+
+    core = _core_with_queue(1)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    long_run = Task(id="t0", kind=TaskKind.EXPLORATION, x=-20.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-20.0, 0.0)])
+    r0.path = [long_run, Task(id="t1", kind=TaskKind.EXPLORATION, x=-22.0, y=0.0, theta=0.0,
+                              route=[(-20.0, 0.0), (-22.0, 0.0)])]
+    r1.x = -7.0  # 15 m from t1: 25 s away
+    r0.x = -19.5  # r0 has 0.5 m of its 20 m route left, then 2 m to t1: about 9 s
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == set()
+    r0.x = -1.0  # 19 m left (and the scan, and 2 m more): r1 gets there first
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == {"r0", "r1"}
+    assert [t.id for t in r1.path] == ["t1"]
+
+
+def test_route_remaining_measures_from_the_nearest_point_on_the_route() -> None:
+    from center.core.transit import route_remaining
+
+    route = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0)]
+    assert route_remaining(route, (0.0, 0.0)) == 7.0
+    assert abs(route_remaining(route, (1.0, 0.2)) - 6.0) < 1e-9
+    assert abs(route_remaining(route, (4.1, 2.0)) - 1.0) < 1e-9
+    assert route_remaining(route, (9.0, 9.0)) == 0.0 and route_remaining([(1.0, 1.0)], (0.0, 0.0)) == 0.0
+
+
 def test_busy_robots_and_frozen_roles_are_left_alone() -> None:
     core = _core_with_queue(5)
     r0, r1 = core.robots["r0"], core.robots["r1"]
