@@ -28,6 +28,7 @@ from protocol import (
     MissionSummary,
     Mode,
     ProtocolError,
+    RobotState,
     RobotStatus,
     RobotSummary,
     Task,
@@ -49,6 +50,9 @@ log = logging.getLogger(__name__)
 PATH_KEEP_FINISHED = 4
 """Finished tasks still sent ahead of a long path's first unfinished one (context for a restarted agent)."""
 _TASK_OVERHEAD_S = 5.0  # rough per-task (and per mode switch) seconds beyond driving, for queue estimates
+_TAKE_OVER_SHARE = 0.7
+_TAKE_OVER_MARGIN_S = 10.0
+"""An idle robot takes over a task another robot is driving to only when it gets there this much sooner."""
 _ROBOT_CONTACT_MARGIN_M = 0.15
 """A failed route's contact spot this close to another robot's body (beyond the radii) was that robot."""
 
@@ -424,6 +428,17 @@ class MissionCore:
         return self.now - since >= self.params.end_quiet_s
 
     # ------------------------------------------------------------------ planning
+    def _trail_points(self) -> np.ndarray | None:
+        """Every position a robot reported (each robot's trail), for footprint clearing in the planning
+        snapshots (``MissionParams.trail_clearing``)."""
+        if not self.params.trail_clearing:
+            return None
+        rows = []
+        for robot in self.robots.values():
+            if robot.trail:
+                rows += [np.asarray(robot.trail, dtype=np.float64).reshape(-1, 3)[:, 1:], np.full((1, 2), np.nan)]
+        return np.vstack(rows) if rows else None  # NaN rows: one robot's trail is never joined to the next
+
     def _bump_ttl(self) -> float:
         return self.params.bump_ttl_s if self.params.bump_ttl_s > 0 else float("inf")
 
@@ -485,7 +500,7 @@ class MissionCore:
         changed: set[str] = set()  # robots whose path gets a new revision
         discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
         self.bumps.expire(self.now)
-        snapshot = self.map.snapshot(discs, None if final_check else self.bumps.discs)
+        snapshot = self.map.snapshot(discs, None if final_check else self.bumps.discs, self._trail_points())
         if self.params.prune_stale_tasks:
             for robot in active:
                 if self._prune_stale(robot, snapshot):
@@ -552,33 +567,80 @@ class MissionCore:
         idle = [r for r in sorted(active, key=lambda r: r.id)
                 if r.id in hungry and r.remaining == 0 and r.id not in served]
         for robot in idle:
-            role = self.role_of(robot.id)
-            donors = [d for d in active if d.id != robot.id and not d.lost and d.acked_revision >= d.revision
-                      and len(d.path) - d.task_index - 1 >= self.params.steal_min_queue
-                      and (role is None or self.role_of(d.id) is role)]
-            if not donors:
+            changed |= self._steal_tail(robot, active, snapshot) or self._take_over(robot, active, snapshot)
+        return changed
+
+    def _peers(self, robot: RobotRecord, active: list[RobotRecord]) -> list[RobotRecord]:
+        """Robots an idle one may take work from: present, with their latest path, in its role (NoSw)."""
+        role = self.role_of(robot.id)
+        return [d for d in active if d.id != robot.id and not d.lost and d.acked_revision >= d.revision
+                and (role is None or self.role_of(d.id) is role)]
+
+    def _steal_tail(self, robot: RobotRecord, active: list[RobotRecord], snapshot: Any) -> set[str]:
+        donors = [d for d in self._peers(robot, active)
+                  if len(d.path) - d.task_index - 1 >= self.params.steal_min_queue]
+        if not donors:
+            return set()
+        donor = max(donors, key=lambda d: (self._queue_time(d), d.id))
+        keep_to = donor.task_index + 1 + (len(donor.path) - donor.task_index - 1) // 2
+        tail = donor.path[keep_to:]
+        if not tail:
+            return set()
+        here = np.array([robot.x, robot.y])
+        if np.hypot(*(np.array([tail[-1].x, tail[-1].y]) - here)) < np.hypot(*(np.array([tail[0].x, tail[0].y]) - here)):
+            tail = tail[::-1]
+        moved = self.planner.reroute(snapshot, robot, None, tail)
+        if not moved:
+            return set()
+        taken = self._transited(robot, robot.path + moved, len(robot.path))
+        if self._steal_delay(robot, taken[-len(moved)]) >= self._arrival_time(donor, keep_to):
+            return set()
+        robot.path = taken
+        donor.path = donor.path[:keep_to]
+        self.planning.tasks_stolen += len(moved)
+        self.events.emit(self.now, "tasks_stolen", robot=robot.id, donor=donor.id,
+                         tasks=[t.id for t in moved])
+        return {robot.id, donor.id}
+
+    def _take_over(self, robot: RobotRecord, active: list[RobotRecord], snapshot: Any) -> set[str]:
+        """An idle robot takes over the task another robot is still driving to, when it would get there in
+        under ``_TAKE_OVER_SHARE`` of the time and at least ``_TAKE_OVER_MARGIN_S`` sooner.
+
+        Why: near a mission's end the makespan is often one robot's long drive to a last task while a
+        robot next to that task has just run out of work (its own tasks failed, or it finished early):
+        in one run a robot drove 42 s across the scene to a viewpoint 3 m from a robot that went idle
+        5 s after the hand-over. The donor's remaining tasks are routed again from where it stands.
+        """
+        best: tuple[float, RobotRecord, list[Task]] | None = None
+        for donor in self._peers(robot, active):
+            if donor.remaining == 0 or donor.state is not RobotState.MOVING:
+                continue  # scanning or switching at its viewpoint: it is there
+            task = donor.path[donor.task_index]
+            if task.kind is TaskKind.TURNAROUND or not task.route:
                 continue
-            donor = max(donors, key=lambda d: (self._queue_time(d), d.id))
-            keep_to = donor.task_index + 1 + (len(donor.path) - donor.task_index - 1) // 2
-            tail = donor.path[keep_to:]
-            if not tail:
-                continue
-            here = np.array([robot.x, robot.y])
-            if np.hypot(*(np.array([tail[-1].x, tail[-1].y]) - here)) < np.hypot(*(np.array([tail[0].x, tail[0].y]) - here)):
-                tail = tail[::-1]
-            moved = self.planner.reroute(snapshot, robot, None, tail)
+            donor_eta = self._arrival_time(donor, donor.task_index)
+            moved = self.planner.reroute(snapshot, robot, None, [task])
             if not moved:
                 continue
             taken = self._transited(robot, robot.path + moved, len(robot.path))
-            if self._steal_delay(robot, taken[-len(moved)]) >= self._arrival_time(donor, keep_to):
-                continue
-            robot.path = taken
-            donor.path = donor.path[:keep_to]
-            changed |= {robot.id, donor.id}
-            self.planning.tasks_stolen += len(moved)
-            self.events.emit(self.now, "tasks_stolen", robot=robot.id, donor=donor.id,
-                             tasks=[t.id for t in moved])
-        return changed
+            eta = self._steal_delay(robot, taken[-1])
+            gain = donor_eta - eta
+            if eta < _TAKE_OVER_SHARE * donor_eta and gain > _TAKE_OVER_MARGIN_S and (best is None or gain > best[0]):
+                best = (gain, donor, taken)
+        if best is None:
+            return set()
+        _, donor, taken = best
+        task = donor.path[donor.task_index]
+        rest = donor.path[donor.task_index + 1 :]
+        rerouted = self.planner.reroute(snapshot, donor, None, rest)
+        self._hand_back(donor, rest, rerouted)
+        donor.path = donor.path[: donor.task_index] + rerouted
+        self._set_transits(donor, donor.task_index)
+        robot.path = taken
+        self.planning.tasks_stolen += 1
+        self.events.emit(self.now, "tasks_stolen", robot=robot.id, donor=donor.id, tasks=[task.id],
+                         in_progress=True)
+        return {robot.id, donor.id}
 
     def _queue_time(self, robot: RobotRecord, until: int | None = None) -> float:
         """Rough seconds of work left on a robot's path (route length over the mode's speed), up to the
@@ -648,7 +710,7 @@ class MissionCore:
             return []
         discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
         self.bumps.expire(self.now)
-        snapshot = self.map.snapshot(discs, self.bumps.discs)
+        snapshot = self.map.snapshot(discs, self.bumps.discs, self._trail_points())
         out = []
         for robot in robots:
             keep = robot.path[: robot.task_index]

@@ -48,12 +48,15 @@ class MapSnapshot:
     grid: OccupancyGrid
     robot_radius: float
     planning_resolution: float
+    trail: np.ndarray | None = None
+    """(N, 2) positions robots reported, in order per robot, a NaN row between two robots' trails
+    (``center.planning.grid_paths.TRAIL_JOIN_M``)."""
     _cache: dict[str, object] = field(default_factory=dict)
 
     @cached_property
     def planning(self) -> PlanningGrid:
         return PlanningGrid.from_occupancy(self.grid, robot_radius=self.robot_radius,
-                                           coarse_resolution=self.planning_resolution)
+                                           coarse_resolution=self.planning_resolution, trail=self.trail)
 
 
 def fill_small_unknown_holes(grid: OccupancyGrid, max_area_m2: float) -> int:
@@ -150,9 +153,12 @@ class WorldMap:
         small[0] = False
         return small[labels]
 
-    def snapshot(self, robot_discs: np.ndarray | None = None, obstacle_discs: np.ndarray | None = None) -> MapSnapshot:
+    def snapshot(self, robot_discs: np.ndarray | None = None, obstacle_discs: np.ndarray | None = None,
+                 trail_points: np.ndarray | None = None) -> MapSnapshot:
         """A copy of the fused map to plan on; robots' own footprints count as free floor, and
-        ``obstacle_discs`` (contacts no sensor mapped, center/core/bumps.py) as occupied.
+        ``obstacle_discs`` (contacts no sensor mapped, center/core/bumps.py) as occupied. The planning
+        cells robot centres drove along (``trail_points``, densified) count as traversable
+        (``PlanningGrid.from_occupancy``'s ``trail``).
 
         Small unknown holes inside known space (the shadows other robots cast on a lidar, gaps between
         beams) are filled as free: left unknown, the planner would inflate them by the robot radius and
@@ -164,7 +170,7 @@ class WorldMap:
         if obstacle_discs is not None and len(obstacle_discs):
             grid.mark_occupied_discs(obstacle_discs)
         fill_small_unknown_holes(grid, self.params.hole_max_m2)
-        return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m)
+        return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m, trail_points)
 
     def state(self) -> tuple[np.ndarray, tuple[int, int, int, int] | None]:
         grid = self.combined()

@@ -57,6 +57,35 @@ __all__ = ["PlanningGrid"]
 _SQRT2 = float(np.sqrt(2.0))
 
 
+TRAIL_JOIN_M = 0.7
+"""Consecutive trail positions at most this far apart are joined (a robot reports about once a second at
+0.6 m/s); a longer gap is a jump (another robot's rows, a restart) or a turn, and is not drawn."""
+
+
+def _trail_cells(points: np.ndarray, ox: float, oy: float, res: float,
+                 shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Cells (iy, ix) of a grid at ``res`` (origin ox, oy) under a trail: its points and, for steps up to
+    ``TRAIL_JOIN_M``, the straight line between them sampled at half a cell (8-connected). A row of NaN
+    separates trails (two robots' positions are never joined)."""
+    pts = points[np.all(np.isfinite(points), axis=1)]
+    parts = [pts]
+    if len(points) > 1:
+        a, b = points[:-1], points[1:]
+        with np.errstate(invalid="ignore"):
+            step = np.linalg.norm(b - a, axis=1)
+            join = (step <= TRAIL_JOIN_M) & (step > res / 2)
+        if join.any():
+            n = np.ceil(step[join] / (res / 2)).astype(np.int64)
+            seg = np.repeat(np.flatnonzero(join), n)
+            frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) + 0.5) / np.repeat(n, n)
+            parts.append(a[seg] + (b[seg] - a[seg]) * frac[:, None])
+    allp = np.vstack(parts)
+    ix = np.floor((allp[:, 0] - ox) / res).astype(np.int64)
+    iy = np.floor((allp[:, 1] - oy) / res).astype(np.int64)
+    ok = (iy >= 0) & (iy < shape[0]) & (ix >= 0) & (ix < shape[1])
+    return iy[ok], ix[ok]
+
+
 def _build_graph(traversable: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, csr_matrix]:
     """Vectorised 8-connected CSR graph over traversable cells (both edge directions)."""
     h, w = traversable.shape
@@ -174,6 +203,7 @@ class PlanningGrid:
         pad_m: float = 1.0,
         max_snap_m: float = 1.0,
         clear_discs: np.ndarray | None = None,
+        trail: np.ndarray | None = None,
     ) -> PlanningGrid:
         """Build from an occupancy grid (see module docstring for the rules).
 
@@ -181,6 +211,13 @@ class PlanningGrid:
         forced FREE before inflation -- pass the robots' current footprints, whose floor
         is traversable by definition but often unobserved (otherwise the inflated blob
         of unknown around a robot makes it snap to one arbitrary side of it).
+
+        ``trail`` (N, 2): positions robot centres reported, in order; the cells along it (consecutive
+        positions at most ``TRAIL_JOIN_M`` apart joined by a straight line) are traversable whatever the
+        map says. Why: a robot centre that stood there had nothing within its radius, but the fused map
+        can narrow a passage a robot drove through (depth noise, close-up scans of the furniture beside
+        it) until inflation closes it; two robots once sat 9 minutes in a pocket of a large scene that the
+        planner no longer connected to anything.
         """
         if robot_radius < 0:
             raise ValueError(f"robot_radius must be >= 0, got {robot_radius}")
@@ -237,6 +274,11 @@ class PlanningGrid:
         unfree_distance = clearance_of(unfree)
         clearance = unfree_distance if not unknown_is_free else clearance_of(obstacle)
         traversable = ~obstacle & (clearance >= robot_radius - 1e-9)
+        if trail is not None and len(trail):
+            ox = grid.origin_x + x0 * grid.resolution
+            oy = grid.origin_y + y0 * grid.resolution
+            ty, tx = _trail_cells(np.asarray(trail, dtype=np.float64).reshape(-1, 2), ox, oy, res, (hc, wc))
+            traversable[ty, tx] = True
         node_id, cells, graph = _build_graph(traversable, res)
         if cells.shape[0] > 0:
             _, (siy, six) = ndimage.distance_transform_edt(~traversable, return_indices=True)

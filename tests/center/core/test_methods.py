@@ -173,6 +173,27 @@ def test_a_task_stays_with_a_donor_that_is_nearly_there() -> None:
     assert [t.id for t in r1.path] == ["t1"]
 
 
+def test_an_idle_robot_takes_over_a_task_another_is_still_far_from() -> None:
+    from protocol import RobotState, Task
+
+    core = _core_with_queue(1)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    far = Task(id="t0", kind=TaskKind.EXPLORATION, x=-20.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-20.0, 0.0)])
+    after = Task(id="t1", kind=TaskKind.EXPLORATION, x=-21.0, y=0.0, theta=0.0, route=[(-20.0, 0.0), (-21.0, 0.0)])
+    r0.path, r0.x, r0.state = [far, after], -1.0, RobotState.SCANNING
+    r1.x = -17.0  # 3 m from t0, r0 19 m
+    assert core._take_over(r1, [r0, r1], None) == set()  # r0 is not driving (it scans somewhere)
+    r0.state = RobotState.MOVING
+    r1.x = -6.0  # 14 m: 23 s against r0's 32 s, not under 70 %
+    assert core._take_over(r1, [r0, r1], None) == set()
+    r1.x = -17.0
+    assert core._take_over(r1, [r0, r1], None) == {"r0", "r1"}
+    assert [t.id for t in r1.path] == ["t0"] and r1.path[0].route[0] == (-17.0, 0.0)
+    assert [t.id for t in r0.path] == ["t1"] and r0.path[0].route[0] == (-1.0, 0.0)  # from where r0 stands
+    stolen = [e for e in core.events.recent if e["type"] == "tasks_stolen"]
+    assert stolen[-1]["in_progress"] and stolen[-1]["tasks"] == ["t0"]
+
+
 def test_route_remaining_measures_from_the_nearest_point_on_the_route() -> None:
     from center.core.transit import route_remaining
 

@@ -171,3 +171,30 @@ def test_inflation_respects_radius() -> None:
     assert np.all(xy[:, 1] >= 0.3 - 1e-9) and np.all(xy[:, 1] <= 2.0 - 0.3 + 1e-9)
     with pytest.raises(ValueError):
         PlanningGrid.from_occupancy(corridor(), coarse_resolution=0.07)
+
+
+def _narrowed_door() -> OccupancyGrid:
+    """Two rooms joined by a doorway the map has narrowed to 0.5 m (y in [1.25, 1.75]): closed for a 0.3 m
+    robot once inflated."""
+    return make_grid(8, 3, [(0, 0, 8, 3)], box_walls(0, 0, 8, 3) + [(3.95, 0, 4.05, 1.25), (3.95, 1.75, 4.05, 3)])
+
+
+def test_a_trail_through_a_narrowed_doorway_keeps_it_open() -> None:
+    a, b = np.array([[1.0, 1.5]]), np.array([[7.0, 1.5]])
+    closed = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3)
+    assert np.isinf(closed.distances(a, b)[0, 0])
+    # a robot drove through at 0.6 m/s, reporting about once a second
+    trail = np.column_stack([np.arange(2.0, 6.01, 0.6), np.full(7, 1.5)])
+    opened = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=trail)
+    assert opened.distances(a, b)[0, 0] == pytest.approx(6.0, abs=0.3)
+    route = opened.route(a[0], b[0])
+    assert route is not None and np.all(np.abs(route[:, 1] - 1.5) < 0.5)
+
+
+def test_trail_rows_far_apart_or_of_other_robots_are_not_joined() -> None:
+    across = np.array([[3.7, 1.5], [np.nan, np.nan], [4.3, 1.5]])  # two robots either side of the door
+    pg = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=across)
+    assert np.isinf(pg.distances(np.array([[1.0, 1.5]]), np.array([[7.0, 1.5]]))[0, 0])
+    jump = np.array([[2.0, 1.5], [6.0, 1.5]])  # 4 m in one step: a jump, not a drive
+    pg = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=jump)
+    assert np.isinf(pg.distances(np.array([[1.0, 1.5]]), np.array([[7.0, 1.5]]))[0, 0])
