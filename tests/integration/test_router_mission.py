@@ -97,13 +97,13 @@ def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -
                  "--seed", "1", "--config", str(config)],
                 stdout=open(tmp_path / f"agent{i}.log", "w"), stderr=subprocess.STDOUT, **popen))  # noqa: SIM115
         watcher = ZenohTransport(ZenohOptions(mode="client", connect=(endpoint,)))
-        heard: list[tuple[float, str, float, float, str]] = []  # wall time, robot, x, y, state
+        heard: list[tuple[float, str, float, float, float, str]] = []  # wall time, robot, x, y, theta, state
         lock = threading.Lock()
 
         def on_status(_key: str, payload: bytes) -> None:
             st = decode(payload, RobotStatus)
             with lock:
-                heard.append((time.monotonic(), st.robot_id, st.pose.x, st.pose.y, st.state.value))
+                heard.append((time.monotonic(), st.robot_id, st.pose.x, st.pose.y, st.pose.theta, st.state.value))
 
         sub = watcher.subscribe(f"asyncscan/{mission}/robot/*/status", on_status)
         time.sleep(max(0.0, epoch - time.time()) + 12.0)  # the robots are out exploring
@@ -134,15 +134,15 @@ def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -
     assert router_rc == 0
     assert "Traceback" not in center_log
     # while the center was frozen each agent kept running: heartbeats every few seconds, and a robot that
-    # reported driving then did drive (one that had finished its path stays idle: the center is away)
+    # reported driving (or turning) then did (one that had finished its path stays idle: the center is away)
     with lock:
         during = [h for h in heard if frozen_at + 1.0 < h[0] < thawed_at]
     for rid in ("r0", "r1"):
         times = [frozen_at + 1.0] + [h[0] for h in during if h[1] == rid] + [thawed_at]
         assert max(b - a for a, b in zip(times, times[1:], strict=False)) < 4.0, (rid, times)
         mine = [h for h in during if h[1] == rid]
-        if sum(h[4] == "moving" for h in mine) >= 2:
-            poses = {(round(h[2], 2), round(h[3], 2)) for h in mine}
+        if sum(h[5] == "moving" for h in mine) >= 2:
+            poses = {(round(h[2], 2), round(h[3], 2), round(h[4], 2)) for h in mine}
             assert len(poses) > 1, (rid, "reported moving while the center was frozen but never moved", mine)
     # ... buffered what the center could not take, flushed it when it was back, and lost nothing
     logs = [(tmp_path / f"agent{i}.log").read_text() for i in range(2)]
