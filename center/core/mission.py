@@ -140,6 +140,7 @@ class MissionCore:
         self.end_reason: str | None = None
         self._pending_paths: set[str] = set()
         self._off_route: set[str] = set()  # robots that failed a task: their next routes start elsewhere
+        self._last_frontiers = 0  # frontier points the last planning round saw
         self._replan_now = False  # a robot was lost: its released tasks go into a round at once
         self.evaluator: Callable[[WorldMap], float] | None = None
         self.object_truth: dict[int, np.ndarray] | None = None
@@ -349,7 +350,14 @@ class MissionCore:
             updates += self._reroute_off_route(active)
         replan_now, self._replan_now = self._replan_now and not self.params.synchronous, False
         if replan_now or self._should_plan(active):
-            updates += self._plan_round(active)[0]
+            paths, generated = self._plan_round(active)
+            updates += paths
+            if generated == 0 and (self._last_frontiers > 0 or self._attempts) \
+                    and any(r.remaining == 0 and self._hungry(r) for r in active):
+                # an idle robot and nothing to give it, with frontiers on the map or given up: plan as the end
+                # check would now, not only once every robot has run dry (three robots once waited 25 s for
+                # the fourth with 14 frontiers on the map, which the end check then turned into tasks)
+                updates += self._plan_round(active, relaxed=True)[0]
         elif self._quiet_and_idle(active):
             checked_at = self._end_check_done_at
             if checked_at is None or self._scans_since_plan > 0 or self._last_plan_time > checked_at:
@@ -490,8 +498,11 @@ class MissionCore:
                 if t.id in self._task_targets and len(self._task_targets[t.id])]
         return np.vstack(rows) if rows else np.zeros((0, 2))
 
-    def _plan_round(self, active: list[RobotRecord], final_check: bool = False) -> tuple[list[TaskPath], int]:
-        """One planning round: (the changed paths, how many tasks were generated)."""
+    def _plan_round(self, active: list[RobotRecord], final_check: bool = False,
+                    relaxed: bool = False) -> tuple[list[TaskPath], int]:
+        """One planning round: (the changed paths, how many tasks were generated). ``relaxed``: plan as the
+        end check does (frontiers given up get as many attempts again, bumps left out) without deciding the
+        end."""
         t0 = time.perf_counter()
         for robot in active:
             robot.planned_key = (robot.revision, robot.task_index)
@@ -500,7 +511,8 @@ class MissionCore:
         changed: set[str] = set()  # robots whose path gets a new revision
         discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
         self.bumps.expire(self.now)
-        snapshot = self.map.snapshot(discs, None if final_check else self.bumps.discs, self._trail_points())
+        snapshot = self.map.snapshot(discs, None if final_check or relaxed else self.bumps.discs,
+                                     self._trail_points())
         if self.params.prune_stale_tasks:
             for robot in active:
                 if self._prune_stale(robot, snapshot):
@@ -508,7 +520,7 @@ class MissionCore:
         hungry = {r.id for r in active if self._hungry(r)}
         recon = self.objects.plan(snapshot.planning, snapshot.grid)
         outcome: PlanOutcome = self.planner.plan(
-            snapshot, active, hungry, self._attempt_points(final_check), self._pending_points(active),
+            snapshot, active, hungry, self._attempt_points(final_check or relaxed), self._pending_points(active),
             self.params.tasks_per_robot * len(active), self.assigner, recon,
             self._roles(active) if self.params.mode_policy == "fixed" else None,
         )
@@ -546,9 +558,13 @@ class MissionCore:
         self.planning.tasks_assigned += assigned
         self.events.emit(self.now, "planning_round", latency_ms=round(latency, 2), generated=generated,
                          assigned=assigned, frontiers=outcome.frontier_count, final_check=final_check,
-                         robots=sorted(hungry))
+                         relaxed=relaxed, robots=sorted(hungry))
+        self._last_frontiers = outcome.frontier_count
         idle = all(r.remaining == 0 for r in active)
-        self._empty_rounds = self._empty_rounds + 1 if assigned == 0 and idle else 0
+        if not relaxed:
+            self._empty_rounds = self._empty_rounds + 1 if assigned == 0 and idle else 0
+        elif assigned:
+            self._empty_rounds = 0
         return out, generated
 
     def _steal_for_idle(self, active: list[RobotRecord], hungry: set[str], snapshot: Any,

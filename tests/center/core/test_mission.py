@@ -229,3 +229,28 @@ def test_a_robot_that_failed_a_task_gets_its_next_routes_from_where_it_stopped(m
     rerouted = [e for e in core.events.recent if e["type"] == "path_rerouted"]
     assert rerouted and rerouted[-1]["robot"] == robot.id
     assert robot.id not in core._off_route
+
+
+def test_idle_robots_get_given_up_frontiers_again_before_every_robot_runs_dry(mini_mission) -> None:
+    mm = mini_mission(robots=2, work_stealing=False)  # the idle robot must not take the other's queue
+    core = mm.core
+    mm.step(150)  # turn-arounds done, the first exploration tasks out
+    active = list(core.robots.values())
+    discs = np.array([(r.x, r.y, core.params.robot_radius_m) for r in active])
+    assert len(core.planner.frontier_cells(core.map.snapshot(discs))) > 0
+    # attempts on a 0.7 m lattice over the frontiers, each as often as the limit: every frontier point lies
+    # within the blocking radius (0.6 m) of a given-up point, and no point has more attempts than the limit
+    gx, gy = np.meshgrid(np.arange(-1.0, 9.5, 0.7), np.arange(-1.0, 6.5, 0.7))  # the two-room scene and more
+    lattice = np.column_stack([gx.ravel(), gy.ravel()])
+    core._attempts = [lattice] * core.params.max_frontier_attempts
+    idle, busy = active
+    for task in idle.path[idle.task_index :]:  # one robot ran dry, the other still works
+        core._task_targets.pop(task.id, None)
+    idle.path = idle.path[: idle.task_index]
+    idle.planned_key = None
+    busy.path = busy.path + [busy.path[-1].model_copy(update={"id": "keep-busy"})]
+    core.tick(core.now + 0.2)
+    rounds = [e for e in core.events.recent if e["type"] == "planning_round"][-2:]
+    assert rounds[0]["generated"] == 0 and not rounds[0]["relaxed"]  # every frontier given up
+    assert rounds[1]["relaxed"] and rounds[1]["assigned"] > 0 and not rounds[1]["final_check"]
+    assert idle.remaining > 0
