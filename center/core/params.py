@@ -56,8 +56,8 @@ class MissionParams:
     """A contact with an obstacle no sensor mapped (center/core/bumps.py) stays out of routes this long after
     it was last confirmed, and until a robot stands on the spot. 0: until a robot stands on it."""
     trail_clearing: bool = True
-    """Planning snapshots count every place a robot stood (its reported trail, robot radius around it) as
-    free floor, so that a passage a robot drove through stays open however the map narrows it."""
+    """Planning counts the cells along each robot's reported trail as traversable, so that a passage a robot
+    drove through stays open however the fused map narrows it (center/planning/grid_paths.py)."""
     prune_stale_tasks: bool = True
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""
