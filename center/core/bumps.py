@@ -64,8 +64,9 @@ class Bumps:
                  ttl_s: float = float("inf"), now: float = 0.0) -> None:
         """``discs`` rows are (x, y, radius) or (x, y, radius, last confirmed); rows without a time (an
         older store) count as confirmed at ``now``."""
-        rows = np.asarray(discs if discs is not None else np.zeros((0, 4)), dtype=np.float64)
-        rows = rows.reshape(-1, rows.shape[-1] if rows.ndim == 2 and rows.shape[-1] in (3, 4) else 4)
+        rows = np.asarray(discs if discs is not None and len(discs) else np.zeros((0, 4)), dtype=np.float64)
+        if rows.ndim != 2 or rows.shape[1] not in (3, 4):
+            raise ValueError(f"bump discs must be rows of (x, y, radius[, time]), got shape {rows.shape}")
         if rows.shape[1] == 3:
             rows = np.column_stack([rows, np.full(len(rows), float(now))])
         self.discs = rows[:, :3].copy()

@@ -37,6 +37,7 @@ from protocol import (
 )
 
 from ..assignment import Assigner, make_assigner
+from ..planning import densify_trail
 from .bumps import BUMP_RADIUS_M, Bumps, bump_point
 from .events import EventLog
 from .objects import ObjectReconstruction
@@ -53,6 +54,7 @@ _TASK_OVERHEAD_S = 5.0  # rough per-task (and per mode switch) seconds beyond dr
 _TAKE_OVER_SHARE = 0.7
 _TAKE_OVER_MARGIN_S = 10.0
 """An idle robot takes over a task another robot is driving to only when it gets there this much sooner."""
+_TRAIL_CODE_BASE = 1 << 20  # cell code = iy * base + ix (planning cells from the map's origin)
 _ROBOT_CONTACT_MARGIN_M = 0.15
 """A failed route's contact spot this close to another robot's body (beyond the radii) was that robot."""
 
@@ -141,6 +143,8 @@ class MissionCore:
         self._pending_paths: set[str] = set()
         self._off_route: set[str] = set()  # robots that failed a task: their next routes start elsewhere
         self._last_frontiers = 0  # frontier points the last planning round saw
+        self._trail_codes = np.zeros(0, dtype=np.int64)  # planning cells robots drove through (_trail_points)
+        self._trail_used: dict[str, int] = {}  # trail rows of each robot already in _trail_codes
         self._replan_now = False  # a robot was lost: its released tasks go into a round at once
         self.evaluator: Callable[[WorldMap], float] | None = None
         self.object_truth: dict[int, np.ndarray] | None = None
@@ -182,8 +186,7 @@ class MissionCore:
             return
         if robot.lost:
             self._robot_back(robot)
-        if len(self.bumps):
-            self.bumps.clear_at(np.array([robot.x, robot.y]))  # it stands there: the spot was passable
+        self.bumps.clear_at(np.array([robot.x, robot.y]))  # it stands there: the spot was passable
         if status.path_revision < robot.revision and self.now - robot.path_sent_at >= self.params.path_resend_s:
             self._pending_paths.add(robot.id)  # its latest path got lost on the way (a cut, a restart)
         if robot.mode is not mode_before:  # the Gantt chart of modes (paper Fig. 9) is read off these
@@ -436,16 +439,42 @@ class MissionCore:
         return self.now - since >= self.params.end_quiet_s
 
     # ------------------------------------------------------------------ planning
+    def _planning_snapshot(self, active: list[RobotRecord], bumps: bool = True) -> Any:
+        """The map to plan on: robots' footprints free, the cells they drove through traversable, and the
+        unexpired bumps occupied (left out by the end check and the relaxed round)."""
+        discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
+        self.bumps.expire(self.now)
+        return self.map.snapshot(discs, self.bumps.discs if bumps else None, self._trail_points())
+
     def _trail_points(self) -> np.ndarray | None:
-        """Every position a robot reported (each robot's trail), for footprint clearing in the planning
-        snapshots (``MissionParams.trail_clearing``)."""
+        """Centres of the planning cells robot centres drove through (``MissionParams.trail_clearing``).
+
+        Kept incrementally: each round densifies only the trail rows reported since the last one (from the
+        last row it had, so that a step is not lost) and adds their cells to a set of unique cell codes, so
+        that a round's cost follows the area driven over, not the mission's length (re-densifying whole
+        trails took 0.3 s a round for 16 robots after 2 hours)."""
         if not self.params.trail_clearing:
             return None
-        rows = []
+        res = self.params.planning_resolution_m
+        ox, oy = self.map.lidar.origin_x, self.map.lidar.origin_y
+        fresh = []
         for robot in self.robots.values():
-            if robot.trail:
-                rows += [np.asarray(robot.trail, dtype=np.float64).reshape(-1, 3)[:, 1:], np.full((1, 2), np.nan)]
-        return np.vstack(rows) if rows else None  # NaN rows: one robot's trail is never joined to the next
+            used = self._trail_used.get(robot.id, 0)
+            used = used if used <= len(robot.trail) else 0  # a restored trail: start again
+            if len(robot.trail) > used:
+                rows = np.asarray(robot.trail[max(0, used - 1) :], dtype=np.float64).reshape(-1, 3)[:, 1:]
+                fresh.append(densify_trail(rows, res / 2))
+                self._trail_used[robot.id] = len(robot.trail)
+        if fresh:
+            pts = np.vstack(fresh)
+            ix = np.floor((pts[:, 0] - ox) / res).astype(np.int64)
+            iy = np.floor((pts[:, 1] - oy) / res).astype(np.int64)
+            ok = (ix >= 0) & (iy >= 0) & (ix < _TRAIL_CODE_BASE)
+            self._trail_codes = np.union1d(self._trail_codes, iy[ok] * _TRAIL_CODE_BASE + ix[ok])
+        if not len(self._trail_codes):
+            return None
+        iy, ix = np.divmod(self._trail_codes, _TRAIL_CODE_BASE)
+        return np.column_stack([ox + (ix + 0.5) * res, oy + (iy + 0.5) * res])
 
     def _bump_ttl(self) -> float:
         return self.params.bump_ttl_s if self.params.bump_ttl_s > 0 else float("inf")
@@ -509,10 +538,7 @@ class MissionCore:
         self._last_plan_time = self.now
         self._scans_since_plan = 0
         changed: set[str] = set()  # robots whose path gets a new revision
-        discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
-        self.bumps.expire(self.now)
-        snapshot = self.map.snapshot(discs, None if final_check or relaxed else self.bumps.discs,
-                                     self._trail_points())
+        snapshot = self._planning_snapshot(active, bumps=not (final_check or relaxed))
         if self.params.prune_stale_tasks:
             for robot in active:
                 if self._prune_stale(robot, snapshot):
@@ -724,9 +750,7 @@ class MissionCore:
         robots = [r for r in active if r.id in ids and r.remaining > 0]
         if not robots:
             return []
-        discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
-        self.bumps.expire(self.now)
-        snapshot = self.map.snapshot(discs, self.bumps.discs, self._trail_points())
+        snapshot = self._planning_snapshot(active)
         out = []
         for robot in robots:
             keep = robot.path[: robot.task_index]

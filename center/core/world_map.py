@@ -49,8 +49,7 @@ class MapSnapshot:
     robot_radius: float
     planning_resolution: float
     trail: np.ndarray | None = None
-    """(N, 2) positions robots reported, in order per robot, a NaN row between two robots' trails
-    (``center.planning.grid_paths.TRAIL_JOIN_M``)."""
+    """(N, 2) points robot centres drove through (``PlanningGrid.from_occupancy``'s ``trail``)."""
     _cache: dict[str, object] = field(default_factory=dict)
 
     @cached_property
@@ -157,7 +156,7 @@ class WorldMap:
                  trail_points: np.ndarray | None = None) -> MapSnapshot:
         """A copy of the fused map to plan on; robots' own footprints count as free floor, and
         ``obstacle_discs`` (contacts no sensor mapped, center/core/bumps.py) as occupied. The planning
-        cells robot centres drove along (``trail_points``, densified) count as traversable
+        cells holding ``trail_points`` (where robot centres drove) count as traversable
         (``PlanningGrid.from_occupancy``'s ``trail``).
 
         Small unknown holes inside known space (the shadows other robots cast on a lidar, gaps between

@@ -52,7 +52,7 @@ from scipy.sparse.csgraph import dijkstra
 from center.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.mapping.raycast2d import cell_to_xy, sample_segments, xy_to_cell
 
-__all__ = ["PlanningGrid"]
+__all__ = ["PlanningGrid", "densify_trail"]
 
 _SQRT2 = float(np.sqrt(2.0))
 
@@ -62,26 +62,31 @@ TRAIL_JOIN_M = 0.7
 0.6 m/s); a longer gap is a jump (another robot's rows, a restart) or a turn, and is not drawn."""
 
 
-def _trail_cells(points: np.ndarray, ox: float, oy: float, res: float,
-                 shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Cells (iy, ix) of a grid at ``res`` (origin ox, oy) under a trail: its points and, for steps up to
-    ``TRAIL_JOIN_M``, the straight line between them sampled at half a cell (8-connected). A row of NaN
-    separates trails (two robots' positions are never joined)."""
-    pts = points[np.all(np.isfinite(points), axis=1)]
-    parts = [pts]
+def densify_trail(points: np.ndarray, spacing: float) -> np.ndarray:
+    """The finite positions of a trail (N, 2; a row of NaN separates two robots' trails) plus points every
+    ``spacing`` along each step of at most ``TRAIL_JOIN_M`` between consecutive positions."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    parts = [points[np.all(np.isfinite(points), axis=1)]]
     if len(points) > 1:
         a, b = points[:-1], points[1:]
         with np.errstate(invalid="ignore"):
             step = np.linalg.norm(b - a, axis=1)
-            join = (step <= TRAIL_JOIN_M) & (step > res / 2)
+            join = (step <= TRAIL_JOIN_M) & (step > spacing)
         if join.any():
-            n = np.ceil(step[join] / (res / 2)).astype(np.int64)
+            n = np.ceil(step[join] / spacing).astype(np.int64)
             seg = np.repeat(np.flatnonzero(join), n)
             frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) + 0.5) / np.repeat(n, n)
             parts.append(a[seg] + (b[seg] - a[seg]) * frac[:, None])
-    allp = np.vstack(parts)
-    ix = np.floor((allp[:, 0] - ox) / res).astype(np.int64)
-    iy = np.floor((allp[:, 1] - oy) / res).astype(np.int64)
+    return np.vstack(parts)
+
+
+def _cells_under(points: np.ndarray, ox: float, oy: float, res: float,
+                 shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Cells (iy, ix) of a grid at ``res`` (origin ox, oy) holding the (N, 2) points that fall inside it."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    ix = np.floor((pts[:, 0] - ox) / res).astype(np.int64)
+    iy = np.floor((pts[:, 1] - oy) / res).astype(np.int64)
     ok = (iy >= 0) & (iy < shape[0]) & (ix >= 0) & (ix < shape[1])
     return iy[ok], ix[ok]
 
@@ -212,9 +217,9 @@ class PlanningGrid:
         is traversable by definition but often unobserved (otherwise the inflated blob
         of unknown around a robot makes it snap to one arbitrary side of it).
 
-        ``trail`` (N, 2): positions robot centres reported, in order; the cells along it (consecutive
-        positions at most ``TRAIL_JOIN_M`` apart joined by a straight line) are traversable whatever the
-        map says. Why: a robot centre that stood there had nothing within its radius, but the fused map
+        ``trail`` (N, 2): points robot centres passed (a robot's reported positions densified with
+        :func:`densify_trail`, or cell centres of them); the cells holding them are traversable whatever
+        the map says. Why: a robot centre that stood there had nothing within its radius, but the fused map
         can narrow a passage a robot drove through (depth noise, close-up scans of the furniture beside
         it) until inflation closes it; two robots once sat 9 minutes in a pocket of a large scene that the
         planner no longer connected to anything.
@@ -277,7 +282,7 @@ class PlanningGrid:
         if trail is not None and len(trail):
             ox = grid.origin_x + x0 * grid.resolution
             oy = grid.origin_y + y0 * grid.resolution
-            ty, tx = _trail_cells(np.asarray(trail, dtype=np.float64).reshape(-1, 2), ox, oy, res, (hc, wc))
+            ty, tx = _cells_under(trail, ox, oy, res, (hc, wc))
             traversable[ty, tx] = True
         node_id, cells, graph = _build_graph(traversable, res)
         if cells.shape[0] > 0:

@@ -254,3 +254,23 @@ def test_idle_robots_get_given_up_frontiers_again_before_every_robot_runs_dry(mi
     assert rounds[0]["generated"] == 0 and not rounds[0]["relaxed"]  # every frontier given up
     assert rounds[1]["relaxed"] and rounds[1]["assigned"] > 0 and not rounds[1]["final_check"]
     assert idle.remaining > 0
+
+
+def test_trail_cells_are_gathered_incrementally_and_match_the_whole_trail() -> None:
+    from center.planning import densify_trail
+
+    core = MissionCore(MissionParams(mission_id="m"))
+    for rid, y in (("r0", 1.0), ("r1", 3.0)):
+        core.handle_status(_status(rid, 1, 0.0, x=1.0, y=y))
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    r0.trail += [(float(t), 1.0 + 0.6 * t, 1.0) for t in range(1, 5)]
+    first = core._trail_points()
+    r0.trail += [(float(t), 1.0 + 0.6 * t, 1.0) for t in range(5, 9)]  # reported after that round
+    r1.trail += [(1.0, 1.0, 3.5)]
+    cells = core._trail_points()
+    res, ox, oy = core.params.planning_resolution_m, core.map.lidar.origin_x, core.map.lidar.origin_y
+    whole = np.vstack([densify_trail(np.asarray(r.trail)[:, 1:], res / 2) for r in (r0, r1)])
+    expected = {(int(np.floor((x - ox) / res)), int(np.floor((y - oy) / res))) for x, y in whole}
+    got = {(int(np.floor((x - ox) / res)), int(np.floor((y - oy) / res))) for x, y in cells}
+    assert got == expected and len(cells) == len(got) and len(first) < len(cells)
+    assert not any(abs(y - 2.0) < 0.5 for _, y in cells)  # r0's and r1's trails are never joined

@@ -7,7 +7,7 @@ import pytest
 
 import center.planning.grid_paths as gp
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from center.planning import PlanningGrid
+from center.planning import PlanningGrid, densify_trail
 
 RES = 0.05
 
@@ -185,7 +185,7 @@ def test_a_trail_through_a_narrowed_doorway_keeps_it_open() -> None:
     assert np.isinf(closed.distances(a, b)[0, 0])
     # a robot drove through at 0.6 m/s, reporting about once a second
     trail = np.column_stack([np.arange(2.0, 6.01, 0.6), np.full(7, 1.5)])
-    opened = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=trail)
+    opened = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=densify_trail(trail, 0.05))
     assert opened.distances(a, b)[0, 0] == pytest.approx(6.0, abs=0.3)
     route = opened.route(a[0], b[0])
     assert route is not None and np.all(np.abs(route[:, 1] - 1.5) < 0.5)
@@ -193,8 +193,8 @@ def test_a_trail_through_a_narrowed_doorway_keeps_it_open() -> None:
 
 def test_trail_rows_far_apart_or_of_other_robots_are_not_joined() -> None:
     across = np.array([[3.7, 1.5], [np.nan, np.nan], [4.3, 1.5]])  # two robots either side of the door
-    pg = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=across)
+    pg = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=densify_trail(across, 0.05))
     assert np.isinf(pg.distances(np.array([[1.0, 1.5]]), np.array([[7.0, 1.5]]))[0, 0])
     jump = np.array([[2.0, 1.5], [6.0, 1.5]])  # 4 m in one step: a jump, not a drive
-    pg = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=jump)
+    pg = PlanningGrid.from_occupancy(_narrowed_door(), robot_radius=0.3, trail=densify_trail(jump, 0.05))
     assert np.isinf(pg.distances(np.array([[1.0, 1.5]]), np.array([[7.0, 1.5]]))[0, 0])
