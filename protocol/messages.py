@@ -155,6 +155,10 @@ class RobotStatus(Message):
     idle_s: NonNegFloat = 0.0
     mode_switches: Annotated[int, Field(ge=0)] = 0
     battery: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
+    scans_taken: Annotated[int, Field(ge=0)] = 0
+    """Sequence number of the robot's latest scan (0: none yet). A center holding every scan up to it knows
+    nothing of this robot is still in flight (it may then end the mission without waiting out a quiet
+    period)."""
 
 
 class LidarScan(Message):

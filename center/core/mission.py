@@ -433,8 +433,12 @@ class MissionCore:
         return self._scans_since_plan > 0 and self.now - self._last_plan_time >= self.params.min_replan_interval_s
 
     def _quiet_and_idle(self, active: list[RobotRecord]) -> bool:
+        """Every robot idle, and nothing of theirs still on the way: each one's scans are all in (by the
+        numbers their statuses give), or, for robots that do not say, none arrived for ``end_quiet_s``."""
         if not all(r.is_idle() for r in active):
             return False
+        if all(r.scans_in() for r in active):
+            return True
         since = max(max(r.idle_since or self.now for r in active), self._last_scan_time)
         return self.now - since >= self.params.end_quiet_s
 

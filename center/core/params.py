@@ -44,7 +44,8 @@ class MissionParams:
     """With every robot idle and no scan arriving, this many rounds in a row that assign nothing end the
     mission (tasks were generated that no robot can reach)."""
     end_quiet_s: float = 3.0
-    """All robots idle and no scan for this long, then a last round; no task => the mission ends."""
+    """All robots idle and no scan for this long, then a last round; no task => the mission ends. Not waited
+    for when every robot's status names its latest scan and all of them are in (nothing is in flight)."""
     lost_timeout_s: float = 20.0
     """A robot whose status heartbeat stays silent this long is lost: its unfinished tasks are released."""
     liveliness_grace_s: float = 3.0

@@ -88,6 +88,8 @@ class RobotRecord:
     token_gone_at: float | None = None
     """When its liveliness token went away (None: present, or never seen)."""
     path_sent_at: float = -1e9
+    scans_taken: int = 0
+    """The robot's latest scan number, as its last status says (0: none, or an agent that does not say)."""
 
     @property
     def remaining(self) -> int:
@@ -100,6 +102,10 @@ class RobotRecord:
     def is_idle(self) -> bool:
         """Finished every task it was given, and has seen its latest path."""
         return self.remaining == 0 and self.acked_revision >= self.revision and self.state is RobotState.IDLE
+
+    def scans_in(self) -> bool:
+        """Every scan the robot says it took has arrived (False when it does not say)."""
+        return self.scans_taken > 0 and self.scans.count > 0 and self.scans.contiguous >= self.scans_taken
 
     def end_point(self) -> tuple[np.ndarray, Mode]:
         """Where its path ends (and in which mode): the start of anything appended to it."""
@@ -121,6 +127,7 @@ class RobotRecord:
         self.busy_s = status.busy_s
         self.idle_s = status.idle_s
         self.mode_switches = status.mode_switches
+        self.scans_taken = status.scans_taken
         if status.path_revision == self.revision:
             self.task_index = min(max(self.task_index, status.task_index), len(self.path))
         self.acked_revision = max(self.acked_revision, status.path_revision)

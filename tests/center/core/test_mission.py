@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from center.core.mission import MissionCore, MissionState
 from center.core.params import MissionParams
@@ -203,6 +204,50 @@ def test_a_mission_whose_tasks_no_robot_takes_ends_instead_of_waiting_out_the_cl
         core.tick(t)
     assert core.state is MissionState.FINISHED and "no task any robot can take" in core.end_reason
     assert t < 10.0 and len(rounds) <= 2  # one round, one end check, then the end
+
+
+@pytest.mark.parametrize("says", [True, False])
+def test_the_end_check_runs_once_every_scan_a_robot_took_is_in(monkeypatch, says: bool) -> None:
+    """A status names the robot's latest scan: with all of them in, nothing is in flight and the end check
+    runs at once; with one on its way, it waits for it; an agent that does not say gets the quiet period."""
+    from protocol import LidarScan
+
+    core = MissionCore(MissionParams(mission_id="m", expected_robots=1, end_quiet_s=3.0))
+    core.handle_status(_status("r0", 1, 0.0))
+    core.tick(0.0)  # the turn-around path
+    checks: list[tuple[float, bool]] = []
+
+    def empty_round(active, final_check=False, relaxed=False):
+        checks.append((core.now, final_check))
+        core._last_plan_time, core._scans_since_plan = core.now, 0
+        for robot in active:
+            robot.planned_key = (robot.revision, robot.task_index)
+        return [], 0
+
+    monkeypatch.setattr(core, "_plan_round", empty_round)
+
+    def scan(seq: int, t: float) -> LidarScan:
+        return LidarScan(mission_id="m", robot_id="r0", seq=seq, sim_time=t, pose=Pose2D(x=1, y=1, theta=0),
+                         angles=np.linspace(-3, 3, 16, dtype=np.float32), ranges=np.full(16, 2.0, np.float32),
+                         max_range=5.0)
+
+    core.now = 1.0
+    assert core.handle_scan(scan(1, 0.5)) and core.handle_scan(scan(2, 0.9))
+    core.handle_status(_status("r0", 2, 1.0, path_revision=0, task_index=1, scans_taken=3 if says else 0))
+    core.tick(1.0)
+    assert core.state is MissionState.RUNNING and not any(final for _, final in checks)  # scan 3 on its way
+    core.now = 1.2
+    assert core.handle_scan(scan(3, 1.0))
+    t = 1.2
+    core.tick(t)
+    while core.state is MissionState.RUNNING and t < 10.0:
+        t = round(t + 0.2, 1)
+        core.handle_status(_status("r0", int(t * 10), t, path_revision=0, task_index=1,
+                                   scans_taken=3 if says else 0))
+        core.tick(t)
+    assert core.state is MissionState.FINISHED
+    end_check = [when for when, final in checks if final]
+    assert end_check == ([1.2] if says else [pytest.approx(4.2)])  # at once / after end_quiet_s of quiet
 
 
 def test_a_robot_that_failed_a_task_gets_its_next_routes_from_where_it_stopped(mini_mission) -> None:
