@@ -430,6 +430,12 @@ class AgentCore:
             ),
         )
 
+    @property
+    def phase(self) -> Phase:
+        """What the agent is doing right now, finer than :meth:`robot_state` (a head sweep vs the
+        turn-around): what a benchmark books robot time to."""
+        return self._progress.phase
+
     def robot_state(self) -> RobotState:
         return {
             Phase.WAITING: RobotState.IDLE,

@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
             for node in world.nodes:
                 agent = node.core
                 task = agent.current_task()
-                booked[(agent._progress.phase.value, str(agent.mode), task.kind.value if task else "-")] += world.dt
+                booked[(agent.phase.value, str(agent.mode), task.kind.value if task else "-")] += world.dt
     finally:
         world.close()
     total = sum(booked.values())

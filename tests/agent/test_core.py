@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from agent.core import Phase
 from protocol import DepthFrame, LidarScan, Mode, RobotState, Task, TaskKind, TaskPath
 
 from .conftest import run_for
@@ -35,8 +36,12 @@ def test_exploration_task_moves_along_route_and_sweeps(make_agent) -> None:
     agent, driver, out = make_agent(sweep_frames=5, frame_time_s=0.5)
     task = Task(id="t2", kind=TaskKind.EXPLORATION, x=3.3, y=3.0, theta=-math.pi / 2,
                 route=[(2.0, 3.8), (3.3, 3.8), (3.3, 3.0)])
+    assert agent.phase is Phase.WAITING
     agent.on_path(_path(0, task))
-    run_for(agent, driver, 20.0)
+    run_for(agent, driver, 0.5)
+    assert agent.phase is Phase.MOVING
+    run_for(agent, driver, 19.5, t0=0.5)
+    assert agent.phase is Phase.WAITING
     x, y, th = driver.pose()
     assert math.hypot(x - 3.3, y - 3.0) < 0.05
     assert abs(th + math.pi / 2) < 0.1
@@ -141,6 +146,8 @@ def test_status_is_periodic_and_lidar_streams_while_moving(make_agent) -> None:
     assert all(m.robot_id == "r0" for m in lidar)
     seqs = [m.seq for _, m in out.sent if hasattr(m, "seq") and m.type != "status"]
     assert seqs == sorted(set(seqs))
+    agent.publish_status(8.0)
+    assert out.of("status")[-1].scans_taken == seqs[-1]  # what the center needs to know nothing is in flight
 
 
 def test_reconstruction_task_scans_the_object_with_the_hand_camera(make_agent) -> None:
