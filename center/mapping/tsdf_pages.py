@@ -15,6 +15,7 @@ blocks between Open3D's hash map and the pager.
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import weakref
@@ -23,11 +24,35 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BlockPager", "PagedTile", "tile_codes"]
+__all__ = ["BlockPager", "PagedTile", "sweep_orphans", "tile_codes"]
 
 _TILE_BITS = 20
 _TILE_OFFSET = 1 << (_TILE_BITS - 1)
 _TILE_MASK = (1 << _TILE_BITS) - 1
+
+
+_PREFIX = "tsdf-pages-"
+
+
+def sweep_orphans(parent: str | Path | None = None) -> list[Path]:
+    """Remove page directories left by centers that are gone (killed before their clean-up ran).
+
+    Why: a map removes its pages when it goes away, but a SIGKILLed or crashed center cannot, and every
+    such run would leave up to the scene's TSDF on disk. A directory is named after its process id; one
+    whose process no longer runs is an orphan (a live or unknowable process is left alone)."""
+    removed = []
+    for path in Path(parent or tempfile.gettempdir()).glob(f"{_PREFIX}*-*"):
+        pid_text = path.name[len(_PREFIX):].split("-", 1)[0]
+        if not pid_text.isdigit() or int(pid_text) == os.getpid() or not path.is_dir():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+        except ProcessLookupError:
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+        except (PermissionError, OverflowError):
+            continue  # another user's process, or not a pid at all
+    return removed
 
 
 def tile_codes(blocks: np.ndarray, tile_blocks: int) -> np.ndarray:
@@ -117,7 +142,8 @@ class BlockPager:
         if self._dir is None:
             if self._parent is not None:
                 self._parent.mkdir(parents=True, exist_ok=True)
-            self._dir = Path(tempfile.mkdtemp(prefix="tsdf-pages-", dir=self._parent))
+            sweep_orphans(self._parent)
+            self._dir = Path(tempfile.mkdtemp(prefix=f"{_PREFIX}{os.getpid()}-", dir=self._parent))
             self._cleanup = weakref.finalize(self, shutil.rmtree, str(self._dir), True)
         return self._dir / f"{code:016x}.tile"
 

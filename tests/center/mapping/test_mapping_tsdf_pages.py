@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from center.mapping import TSDFMap, TSDFParams
-from center.mapping.tsdf_pages import BlockPager, PagedTile, tile_codes, tile_index
+from center.mapping.tsdf_pages import BlockPager, PagedTile, sweep_orphans, tile_codes, tile_index
 from sim_agents.params import HEAD_CAMERA
 from sim_agents.scenes import two_room_scene
 from sim_agents.sensors import render_depth
@@ -135,6 +138,27 @@ def test_pager_picks_the_oldest_tiles(tmp_path) -> None:
     assert pager.paged_tiles == 0 and pager.bytes_on_disk == 0
     with pytest.raises(ValueError):
         BlockPager(0)
+
+
+def test_pages_of_a_killed_center_are_swept_by_the_next_one(tmp_path) -> None:
+    """A SIGKILLed center cannot remove its pages: the next map to page into the same place does, and
+    leaves a live process's pages (and anything not named like pages) alone."""
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True)
+    dead = tmp_path / f"tsdf-pages-{int(gone.stdout)}-abc"
+    dead.mkdir()
+    (dead / "0000000000000001.tile").write_bytes(b"x" * 64)
+    alive = tmp_path / f"tsdf-pages-{os.getppid()}-def"
+    alive.mkdir()
+    other = tmp_path / "tsdf-pages-notapid-x"
+    other.mkdir()
+    pager = BlockPager(8, tmp_path)
+    tile = PagedTile(np.zeros((1, 3), np.int32), [np.ones((1, 8, 8, 8, 1), np.float32)])
+    pager.write(1, tile)
+    assert not dead.exists() and alive.exists() and other.exists()
+    mine = [p for p in tmp_path.iterdir() if p.name.startswith(f"tsdf-pages-{os.getpid()}-")]
+    assert len(mine) == 1 and any(mine[0].iterdir())
+    assert sweep_orphans(tmp_path) == []  # nothing left to sweep; our own pages stay
 
 
 def test_params_refuse_bad_bounds() -> None:
