@@ -548,7 +548,7 @@ class MissionCore:
                 if self._prune_stale(robot, snapshot):
                     changed.add(robot.id)
         hungry = {r.id for r in active if self._hungry(r)}
-        recon = self.objects.plan(snapshot.planning, snapshot.grid)
+        recon = self.objects.plan(snapshot.planning, snapshot.grid, assess_pending=self.params.recon_assess_pending)
         outcome: PlanOutcome = self.planner.plan(
             snapshot, active, hungry, self._attempt_points(final_check or relaxed), self._pending_points(active),
             self.params.tasks_per_robot * len(active), self.assigner, recon,

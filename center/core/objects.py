@@ -145,14 +145,19 @@ class ObjectReconstruction:
                     state.dirty = True
 
     # ---------------------------------------------------------------- planning
-    def plan(self, planning: Any, occupancy: Any) -> list[ReconPlan]:
-        """Re-assess the objects whose scans grew; reconstruction tasks for the incomplete ones."""
+    def plan(self, planning: Any, occupancy: Any, assess_pending: bool = False) -> list[ReconPlan]:
+        """Re-assess the objects whose scans grew; reconstruction tasks for the incomplete ones.
+
+        ``assess_pending``: objects with tasks still pending may be re-assessed too (their views count as
+        taken)."""
         self.refresh()
         if not self.params.reconstruction:
             return []
         released = self._offer_released()
+        cap = self.recon_params.max_tasks_per_object
         candidates = [s for s in self.states.values()
-                      if s.dirty and not s.pending and s.points >= self.params.recon_min_points
+                      if s.dirty and (not s.pending or (assess_pending and len(s.pending) < cap))
+                      and s.points >= self.params.recon_min_points
                       and self._budget_left(s) > 0 and not self.history.no_more_tasks(s.instance)]
         candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))
         chosen = candidates[: self.params.recon_objects_per_round]
@@ -162,7 +167,9 @@ class ObjectReconstruction:
         for s in chosen:
             pts = self.map.points(s.instance)
             normals = self.map.normals(s.instance)
-            observations.append(ObjectObservation(s.instance, s.category, pts, normals))
+            taken = [self._task_info[t][1] for t in sorted(s.pending) if t in self._task_info]
+            observations.append(ObjectObservation(s.instance, s.category, pts, normals,
+                                                  np.array(taken, dtype=np.float64).reshape(-1, 5)))
         result = generate_reconstruction_tasks(observations, self.completer, planning, self.recon_params,
                                                self.history, occupancy)
         self.assessments += len(chosen)

@@ -93,6 +93,11 @@ class MissionParams:
     """Reconstruction tasks one object may get over the whole mission (0: no limit), four rounds of the
     generator's three per object: a bound for objects whose gain never settles below ``recon_min_gain``
     (scans that keep adding a little noisy surface, or a single robot whose exploration keeps growing them)."""
+    recon_assess_pending: bool = False
+    """Re-assess an object whose scan grew while some of its reconstruction tasks are still pending, their
+    views counted as taken (at most the generator's per-object cap outstanding), instead of waiting until
+    every pending one is done: more of an object's views run in parallel, on more robots. Small scenes, five
+    seeds: T-LB 0.052 -> 0.037, O-Comp +2 points, T-C +11 % (more reconstruction tasks) (BENCHMARKS.md)."""
     recon_transit: bool = True
     """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""

@@ -81,6 +81,10 @@ class ObjectObservation:
     category: str
     points: np.ndarray
     normals: np.ndarray | None = None  # accepted for future use; C's normals come from PCA
+    taken: np.ndarray | None = None
+    """(k, 5) viewpoints (x, y, z, theta, phi) of this object's tasks still on their way: what they are
+    expected to see counts as seen, and they count toward ``max_tasks_per_object`` (the next views of an
+    object can be chosen before its last ones are done, for robots that would otherwise wait)."""
 
 
 @dataclass(frozen=True)
@@ -490,10 +494,15 @@ def _select_viewpoints(
     m = params.los_object_margin_m
     box = np.array([cloud[:, 0].min() - m, cloud[:, 1].min() - m, cloud[:, 0].max() + m, cloud[:, 1].max() + m])
     scores = sc.scores.copy()
+    limit = params.max_tasks_per_object
+    if obs.taken is not None and len(obs.taken):
+        taken = np.asarray(obs.taken, dtype=np.float64).reshape(-1, 5)
+        scores[visible_points(taken[:, :3], taken[:, 3], taken[:, 4], cloud, normals, params).any(axis=0)] = 0.0
+        limit -= len(taken)
     apex_ok = np.ones(cloud.shape[0], dtype=bool)
     min_cov = max(params.min_coverage, params.min_coverage_fraction * float(sc.scores.sum()))
     tasks: list[ReconstructionTask] = []
-    while len(tasks) < params.max_tasks_per_object:
+    while len(tasks) < limit:
         chosen = None
         for _ in range(params.max_apex_tries):
             masked = np.where(apex_ok, scores, -1.0)

@@ -15,7 +15,7 @@ class Generated(Exception):
 
 def _component(budget: int, tasks: int, monkeypatch) -> ObjectReconstruction:
     def generator(observations, *_args, **_kw):
-        raise Generated([o.instance for o in observations])
+        raise Generated([(o.instance, None if o.taken is None else o.taken.tolist()) for o in observations])
 
     monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
     monkeypatch.setattr(ObjectReconstruction, "refresh", lambda self: None)
@@ -52,3 +52,21 @@ def test_the_tsdf_memory_bound_comes_from_the_mission(tmp_path) -> None:
     assert unbounded.tsdf.params.resident_blocks == 0 and unbounded.tsdf.paging == {}
     with pytest.raises(ValueError, match="tsdf_resident_mb"):
         objects_module.tsdf_params(MissionParams(mission_id="m", tsdf_resident_mb=1.0))
+
+
+def test_an_object_with_pending_tasks_waits_for_them_unless_asked(monkeypatch) -> None:
+    """By default an object's next views wait until its pending tasks are done; with ``assess_pending``
+    it is assessed with their views as taken, until the per-object cap is outstanding."""
+    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch)
+    view = (1.0, 2.0, 0.8, 0.5, -0.2)
+    comp.states[5].pending.add("t0")
+    comp._task_info["t0"] = (5, view, 0.4)
+    assert comp.plan(None, None) == []
+    with pytest.raises(Generated) as got:
+        comp.plan(None, None, assess_pending=True)
+    assert got.value.args[0] == [(5, [list(view)])]
+    cap = comp.recon_params.max_tasks_per_object
+    for i in range(1, cap):
+        comp.states[5].pending.add(f"t{i}")
+        comp._task_info[f"t{i}"] = (5, view, 0.4)
+    assert comp.plan(None, None, assess_pending=True) == []  # the cap is outstanding

@@ -216,6 +216,27 @@ def test_coverage_is_greedy_with_score_update(full, half, room) -> None:
     assert res.tasks[1].coverage < sc.scores[v2].sum()  # overlapping, zeroed points are not counted
 
 
+def test_views_still_on_their_way_count_as_taken(full, half, room) -> None:
+    """An object re-assessed while some of its tasks are pending: their views are not proposed again,
+    what they will see earns nothing, and they count toward the per-object cap."""
+    p = ReconstructionParams()
+    obs = ObjectObservation(1, "box", half)
+    first = run([obs], FixedCompleter(full), room).tasks
+    assert len(first) >= 2
+    pending = np.array([first[0].viewpoint])
+    again = run([ObjectObservation(1, "box", half, taken=pending)], FixedCompleter(full), room).tasks
+    assert 1 <= len(again) <= p.max_tasks_per_object - 1
+    assert all(t.viewpoint != first[0].viewpoint for t in again)
+    sc = score_object(obs, FixedCompleter(full), p)
+    normals = estimate_normals(sc.completed, p.normal_k)
+    seen = visible_points(pending[:, :3], pending[:, 3], pending[:, 4], sc.completed, normals, p)[0]
+    v = np.array([again[0].viewpoint])
+    mine = visible_points(v[:, :3], v[:, 3], v[:, 4], sc.completed, normals, p)[0]
+    assert again[0].coverage == pytest.approx(sc.scores[mine & ~seen].sum())  # credited only beyond it
+    all_pending = np.array([t.viewpoint for t in first] + [first[0].viewpoint] * (3 - len(first)))
+    assert run([ObjectObservation(1, "box", half, taken=all_pending)], FixedCompleter(full), room).tasks == []
+
+
 def test_history_blocks_the_neighbourhood_after_three_useless_scans(full, half, room) -> None:
     obs = ObjectObservation(1, "box", half)
     first = run([obs], FixedCompleter(full), room).tasks[0]
