@@ -575,6 +575,10 @@ class MissionCore:
                 assigned += 1
             self._set_transits(robot, first_new)
             changed.add(robot.id)
+        if recon:
+            given = {(t.instance, t.viewpoint) for tasks in outcome.appended.values() for t in tasks
+                     if t.kind is TaskKind.RECONSTRUCTION}
+            self.objects.plans_unassigned([p for p in recon if (p.instance, p.viewpoint) not in given])
         if self.params.work_stealing and not self.params.synchronous:
             changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
         out = []

@@ -211,6 +211,16 @@ class ObjectReconstruction:
         self._released = keep
         return offer
 
+    def plans_unassigned(self, plans: list[ReconPlan]) -> None:
+        """Plans of this round that no robot got (the assignment's travel-energy cut, or no robot of the
+        mode reaches them): offered again in the next rounds, as the paper's exploration tasks come back
+        with every round, instead of waiting for the object's scan to grow. A plan already being re-offered
+        keeps the offers it has left."""
+        offered = {(p.instance, p.viewpoint) for p, _ in self._released}
+        for plan in plans:
+            if (plan.instance, plan.viewpoint) not in offered:
+                self._released.append((plan, 2))
+
     def task_released(self, task: Task) -> None:
         """A task of a lost robot: withdrawn from it, its viewpoint offered to the others."""
         info = self._task_info.get(task.id)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 import center.core.objects as objects_module
-from center.core.objects import ObjectReconstruction, ObjectState
+from center.core.objects import ObjectReconstruction, ObjectState, ReconPlan
 from center.core.params import MissionParams
 
 
@@ -70,3 +70,25 @@ def test_an_object_with_pending_tasks_waits_for_them_unless_asked(monkeypatch) -
         comp.states[5].pending.add(f"t{i}")
         comp._task_info[f"t{i}"] = (5, view, 0.4)
     assert comp.plan(None, None, assess_pending=True) == []  # the cap is outstanding
+
+
+def test_plans_no_robot_got_are_offered_again(monkeypatch) -> None:
+    """A reconstruction plan the assignment left out comes back in the next two rounds (not only once the
+    object's scan grows), unless a task was made of it or its object got complete."""
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    comp.states[5].dirty = False  # nothing to re-assess: only offers come out
+    plan = ReconPlan(5, 1.0, 2.0, 0.0, (1.2, 2.0, 0.8, 0.0, -0.3), (1.8, 2.0, 0.5), 3.0)
+    other = ReconPlan(5, 3.0, 2.0, 0.0, (3.2, 2.0, 0.8, 0.0, -0.3), (3.8, 2.0, 0.5), 2.0)
+    comp.plans_unassigned([plan, other])
+    comp.plans_unassigned([plan])  # left out again: keeps the offers it has, no duplicate
+    assert comp.plan(None, None) == [plan, other]
+    comp.task_created(_task("t9", other))  # a robot got this one
+    assert comp.plan(None, None) == [plan]
+    assert comp.plan(None, None) == []  # two offers, then the object's own re-assessment takes over
+
+
+def _task(task_id: str, plan: ReconPlan):
+    from protocol import Task, TaskKind
+
+    return Task(id=task_id, kind=TaskKind.RECONSTRUCTION, x=plan.x, y=plan.y, theta=plan.theta,
+                viewpoint=plan.viewpoint, target=plan.target, target_instance=plan.instance)
