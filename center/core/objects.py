@@ -163,6 +163,9 @@ class ObjectReconstruction:
         chosen = candidates[: self.params.recon_objects_per_round]
         if not chosen:
             return released
+        assessed = {s.instance for s in chosen}  # a fresh assessment supersedes an object's offered plans
+        released = [p for p in released if p.instance not in assessed]
+        self._released = [(p, n) for p, n in self._released if p.instance not in assessed]
         observations = []
         for s in chosen:
             pts = self.map.points(s.instance)

@@ -85,6 +85,11 @@ def test_plans_no_robot_got_are_offered_again(monkeypatch) -> None:
     comp.task_created(_task("t9", other))  # a robot got this one
     assert comp.plan(None, None) == [plan]
     assert comp.plan(None, None) == []  # two offers, then the object's own re-assessment takes over
+    comp.plans_unassigned([plan])
+    comp.task_finished(_task("t9", other), ok=True)  # done: the object is due, and its assessment
+    with pytest.raises(Generated):  # replaces what was on offer
+        comp.plan(None, None)
+    assert comp._released == []
 
 
 def _task(task_id: str, plan: ReconPlan):
