@@ -453,7 +453,7 @@ class AgentCore:
             pose=Pose2D(x=x, y=y, theta=theta), mode=self.mode, state=self.robot_state(),
             path_revision=self.revision, task_index=self.offset + self.index, failed_task_ids=self.failed_ids[-32:],
             distance_m=self.driver.distance_travelled(), busy_s=self.stats.busy_s,
-            idle_s=self.stats.idle_s, mode_switches=self.stats.mode_switches, scans_taken=self._seq,
+            idle_s=self.stats.idle_s, mode_switches=self.stats.mode_switches, scans_taken=self.last_scan_seq,
         )
 
     def publish_status(self, now: float) -> None:

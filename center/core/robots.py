@@ -105,7 +105,7 @@ class RobotRecord:
 
     def scans_in(self) -> bool:
         """Every scan the robot says it took has arrived (False when it does not say)."""
-        return self.scans_taken > 0 and self.scans.count > 0 and self.scans.contiguous >= self.scans_taken
+        return self.scans_taken > 0 and self.scans.contiguous >= self.scans_taken
 
     def end_point(self) -> tuple[np.ndarray, Mode]:
         """Where its path ends (and in which mode): the start of anything appended to it."""
