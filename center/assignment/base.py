@@ -27,6 +27,9 @@ class RobotSlot:
     transit: tuple[float, float] | None = None
     """``(approach_m, switch_s)`` when a reconstructor drives far routes arm tucked (center/core/transit.py):
     the last ``approach_m`` at reconstructor speed, the rest at explorer speed, two switches of ``switch_s``."""
+    focus: int | None = None
+    """The object its path ends at (its last task reconstructs it), None otherwise: the NBO baseline keeps
+    scanning that object while it has views left."""
 
     def travel_seconds(self, metres: np.ndarray, mode: Mode) -> np.ndarray:
         """Seconds to drive ``metres`` (any shape) in ``mode``: what assigners weigh instead of metres,
@@ -48,6 +51,7 @@ class TaskSlot:
     kind: TaskKind
     xy: np.ndarray  # (2,)
     mode: Mode | None = None  # the mode it runs in when a method overrides the kind's own
+    instance: int | None = None  # reconstruction: the object it scans
 
     @property
     def run_mode(self) -> Mode:

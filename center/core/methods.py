@@ -22,7 +22,7 @@ from typing import Any
 METHODS: dict[str, dict[str, Any]] = {
     "ours": {},
     "dong": {"synchronous": True, "reconstruction": False, "assigner": "balanced"},
-    "nbo1": {"synchronous": True, "assigner": "nbo"},
+    "nbo1": {"synchronous": True, "assigner": "nbo", "recon_reoffer_rounds": 0},
     "nosw-3e1r": {"mode_policy": "fixed", "explorer_share": 0.75},
     "nosw-2e2r": {"mode_policy": "fixed", "explorer_share": 0.5},
     "nosw-1e3r": {"mode_policy": "fixed", "explorer_share": 0.25},

@@ -202,8 +202,8 @@ class ObjectReconstruction:
         return 1 << 30 if budget == 0 else budget - len(state.tasks)
 
     def _offer_released(self) -> list[ReconPlan]:
-        """Released viewpoints go into the next rounds again (twice at most, then the object's own
-        re-assessment takes over), unless their object got complete meanwhile."""
+        """Released viewpoints go into the next rounds again (``recon_reoffer_rounds`` at most, then the
+        object's own re-assessment takes over), unless their object got complete meanwhile."""
         keep, offer = [], []
         for plan, left in self._released:
             state = self.states.get(plan.instance)
@@ -222,7 +222,7 @@ class ObjectReconstruction:
         offered = {(p.instance, p.viewpoint) for p, _ in self._released}
         for plan in plans:
             if (plan.instance, plan.viewpoint) not in offered:
-                self._released.append((plan, 2))
+                self._released.append((plan, self._offers()))
 
     def task_released(self, task: Task) -> None:
         """A task of a lost robot: withdrawn from it, its viewpoint offered to the others."""
@@ -231,7 +231,11 @@ class ObjectReconstruction:
         if info is None or task.viewpoint is None or task.target is None:
             return
         plan = ReconPlan(info[0], task.x, task.y, task.theta, tuple(task.viewpoint), tuple(task.target), 0.0)
-        self._released.append((plan, 2))
+        self._released.append((plan, self._offers()))
+
+    def _offers(self) -> int:
+        rounds = self.params.recon_reoffer_rounds
+        return 1 << 30 if rounds == 0 else rounds
 
     def _settle_history(self, state: ObjectState) -> None:
         """Scans of this object since its last assessment: did they raise its completeness?"""

@@ -93,6 +93,9 @@ class MissionParams:
     """Reconstruction tasks one object may get over the whole mission (0: no limit), four rounds of the
     generator's three per object: a bound for objects whose gain never settles below ``recon_min_gain``
     (scans that keep adding a little noisy surface, or a single robot whose exploration keeps growing them)."""
+    recon_reoffer_rounds: int = 2
+    """Rounds a reconstruction plan no robot got (or a lost robot's) is offered again before it waits for
+    the object's next assessment (0: until then). A fresh assessment or the object's completion ends it."""
     recon_assess_pending: bool = False
     """Re-assess an object whose scan grew while some of its reconstruction tasks are still pending, their
     views counted as taken (at most the generator's per-object cap outstanding), instead of waiting until

@@ -165,11 +165,13 @@ class ExplorationPlanner:
         for robot in robots:
             end, mode = robot.end_point()
             ends.append(end)
-            slots.append(RobotSlot(robot.id, end, mode, robot.remaining, robot.id in hungry, speeds, transit))
+            slots.append(RobotSlot(robot.id, end, mode, robot.remaining, robot.id in hungry, speeds, transit,
+                                   robot.focus_instance()))
         task_xy = np.array([[t.x, t.y] for t in generated])
         nodes = np.vstack([np.asarray(ends).reshape(-1, 2), task_xy])
         cost = snapshot.planning.cost_matrix(nodes)
-        problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y]), t.mode) for t in generated], cost)
+        problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y]), t.mode, t.instance)
+                                             for t in generated], cost)
         assignment = assigner.assign(problem)
         for slot in slots:
             prev = slot.xy

@@ -114,6 +114,12 @@ class RobotRecord:
             return np.array([last.x, last.y]), last.run_mode
         return np.array([self.x, self.y]), self.mode
 
+    def focus_instance(self) -> int | None:
+        """The object its path ends at: that of its last task when it reconstructs one."""
+        if not self.path or self.path[-1].kind is not TaskKind.RECONSTRUCTION:
+            return None
+        return self.path[-1].target_instance
+
     def apply_status(self, status: RobotStatus) -> bool:
         """Take a status if it is newer than what we have (duplicates/out-of-order are ignored)."""
         if status.seq <= self.last_seq and status.sim_time <= self.last_seen:

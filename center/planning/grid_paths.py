@@ -91,8 +91,13 @@ def _cells_under(points: np.ndarray, ox: float, oy: float, res: float,
     return iy[ok], ix[ok]
 
 
-def _build_graph(traversable: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, csr_matrix]:
-    """Vectorised 8-connected CSR graph over traversable cells (both edge directions)."""
+def _build_graph(traversable: np.ndarray, res: float,
+                 driven: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, csr_matrix]:
+    """Vectorised 8-connected CSR graph over traversable cells (both edge directions).
+
+    ``driven`` (same shape): cells a robot centre passed. A diagonal step between two of them is an edge
+    even when a corner cell is not traversable: the robot drove it (a trail that crosses a cell corner
+    left only diagonal neighbours, and a robot standing at its end was cut off from every route)."""
     h, w = traversable.shape
     node_id = np.full((h, w), -1, dtype=np.int64)
     cells = np.argwhere(traversable)
@@ -111,10 +116,14 @@ def _build_graph(traversable: np.ndarray, res: float) -> tuple[np.ndarray, np.nd
     cols.append(node_id[1:, :][up])
     wts.append(np.full(rows[-1].size, res))
     ur = t[:-1, :-1] & t[1:, 1:] & t[1:, :-1] & t[:-1, 1:]
+    if driven is not None:
+        ur |= driven[:-1, :-1] & driven[1:, 1:]
     rows.append(node_id[:-1, :-1][ur])
     cols.append(node_id[1:, 1:][ur])
     wts.append(np.full(rows[-1].size, res * _SQRT2))
     ul = t[:-1, 1:] & t[1:, :-1] & t[1:, 1:] & t[:-1, :-1]
+    if driven is not None:
+        ul |= driven[:-1, 1:] & driven[1:, :-1]
     rows.append(node_id[:-1, 1:][ul])
     cols.append(node_id[1:, :-1][ul])
     wts.append(np.full(rows[-1].size, res * _SQRT2))
@@ -195,6 +204,8 @@ class PlanningGrid:
     _snap_iy: np.ndarray
     _snap_ix: np.ndarray
     _coarse_cache: dict[int, tuple[np.ndarray, csr_matrix]] = field(default_factory=dict, repr=False)
+    driven: np.ndarray | None = field(default=None, repr=False)
+    """Cells a robot centre passed (the trail), None without one: diagonal steps between them are edges."""
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -284,7 +295,11 @@ class PlanningGrid:
             oy = grid.origin_y + y0 * grid.resolution
             ty, tx = _cells_under(trail, ox, oy, res, (hc, wc))
             traversable[ty, tx] = True
-        node_id, cells, graph = _build_graph(traversable, res)
+            driven = np.zeros_like(traversable)
+            driven[ty, tx] = True
+        else:
+            driven = None
+        node_id, cells, graph = _build_graph(traversable, res, driven)
         if cells.shape[0] > 0:
             _, (siy, six) = ndimage.distance_transform_edt(~traversable, return_indices=True)
         else:
@@ -305,6 +320,7 @@ class PlanningGrid:
             max_snap_m=float(max_snap_m),
             _snap_iy=np.asarray(siy, dtype=np.int64),
             _snap_ix=np.asarray(six, dtype=np.int64),
+            driven=driven,
         )
 
     # ------------------------------------------------------------------ geometry
@@ -423,7 +439,11 @@ class PlanningGrid:
         padded = np.zeros((hc * k, wc * k), dtype=bool)
         padded[:h, :w] = self.traversable
         coarse_trav = padded.reshape(hc, k, wc, k).any(axis=(1, 3))
-        node_id, _, graph = _build_graph(coarse_trav, self.resolution * k)
+        coarse_driven = None
+        if self.driven is not None:
+            padded[:h, :w] = self.driven
+            coarse_driven = padded.reshape(hc, k, wc, k).any(axis=(1, 3))
+        node_id, _, graph = _build_graph(coarse_trav, self.resolution * k, coarse_driven)
         fine_to_coarse = node_id[self.node_cells[:, 0] // k, self.node_cells[:, 1] // k]
         self._coarse_cache[k] = (fine_to_coarse, graph)
         return fine_to_coarse, graph

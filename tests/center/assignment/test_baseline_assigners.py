@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from hypothesis import given, settings
@@ -56,12 +57,32 @@ def test_balanced_drops_unreachable_tasks() -> None:
     assert sorted(t for tour in tours.values() for t in tour) == [0]
 
 
-def test_nbo_takes_objects_first_then_nearest_views() -> None:
+def _with_objects(problem: AssignmentProblem, instances: list[int | None], focus: list[int | None]) -> AssignmentProblem:
+    tasks = [replace(t, instance=i) for t, i in zip(problem.tasks, instances, strict=True)]
+    robots = [replace(r, focus=f) for r, f in zip(problem.robots, focus, strict=True)]
+    return AssignmentProblem(robots, tasks, problem.cost)
+
+
+def test_nbo_gives_one_task_a_round_objects_before_views() -> None:
     robots = np.array([[0.0, 0.0]])
     tasks = np.array([[1.0, 0.0], [5.0, 0.0], [2.0, 0.0], [9.0, 0.0]])
     kinds = [TaskKind.EXPLORATION, TaskKind.RECONSTRUCTION, TaskKind.EXPLORATION, TaskKind.RECONSTRUCTION]
-    tour = NextBestObjectAssigner().assign(_problem(robots, tasks, kinds)).tours["r0"]
-    assert tour == [1, 3, 2, 0]  # both objects (nearest first), then the views nearest from there
+    problem = _with_objects(_problem(robots, tasks, kinds), [None, 7, None, 8], [None])
+    assert NextBestObjectAssigner().assign(problem).tours["r0"] == [1]  # the nearest object's view, only it
+    views_only = _problem(robots, tasks[[0, 2]])
+    assert NextBestObjectAssigner().assign(views_only).tours["r0"] == [0]  # then the nearest view
+
+
+def test_nbo_stays_with_its_object_of_interest_while_it_has_views() -> None:
+    robots = np.array([[0.0, 0.0], [10.0, 0.0]])
+    tasks = np.array([[1.0, 0.0], [6.0, 0.0], [8.0, 0.0], [0.5, 0.0]])
+    kinds = [TaskKind.RECONSTRUCTION] * 3 + [TaskKind.EXPLORATION]
+    problem = _with_objects(_problem(robots, tasks, kinds), [3, 4, 4, None], [4, None])
+    tours = NextBestObjectAssigner().assign(problem).tours
+    assert tours["r0"] == [1]  # object 4's nearest view, though object 3's is nearer
+    assert tours["r1"] == [2]  # the turns do not hand out a task twice
+    done = _with_objects(_problem(robots[:1], tasks[[0, 3]], kinds[:1] + kinds[3:]), [3, None], [4])
+    assert NextBestObjectAssigner().assign(done).tours["r0"] == [0]  # object 4 has no view left: the next object
 
 
 def test_nbo_with_no_tasks_or_robots() -> None:

@@ -319,3 +319,17 @@ def test_trail_cells_are_gathered_incrementally_and_match_the_whole_trail() -> N
     got = {(int(np.floor((x - ox) / res)), int(np.floor((y - oy) / res))) for x, y in cells}
     assert got == expected and len(cells) == len(got) and len(first) < len(cells)
     assert not any(abs(y - 2.0) < 0.5 for _, y in cells)  # r0's and r1's trails are never joined
+
+
+def test_a_robot_whose_path_ends_on_an_object_has_it_in_focus() -> None:
+    """The NBO baseline keeps a robot on the object its path ends at (its object of interest)."""
+    from center.core.robots import RobotRecord
+    from protocol import Task, TaskKind
+
+    robot = RobotRecord("r0", 0.0, 0.0, 0.0)
+    assert robot.focus_instance() is None
+    robot.path.append(Task(id="t1", kind=TaskKind.RECONSTRUCTION, x=1.0, y=0.0, theta=0.0,
+                           viewpoint=(1.0, 0.0, 0.8, 0.0, 0.0), target=(1.5, 0.0, 0.5), target_instance=7))
+    assert robot.focus_instance() == 7
+    robot.path.append(Task(id="t2", kind=TaskKind.EXPLORATION, x=2.0, y=0.0, theta=0.0))
+    assert robot.focus_instance() is None

@@ -92,6 +92,26 @@ def test_plans_no_robot_got_are_offered_again(monkeypatch) -> None:
     assert comp._released == []
 
 
+def test_plans_stay_on_offer_until_the_object_is_reassessed_when_asked(monkeypatch) -> None:
+    """``recon_reoffer_rounds = 0`` (the NBO baseline, whose robot scans one object at a time): a plan no
+    robot got stays on offer round after round, until a fresh assessment of its object replaces it."""
+    monkeypatch.setattr(objects_module, "generate_reconstruction_tasks",
+                        lambda *_a, **_k: (_ for _ in ()).throw(Generated()))
+    monkeypatch.setattr(ObjectReconstruction, "refresh", lambda self: None)
+    comp = ObjectReconstruction(MissionParams(mission_id="m", recon_reoffer_rounds=0))
+    comp.states[5] = ObjectState(5, "sofa", points=5000, dirty=False)
+    plan = ReconPlan(5, 1.0, 2.0, 0.0, (1.2, 2.0, 0.8, 0.0, -0.3), (1.8, 2.0, 0.5), 3.0)
+    comp.plans_unassigned([plan])
+    for _ in range(10):
+        assert comp.plan(None, None) == [plan]
+    comp.states[5].dirty = True
+    monkeypatch.setattr(comp.map, "points", lambda _i: None)
+    monkeypatch.setattr(comp.map, "normals", lambda _i: None)
+    with pytest.raises(Generated):
+        comp.plan(None, None)
+    assert comp._released == []
+
+
 def _task(task_id: str, plan: ReconPlan):
     from protocol import Task, TaskKind
 
