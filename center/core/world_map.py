@@ -157,7 +157,9 @@ class WorldMap:
         """A copy of the fused map to plan on; robots' own footprints count as free floor, and
         ``obstacle_discs`` (contacts no sensor mapped, center/core/bumps.py) as occupied. The planning
         cells holding ``trail_points`` (where robot centres drove) count as traversable
-        (``PlanningGrid.from_occupancy``'s ``trail``).
+        (``PlanningGrid.from_occupancy``'s ``trail``), except within a robot radius of a contact: a robot
+        stopped against something on its trail was sent the same way again and again (94 tasks failed
+        within 0.4 s of each other on a large mission) while the trail kept the spot open.
 
         Small unknown holes inside known space (the shadows other robots cast on a lidar, gaps between
         beams) are filled as free: left unknown, the planner would inflate them by the robot radius and
@@ -168,6 +170,8 @@ class WorldMap:
             grid.mark_free_discs(robot_discs)
         if obstacle_discs is not None and len(obstacle_discs):
             grid.mark_occupied_discs(obstacle_discs)
+            if trail_points is not None and len(trail_points):
+                trail_points = _off_contacts(trail_points, obstacle_discs, self.params.robot_radius_m)
         fill_small_unknown_holes(grid, self.params.hole_max_m2)
         return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m, trail_points)
 
@@ -205,3 +209,12 @@ class WorldMap:
         extent = (grid.origin_x + win[2] * r, grid.origin_x + win[3] * r,
                   grid.origin_y + win[0] * r, grid.origin_y + win[1] * r)
         return rgb, extent
+
+
+def _off_contacts(points: np.ndarray, discs: np.ndarray, radius: float) -> np.ndarray:
+    """``points`` (N, 2) farther than ``radius`` from every disc (K, 3: x, y, r)."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    keep = np.ones(len(points), dtype=bool)
+    for x, y, r in np.asarray(discs, dtype=np.float64).reshape(-1, 3):
+        keep &= np.hypot(points[:, 0] - x, points[:, 1] - y) > r + radius
+    return points[keep]

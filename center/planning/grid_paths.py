@@ -35,8 +35,8 @@ cell wide, so for k * res <= that band walls survive), with k picked so that sou
 stays within a work budget. ``limit`` caps how far a Dijkstra searches: pairs farther apart become
 inf ("too far for this round"), which the assigners treat as unreachable.
 
-Query points are snapped to the nearest traversable cell within ``max_snap_m``
-(robots' own cells often look unknown/occupied/inflated); distances add the
+Query points are snapped to the nearest traversable cell within ``max_snap_m``, out of pockets of
+fewer than ``POCKET_NODES`` cells (robots' own cells often look unknown/occupied/inflated); distances add the
 Euclidean offsets from the query points to their snapped cell centres.
 """
 
@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from center.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.mapping.raycast2d import cell_to_xy, sample_segments, xy_to_cell
@@ -91,13 +91,8 @@ def _cells_under(points: np.ndarray, ox: float, oy: float, res: float,
     return iy[ok], ix[ok]
 
 
-def _build_graph(traversable: np.ndarray, res: float,
-                 driven: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, csr_matrix]:
-    """Vectorised 8-connected CSR graph over traversable cells (both edge directions).
-
-    ``driven`` (same shape): cells a robot centre passed. A diagonal step between two of them is an edge
-    even when a corner cell is not traversable: the robot drove it (a trail that crosses a cell corner
-    left only diagonal neighbours, and a robot standing at its end was cut off from every route)."""
+def _build_graph(traversable: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, csr_matrix]:
+    """Vectorised 8-connected CSR graph over traversable cells (both edge directions)."""
     h, w = traversable.shape
     node_id = np.full((h, w), -1, dtype=np.int64)
     cells = np.argwhere(traversable)
@@ -116,14 +111,10 @@ def _build_graph(traversable: np.ndarray, res: float,
     cols.append(node_id[1:, :][up])
     wts.append(np.full(rows[-1].size, res))
     ur = t[:-1, :-1] & t[1:, 1:] & t[1:, :-1] & t[:-1, 1:]
-    if driven is not None:
-        ur |= driven[:-1, :-1] & driven[1:, 1:]
     rows.append(node_id[:-1, :-1][ur])
     cols.append(node_id[1:, 1:][ur])
     wts.append(np.full(rows[-1].size, res * _SQRT2))
     ul = t[:-1, 1:] & t[1:, :-1] & t[1:, 1:] & t[:-1, :-1]
-    if driven is not None:
-        ul |= driven[:-1, 1:] & driven[1:, :-1]
     rows.append(node_id[:-1, 1:][ul])
     cols.append(node_id[1:, :-1][ul])
     wts.append(np.full(rows[-1].size, res * _SQRT2))
@@ -133,6 +124,24 @@ def _build_graph(traversable: np.ndarray, res: float,
     n = cells.shape[0]
     graph = csr_matrix((np.concatenate([wt, wt]), (np.concatenate([r, c]), np.concatenate([c, r]))), shape=(n, n))
     return node_id, cells, graph
+
+
+POCKET_NODES = 10
+"""A connected set of traversable cells smaller than this (0.1 m^2 at 0.1 m) is a pocket: a cell or two the
+trail made traversable inside an inflated corner, joined to the rest only diagonally (no corner cut). Points
+snap out of pockets: a robot standing in one had no route anywhere and idled for the rest of a mission."""
+
+
+def _snappable(traversable: np.ndarray, cells: np.ndarray, graph: csr_matrix) -> np.ndarray:
+    """Traversable cells outside pockets (all of them when every component is a pocket)."""
+    _, labels = connected_components(graph, directed=False)
+    size = np.bincount(labels)
+    keep = size[labels] >= POCKET_NODES
+    if not keep.any():
+        return traversable
+    out = np.zeros_like(traversable)
+    out[cells[keep, 0], cells[keep, 1]] = True
+    return out
 
 
 def _chain(pred: np.ndarray, start: int, root: int) -> np.ndarray | None:
@@ -204,8 +213,6 @@ class PlanningGrid:
     _snap_iy: np.ndarray
     _snap_ix: np.ndarray
     _coarse_cache: dict[int, tuple[np.ndarray, csr_matrix]] = field(default_factory=dict, repr=False)
-    driven: np.ndarray | None = field(default=None, repr=False)
-    """Cells a robot centre passed (the trail), None without one: diagonal steps between them are edges."""
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -295,13 +302,10 @@ class PlanningGrid:
             oy = grid.origin_y + y0 * grid.resolution
             ty, tx = _cells_under(trail, ox, oy, res, (hc, wc))
             traversable[ty, tx] = True
-            driven = np.zeros_like(traversable)
-            driven[ty, tx] = True
-        else:
-            driven = None
-        node_id, cells, graph = _build_graph(traversable, res, driven)
+        node_id, cells, graph = _build_graph(traversable, res)
         if cells.shape[0] > 0:
-            _, (siy, six) = ndimage.distance_transform_edt(~traversable, return_indices=True)
+            _, (siy, six) = ndimage.distance_transform_edt(~_snappable(traversable, cells, graph),
+                                                           return_indices=True)
         else:
             siy = np.full(traversable.shape, -1, dtype=np.int64)
             six = siy.copy()
@@ -320,7 +324,6 @@ class PlanningGrid:
             max_snap_m=float(max_snap_m),
             _snap_iy=np.asarray(siy, dtype=np.int64),
             _snap_ix=np.asarray(six, dtype=np.int64),
-            driven=driven,
         )
 
     # ------------------------------------------------------------------ geometry
@@ -439,11 +442,7 @@ class PlanningGrid:
         padded = np.zeros((hc * k, wc * k), dtype=bool)
         padded[:h, :w] = self.traversable
         coarse_trav = padded.reshape(hc, k, wc, k).any(axis=(1, 3))
-        coarse_driven = None
-        if self.driven is not None:
-            padded[:h, :w] = self.driven
-            coarse_driven = padded.reshape(hc, k, wc, k).any(axis=(1, 3))
-        node_id, _, graph = _build_graph(coarse_trav, self.resolution * k, coarse_driven)
+        node_id, _, graph = _build_graph(coarse_trav, self.resolution * k)
         fine_to_coarse = node_id[self.node_cells[:, 0] // k, self.node_cells[:, 1] // k]
         self._coarse_cache[k] = (fine_to_coarse, graph)
         return fine_to_coarse, graph

@@ -62,3 +62,24 @@ def test_a_weak_depth_speck_over_lidar_free_floor_is_left_out_real_obstacles_sta
     assert st[c, c] == FREE
     assert (st[c + 5 : c + 8, c + 5 : c + 8] == OCCUPIED).all()
     assert st[c - 6, c - 6] == OCCUPIED
+
+
+def test_a_contact_on_a_trail_closes_it_the_trail_elsewhere_stays_open() -> None:
+    """Trail cells count as traversable whatever the map says, but not within a robot radius of a contact:
+    a robot stopped against something it drove past before must not be sent the same way again."""
+    wm = WorldMap(MissionParams(map_extent_m=8.0))
+    n = wm.lidar.shape[0]
+    st = np.full((n, n), FREE, dtype=np.int8)
+    c = n // 2
+    st[:, c - 1 : c + 1] = OCCUPIED  # a wall across the map ...
+    wm.lidar.set_states(st)
+    wm._version += 1
+    y0 = wm.lidar.cell_to_world(np.array([c]), np.array([c]))[0][1]
+    trail = np.column_stack([np.linspace(-1.5, 1.5, 61), np.full(61, y0)])  # ... that a robot drove through
+    a, b = np.array([[-1.5, y0]]), np.array([[1.5, y0]])
+    open_ = wm.snapshot(trail_points=trail).planning
+    assert np.isfinite(open_.distances(a, b)[0, 0])
+    bumped = wm.snapshot(obstacle_discs=np.array([[0.0, y0, 0.1]]), trail_points=trail).planning
+    assert np.isinf(bumped.distances(a, b)[0, 0])
+    far = wm.snapshot(obstacle_discs=np.array([[0.0, y0 + 2.0, 0.1]]), trail_points=trail).planning
+    assert np.isfinite(far.distances(a, b)[0, 0])

@@ -200,22 +200,21 @@ def test_trail_rows_far_apart_or_of_other_robots_are_not_joined() -> None:
     assert np.isinf(pg.distances(np.array([[1.0, 1.5]]), np.array([[7.0, 1.5]]))[0, 0])
 
 
-def test_a_trail_across_a_cell_corner_stays_connected() -> None:
-    """A robot whose trail crossed a cell corner inside what the map now calls blocked stood on a node with
-    only diagonal neighbours (corner cutting is no edge): every route from it was unreachable and it idled
-    for the rest of a mission. A diagonal step between two driven cells is an edge."""
-    grid = make_grid(6, 6, [(0, 0, 6, 6)], box_walls(0, 0, 6, 6) + [(2.0, 2.0, 4.0, 4.0)])
+def test_a_robot_in_a_pocket_the_trail_left_snaps_out_of_it() -> None:
+    """A trail cell inside an inflated corner, joined to the traversable room only diagonally (corner cutting
+    is no edge), was a one-cell island: a robot standing on it had no route anywhere and idled for the rest
+    of a mission. Points snap out of such pockets to the nearest cell of a real component."""
+    grid = make_grid(6, 6, [(0, 0, 6, 6)], box_walls(0, 0, 6, 6))
     plain = PlanningGrid.from_occupancy(grid, robot_radius=0.3)
-    iy, ix = plain.world_to_cell(np.array([[3.0, 3.0]]))
-    a = plain.cell_to_world(iy, ix)[0]
-    b = plain.cell_to_world(iy + 1, ix + 1)[0]
-    trail = densify_trail(np.vstack([a, b]), 0.05)
-    pg = PlanningGrid.from_occupancy(grid, robot_radius=0.3, trail=trail)
-    cells = {tuple(c) for c in np.column_stack(pg.world_to_cell(trail))}
-    assert cells == {(int(iy[0]), int(ix[0])), (int(iy[0]) + 1, int(ix[0]) + 1)}  # diagonal cells only
-    assert pg.distances(a[None], b[None])[0, 0] == pytest.approx(np.hypot(*(b - a)), abs=1e-6)
-    assert pg.cost_matrix(np.vstack([a, b]), max_nodes_exact=0, exact_work=0, coarse_factor=2)[0, 1] < 1.0
-    # no trail, no edge: the corner is not cut
-    corner = make_grid(6, 6, [(0, 0, 6, 6)], box_walls(0, 0, 6, 6))
-    free = PlanningGrid.from_occupancy(corner, robot_radius=0.3)
-    assert free.driven is None
+    corner = plain.node_cells[np.lexsort((plain.node_cells[:, 1], plain.node_cells[:, 0]))[0]]  # lowest-left node
+    pocket = plain.cell_to_world(np.array([corner[0] - 1]), np.array([corner[1] - 1]))  # its diagonal neighbour
+    assert not plain.is_traversable(pocket)[0]
+    pg = PlanningGrid.from_occupancy(grid, robot_radius=0.3, trail=pocket)
+    assert pg.is_traversable(pocket)[0]  # the trail made it traversable: a one-cell component
+    centre = np.array([[3.0, 3.0]])
+    d = pg.distances(pocket, centre)[0, 0]
+    assert np.isfinite(d) and d == pytest.approx(np.hypot(*(centre[0] - pocket[0])), abs=0.3)
+    route = pg.route(pocket[0], centre[0])
+    assert route is not None and np.hypot(*(route[0] - pocket[0])) < 0.2  # it starts next to the robot
+    inside = np.array([[1.0, 1.0], [5.0, 4.0]])
+    assert np.allclose(pg.distances(inside, inside), plain.distances(inside, inside))  # the room: unchanged
