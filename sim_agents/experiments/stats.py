@@ -216,11 +216,14 @@ WHY: dict[str, str] = {
                   "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
                   "makes more, at several times the T-C)",
     "nbo1-tc": "NBO×1's time is divided by the fleet size, as in the paper; the one robot pays no "
-               "coordination costs (mode switches between robots' queues, assignment detours)",
+               "coordination costs (mode switches between robots' queues, assignment detours), and its "
+               "one-view-at-a-time loop re-assesses an object after every view, so it judges objects complete "
+               "after fewer views than Ours' batches of three (its O-Comp is lower)",
     "nbo1-dc": "NBO×1's distance is divided by the fleet size: one robot walks each corridor once, a fleet "
                "walks its shared corridors once per robot",
     "nbo4-tc": "an isolated robot only explores its own region and the longest region decides (a robot "
-               "done with its region idles); with three seeds the gap is not significant",
+               "done with its region idles); the regions' sizes and the seeds vary so much that the gap is not "
+               "significant",
     "nbo4-dc": "an isolated robot only travels within its own region and never crosses the others'",
     "noflow-tc": "NoFlow leaves robots idle (its T-LB is two to three times Ours') but, planning in batches, "
                  "also runs fewer reconstruction tasks: it pays in O-Comp more than in time",
