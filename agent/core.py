@@ -41,6 +41,9 @@ log = logging.getLogger(__name__)
 
 OFF_ROUTE_M = 0.3
 """A route whose first waypoint is farther than this from the robot does not start where it stands."""
+TRACK_STEP_M = 0.1
+TRACK_POINTS = 40
+"""Its recent track (for backing out): positions at least TRACK_STEP_M apart, the last TRACK_POINTS."""
 Send = Callable[[str, Message], None]  # (leaf: "status" | "scan", message)
 
 
@@ -61,6 +64,7 @@ class AgentStats:
     tasks_failed: int = 0
     paths_received: int = 0
     paths_rejected: int = 0
+    backouts: int = 0
 
 
 @dataclass
@@ -163,6 +167,10 @@ class AgentCore:
         self._last_theta = 0.0
         self._reroute_until = -math.inf  # after a failure: wait this long for routes from where it stopped
         self._failed_revision = -1
+        self._track: list[tuple[float, float]] = []  # recent positions, TRACK_STEP_M apart (for backing out)
+        self._leg_start: tuple[float, float] | None = None
+        self._wedged = 0  # failures in a row blocked where it stood
+        self._backing_out = False
 
     # ------------------------------------------------------------------ inputs
     def on_path(self, path: TaskPath) -> bool:
@@ -185,8 +193,9 @@ class AgentCore:
         self.index = max(index, min(path.finished - path.offset, len(self.path)))
         self.finished_ids.update(t.id for t in self.path[: self.index])
         new_current = self.current_task()
-        if current is not None and (new_current is None or new_current.id != current.id):
-            # the task in progress was withdrawn (e.g. its frontier got explored by someone else)
+        if current is not None and (new_current is None or new_current.id != current.id) and not self._backing_out:
+            # the task in progress was withdrawn (e.g. its frontier got explored by someone else); backing out
+            # is no task: it goes on (the center's reroute after the failure comes while it backs out)
             self.driver.stop()
             self._progress = _Progress()
         self._next_status = 0.0  # acknowledge the revision at once
@@ -204,12 +213,42 @@ class AgentCore:
             self.stats.idle_s += dt
         else:
             self.stats.busy_s += dt
+        self._remember_track()
         self._run_tasks(now)
         self._stream_scans(now)
         if now >= self._next_status:
             self.publish_status(now)
 
+    def _remember_track(self) -> None:
+        x, y, _ = self.driver.pose()
+        if not self._track or math.hypot(x - self._track[-1][0], y - self._track[-1][1]) >= TRACK_STEP_M:
+            self._track.append((x, y))
+            del self._track[:-TRACK_POINTS]
+
+    def _back_out_path(self) -> np.ndarray | None:
+        """Its own track backwards from where it stands, ``backout_m`` long (None: no track behind it)."""
+        x, y, _ = self.driver.pose()
+        points, length, prev = [], 0.0, (x, y)
+        for p in reversed(self._track):
+            step = math.hypot(p[0] - prev[0], p[1] - prev[1])
+            if step < 1e-6:
+                continue
+            points.append(p)
+            length += step
+            prev = p
+            if length >= self.params.backout_m:
+                break
+        return np.asarray(points, dtype=np.float64) if length >= self.params.wedged_m else None
+
     def _run_tasks(self, now: float) -> None:
+        if self._backing_out:
+            if self.driver.motion_status() is MotionStatus.MOVING:
+                return
+            self._backing_out = False
+            self._progress = _Progress()
+            # its next route starts where it was wedged: wait for the center's routes from here
+            self._reroute_until, self._failed_revision = now + self.params.reroute_wait_s, self.revision
+            self.publish_status(now)
         for _ in range(4):  # a few transitions per step, never an unbounded loop
             task = self.current_task()
             prog = self._progress
@@ -232,6 +271,8 @@ class AgentCore:
                     return
                 if status is MotionStatus.BLOCKED:
                     self._finish_task(task, ok=False, now=now)
+                    if self._wedged >= self.params.backout_after and self._start_back_out():
+                        return
                     continue
                 self._next_leg(task, now)
                 continue
@@ -301,7 +342,29 @@ class AgentCore:
             self._next_leg(task, now)
             return
         self.driver.move_along(leg.waypoints, self.driver.speed(self.mode), leg.heading)
+        x, y, _ = self.driver.pose()
+        self._leg_start = (x, y)
         prog.phase = Phase.MOVING
+
+    @property
+    def backing_out(self) -> bool:
+        """Driving back over its own track after being wedged (``AgentParams.backout``)."""
+        return self._backing_out
+
+    def _start_back_out(self) -> bool:
+        """Drive back along its own track (``AgentParams.backout``); False when there is none."""
+        self._wedged = 0
+        path = self._back_out_path() if self.params.backout else None
+        if path is None:
+            return False
+        self.driver.move_along(path, self.driver.speed(self.mode), None)
+        self._backing_out = True
+        self._progress = _Progress(phase=Phase.MOVING)
+        self.stats.backouts += 1
+        self._track = self._track[: max(1, len(self._track) - len(path))]
+        log.info("%s: blocked where it stands %d times in a row, backing out %.1f m", self.robot_id,
+                 self.params.backout_after, self.params.backout_m)
+        return True
 
     def _start_scanning(self, task: Task, now: float) -> None:
         if task.kind is TaskKind.TURNAROUND:
@@ -338,7 +401,12 @@ class AgentCore:
         self.finished_ids.add(task.id)
         if ok:
             self.stats.tasks_done += 1
+            self._wedged = 0
         else:
+            x, y, _ = self.driver.pose()
+            start = self._leg_start or (x, y)
+            blocked_here = math.hypot(x - start[0], y - start[1]) < self.params.wedged_m
+            self._wedged = self._wedged + 1 if blocked_here else 0
             self.stats.tasks_failed += 1
             self.failed_ids.append(task.id)
             self.failed_ids = self.failed_ids[-128:]

@@ -32,6 +32,17 @@ class AgentParams:
     reroute_wait_s: float = 3.0
     """After a failed task, how long to wait for the center's routes from where the robot stopped before
     driving the next route from its far start anyway (a center that is away sends none)."""
+    backout: bool = True
+    """A robot blocked right where it stands (its leg ended within ``wedged_m`` of where it started) twice
+    in a row backs out along its own recent track before it takes the next task: the center, which does
+    not see what wedged it, would send it the same way again (one robot failed 19 tasks in a row and sat
+    out half of a small mission)."""
+    backout_m: float = 0.6
+    """How far back along its own track a wedged robot drives (over ground it drove, so free)."""
+    backout_after: int = 2
+    """Blocked-where-it-stands failures in a row before it backs out."""
+    wedged_m: float = 0.1
+    """A leg that ended within this of where it started was blocked where the robot stands."""
     send_instance_masks: bool = True
     ack_period_s: float = 5.0
     """How often the agent asks the center's state queryable which of its scans are stored (its ack)."""

@@ -56,6 +56,7 @@ _TAKE_OVER_MARGIN_S = 10.0
 """An idle robot takes over a task another robot is driving to only when it gets there this much sooner."""
 _TRAIL_CODE_BASE = 1 << 20  # cell code = iy * base + ix (planning cells from the map's origin)
 _ROBOT_CONTACT_MARGIN_M = 0.15
+_OFF_ROUTE_M = 0.3  # an idle robot farther than this from its next route's start gets routes from where it is
 """A failed route's contact spot this close to another robot's body (beyond the radii) was that robot."""
 
 
@@ -349,6 +350,7 @@ class MissionCore:
             # tasks keep being generated that no robot can reach (and the maps no longer change)
             self._finish(f"no task any robot can reach in {self._empty_rounds} rounds, all paths done")
             return updates
+        self._off_route |= self._standing_off_route(active)
         if self._off_route:
             updates += self._reroute_off_route(active)
         replan_now, self._replan_now = self._replan_now and not self.params.synchronous, False
@@ -743,6 +745,19 @@ class MissionCore:
 
     def _roles(self, robots: list[RobotRecord]) -> dict[str, Mode]:
         return {r.id: self.role_of(r.id) or Mode.EXPLORER for r in robots}
+
+    def _standing_off_route(self, active: list[RobotRecord]) -> set[str]:
+        """Robots waiting with tasks left, having seen their latest path, away from where its next route
+        starts: one that backed out of a spot it was wedged in (``AgentParams.backout``) waits for routes
+        from where it now stands instead of driving back into it."""
+        out = set()
+        for robot in active:
+            if robot.state is not RobotState.IDLE or robot.remaining == 0 or robot.acked_revision < robot.revision:
+                continue
+            task = robot.path[robot.task_index]
+            if task.route and math.hypot(task.route[0][0] - robot.x, task.route[0][1] - robot.y) > _OFF_ROUTE_M:
+                out.add(robot.id)
+        return out
 
     def _reroute_off_route(self, active: list[RobotRecord]) -> list[TaskPath]:
         """Routes from where they stand for robots that failed a task.

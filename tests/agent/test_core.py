@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from agent.core import Phase
 from protocol import DepthFrame, LidarScan, Mode, RobotState, Task, TaskKind, TaskPath
@@ -95,6 +96,47 @@ def test_with_no_reroute_coming_the_next_route_starts_after_the_wait(make_agent)
     assert driver.distance_travelled() == before  # within the wait
     run_for(agent, driver, 14.0, t0=t)
     assert agent.index == 2 and "back" not in agent.failed_ids
+
+
+def test_a_robot_blocked_where_it_stands_twice_backs_out_along_its_track(make_agent) -> None:
+    """Blocked right where it stands twice in a row (the center keeps sending it the way it cannot go), the
+    robot drives back over its own track before the next task, and waits there for routes from there."""
+    agent, driver, out = make_agent(reroute_wait_s=0.5)
+    wall = [Task(id=f"bad{i}", kind=TaskKind.EXPLORATION, x=6.0, y=4.2, theta=0.0, route=[(6.0, 4.2)])
+            for i in range(3)]
+    after = Task(id="after", kind=TaskKind.EXPLORATION, x=1.0, y=4.2, theta=0.0, route=[(1.0, 4.2)])
+    agent.on_path(_path(0, *wall, after))
+    t = 0.0
+    while not agent.failed_ids and t < 10.0:  # drives 2.8 m to the wall: blocked, but not where it stood
+        t = run_for(agent, driver, 0.1, t0=t)
+    assert agent.failed_ids == ["bad0"] and agent.stats.backouts == 0
+    stopped = driver.pose()
+    while agent.stats.backouts == 0 and t < 20.0:  # bad1, bad2: blocked at once, twice -> back out
+        t = run_for(agent, driver, 0.1, t0=t)
+    assert agent.failed_ids == ["bad0", "bad1", "bad2"] and agent.stats.backouts == 1
+    assert agent.robot_state() is RobotState.MOVING
+    after = after.model_copy(update={"id": "after2"})  # the center's reroute after the failure: a new next task
+    assert agent.on_path(_path(1, *wall, after))
+    assert agent.backing_out  # it is no task of the path: it goes on
+    while agent.backing_out and t < 30.0:
+        t = run_for(agent, driver, 0.1, t0=t)
+    assert stopped[0] - driver.pose()[0] == pytest.approx(0.6, abs=0.15)  # back along its way in
+    assert abs(driver.pose()[1] - stopped[1]) < 0.05
+    backed = driver.pose()
+    t = run_for(agent, driver, 0.3, t0=t)
+    assert driver.pose() == backed and agent.index == 3  # waits for routes from here
+    run_for(agent, driver, 12.0, t0=t)
+    assert agent.index == 4 and "after2" not in agent.failed_ids  # then takes the next task
+
+
+def test_backing_out_can_be_turned_off(make_agent) -> None:
+    agent, driver, _ = make_agent(reroute_wait_s=0.5, backout=False)
+    wall = [Task(id=f"bad{i}", kind=TaskKind.EXPLORATION, x=6.0, y=4.2, theta=0.0, route=[(6.0, 4.2)])
+            for i in range(3)]
+    agent.on_path(_path(0, *wall))
+    run_for(agent, driver, 10.0)
+    assert agent.failed_ids == ["bad0", "bad1", "bad2"] and agent.stats.backouts == 0
+    assert driver.pose()[0] > 3.5  # still at the wall
 
 
 def test_reconstruction_task_switches_mode(make_agent) -> None:

@@ -276,6 +276,35 @@ def test_a_robot_that_failed_a_task_gets_its_next_routes_from_where_it_stopped(m
     assert robot.id not in core._off_route
 
 
+def test_an_idle_robot_standing_off_its_next_route_gets_routes_from_where_it_stands(mini_mission) -> None:
+    """A robot that backed out of a spot it was wedged in waits, tasks left, away from where its next route
+    starts: it gets routes from where it stands (not only robots that just failed a task)."""
+    from protocol import RobotState
+
+    mm = mini_mission(robots=2)
+    core = mm.core
+    for _ in range(400):
+        mm.step(5)
+        pending = [r for r in core.robots.values() if r.remaining >= 1 and r.path[r.task_index].route
+                   and r.acked_revision >= r.revision]
+        if pending:
+            break
+    assert pending, "no robot with a task queued"
+    robot = pending[0]
+    nxt = robot.path[robot.task_index]
+    assert core._standing_off_route(list(core.robots.values())) == set()  # on its route, or busy: nothing
+    robot.state = RobotState.IDLE
+    start = np.asarray(nxt.route[0])
+    robot.x, robot.y = float(start[0]) - 0.6, float(start[1])  # backed out 0.6 m
+    revision = robot.revision
+    core.tick(core.now)
+    again = robot.path[robot.task_index]
+    assert robot.revision == revision + 1 and again.id == nxt.id
+    assert np.allclose(again.route[0], (robot.x, robot.y), atol=0.11)
+    robot.acked_revision = robot.revision
+    assert robot.id not in core._standing_off_route(list(core.robots.values()))  # once, not every tick
+
+
 def test_idle_robots_get_given_up_frontiers_again_before_every_robot_runs_dry(mini_mission) -> None:
     mm = mini_mission(robots=2, work_stealing=False)  # the idle robot must not take the other's queue
     core = mm.core
