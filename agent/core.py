@@ -21,6 +21,7 @@ from enum import StrEnum
 import numpy as np
 
 from protocol import (
+    ROUTE_START_TOLERANCE_M,
     DepthFrame,
     Intrinsics,
     LidarScan,
@@ -39,8 +40,6 @@ from .params import AgentParams
 
 log = logging.getLogger(__name__)
 
-OFF_ROUTE_M = 0.3
-"""A route whose first waypoint is farther than this from the robot does not start where it stands."""
 TRACK_STEP_M = 0.1
 TRACK_POINTS = 40
 """Its recent track (for backing out): positions at least TRACK_STEP_M apart, the last TRACK_POINTS."""
@@ -220,6 +219,9 @@ class AgentCore:
             self.publish_status(now)
 
     def _remember_track(self) -> None:
+        """Where it drove, for backing out; not the way back itself (a second back-out would undo the first)."""
+        if self._backing_out:
+            return
         x, y, _ = self.driver.pose()
         if not self._track or math.hypot(x - self._track[-1][0], y - self._track[-1][1]) >= TRACK_STEP_M:
             self._track.append((x, y))
@@ -303,7 +305,7 @@ class AgentCore:
         if now >= self._reroute_until or self.revision != self._failed_revision or not task.route:
             return False
         x, y, _ = self.driver.pose()
-        return math.hypot(task.route[0][0] - x, task.route[0][1] - y) > OFF_ROUTE_M
+        return math.hypot(task.route[0][0] - x, task.route[0][1] - y) > ROUTE_START_TOLERANCE_M
 
     def _start_task(self, task: Task, now: float) -> None:
         self._progress = _Progress(legs=self._legs(task))
@@ -362,8 +364,8 @@ class AgentCore:
         self._progress = _Progress(phase=Phase.MOVING)
         self.stats.backouts += 1
         self._track = self._track[: max(1, len(self._track) - len(path))]
-        log.info("%s: blocked where it stands %d times in a row, backing out %.1f m", self.robot_id,
-                 self.params.backout_after, self.params.backout_m)
+        log.info("%s: blocked where it stands %d times in a row, backing out %d track points", self.robot_id,
+                 self.params.backout_after, len(path))
         return True
 
     def _start_scanning(self, task: Task, now: float) -> None:

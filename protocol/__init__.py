@@ -6,6 +6,7 @@ from . import keys
 from .codec import MAX_MESSAGE_BYTES, decode, decode_as, encode
 from .errors import ProtocolError
 from .messages import (
+    ROUTE_START_TOLERANCE_M,
     AnyMessage,
     DepthFrame,
     Intrinsics,
@@ -34,7 +35,7 @@ def decode_scan(data: bytes, key: str | None = None) -> LidarScan | DepthFrame:
 
 __all__ = [
     "AnyMessage", "DepthFrame", "Intrinsics", "LidarScan", "MAX_MESSAGE_BYTES", "Message",
-    "MissionSummary", "Mode", "PROTOCOL_VERSION", "Pose2D", "ProtocolError", "RobotState", "RobotStatus",
+    "MissionSummary", "Mode", "PROTOCOL_VERSION", "Pose2D", "ProtocolError", "ROUTE_START_TOLERANCE_M", "RobotState", "RobotStatus",
     "RobotSummary", "SCAN_ADAPTER", "Scan", "Task", "TaskKind", "TaskPath", "decode", "decode_as",
     "decode_scan", "encode", "keys",
 ]

@@ -22,6 +22,9 @@ MAX_LIDAR_BEAMS = 8192
 """Beams in one planar scan (a 0.05 degree, 360 degree lidar has 7200)."""
 MAX_INSTANCE_ID = 32767
 """Largest instance id in a depth frame's mask: the center keeps instance labels in 15 bits."""
+ROUTE_START_TOLERANCE_M = 0.3
+"""A task's route whose first waypoint is farther than this from the robot does not start where it stands:
+the agent holds it for a reroute and the center sends routes from where the robot is."""
 
 RobotId = Annotated[str, Field(pattern=f"^{ID_PATTERN}$")]
 MissionId = Annotated[str, Field(pattern=f"^{ID_PATTERN}$")]

@@ -46,7 +46,8 @@ class NextBestObjectAssigner:
         for i in hungry_first(problem):
             d = np.where(free, cost[i, r:], np.inf)
             focus = robots[i].focus
-            for choice in (is_object & (instance == (-2 if focus is None else focus)), is_object, ~is_object):
+            of_focus = is_object & (instance == focus) if focus is not None else np.zeros_like(is_object)
+            for choice in (of_focus, is_object, ~is_object):
                 row = np.where(choice, d, np.inf)
                 j = int(np.argmin(row))
                 if np.isfinite(row[j]):

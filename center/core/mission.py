@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from protocol import (
+    ROUTE_START_TOLERANCE_M,
     DepthFrame,
     LidarScan,
     MissionSummary,
@@ -56,7 +57,6 @@ _TAKE_OVER_MARGIN_S = 10.0
 """An idle robot takes over a task another robot is driving to only when it gets there this much sooner."""
 _TRAIL_CODE_BASE = 1 << 20  # cell code = iy * base + ix (planning cells from the map's origin)
 _ROBOT_CONTACT_MARGIN_M = 0.15
-_OFF_ROUTE_M = 0.3  # an idle robot farther than this from its next route's start gets routes from where it is
 """A failed route's contact spot this close to another robot's body (beyond the radii) was that robot."""
 
 
@@ -755,7 +755,7 @@ class MissionCore:
             if robot.state is not RobotState.IDLE or robot.remaining == 0 or robot.acked_revision < robot.revision:
                 continue
             task = robot.path[robot.task_index]
-            if task.route and math.hypot(task.route[0][0] - robot.x, task.route[0][1] - robot.y) > _OFF_ROUTE_M:
+            if task.route and math.hypot(task.route[0][0] - robot.x, task.route[0][1] - robot.y) > ROUTE_START_TOLERANCE_M:
                 out.add(robot.id)
         return out
 

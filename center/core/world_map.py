@@ -22,6 +22,7 @@ from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from protocol import DepthFrame, LidarScan
 
@@ -212,9 +213,12 @@ class WorldMap:
 
 
 def _off_contacts(points: np.ndarray, discs: np.ndarray, radius: float) -> np.ndarray:
-    """``points`` (N, 2) farther than ``radius`` from every disc (K, 3: x, y, r)."""
+    """``points`` (N, 2) farther than ``radius`` from every disc (K, 3: x, y, r): one KD-tree query over
+    the trail's cells instead of a pass per disc (up to ``MAX_BUMPS`` of them, every planning round)."""
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    d = np.asarray(discs, dtype=np.float64).reshape(-1, 3)
+    near = cKDTree(points).query_ball_point(d[:, :2], d[:, 2] + radius)
+    hit = np.unique(np.concatenate([np.asarray(n, dtype=np.int64) for n in near])) if len(near) else []
     keep = np.ones(len(points), dtype=bool)
-    for x, y, r in np.asarray(discs, dtype=np.float64).reshape(-1, 3):
-        keep &= np.hypot(points[:, 0] - x, points[:, 1] - y) > r + radius
+    keep[hit] = False
     return points[keep]

@@ -123,6 +123,8 @@ def test_a_robot_blocked_where_it_stands_twice_backs_out_along_its_track(make_ag
     assert stopped[0] - driver.pose()[0] == pytest.approx(0.6, abs=0.15)  # back along its way in
     assert abs(driver.pose()[1] - stopped[1]) < 0.05
     backed = driver.pose()
+    # the way back is not its track: a second back-out goes on west, not back to the wall
+    assert all(x <= backed[0] + 1e-6 for x, _ in agent._track)
     t = run_for(agent, driver, 0.3, t0=t)
     assert driver.pose() == backed and agent.index == 3  # waits for routes from here
     run_for(agent, driver, 12.0, t0=t)
