@@ -499,6 +499,7 @@ class MissionCore:
         if task.kind is TaskKind.RECONSTRUCTION:
             self.objects.task_finished(task, ok)
         if not ok:
+            robot.failed_at = self.now
             self._remember_bump(robot, task)
             self._off_route.add(robot.id)
 
@@ -612,12 +613,14 @@ class MissionCore:
         keeps its task in progress and the first half (rounded down) of the rest; the idle robot gets
         the second half, in the order (or the reverse order) that starts nearer to it — but only when it
         would reach the first stolen task sooner than the donor would (a single queued task far from
-        the idle robot stays where it is). Frozen roles (NoSw) only trade within a role. Returns the
-        robots whose paths changed.
+        the idle robot stays where it is). Frozen roles (NoSw) only trade within a role. A robot whose own
+        task failed in the last ``steal_after_failure_s`` takes nothing: it may be wedged where it stands,
+        and what it took would fail with it. Returns the robots whose paths changed.
         """
         changed: set[str] = set()
+        calm = self.now - self.params.steal_after_failure_s
         idle = [r for r in sorted(active, key=lambda r: r.id)
-                if r.id in hungry and r.remaining == 0 and r.id not in served]
+                if r.id in hungry and r.remaining == 0 and r.id not in served and r.failed_at <= calm]
         for robot in idle:
             changed |= self._steal_tail(robot, active, snapshot) or self._take_over(robot, active, snapshot)
         return changed

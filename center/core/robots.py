@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -76,6 +77,8 @@ class RobotRecord:
     acked_revision: int = -1
     task_index: int = 0
     failed: set[str] = field(default_factory=set)
+    failed_at: float = -math.inf
+    """When its latest task failed (it stopped against something on the route)."""
     distance_m: float = 0.0
     busy_s: float = 0.0
     idle_s: float = 0.0

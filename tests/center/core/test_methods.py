@@ -211,3 +211,14 @@ def test_busy_robots_and_frozen_roles_are_left_alone() -> None:
     core = _core_with_queue(5, mode_policy="fixed", explorer_share=0.5, robot_ids=("r0", "r1"))
     r0, r1 = core.robots["r0"], core.robots["r1"]
     assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == set()  # a reconstructor takes no exploration
+
+
+def test_a_robot_whose_task_just_failed_takes_no_other_robots_tasks() -> None:
+    core = _core_with_queue(5)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    core.now = 100.0
+    r1.failed_at = 95.0  # it stopped against something 5 s ago: it may be wedged where it stands
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == set()
+    assert len(r0.path) == 6 and r1.path == []
+    core.now = 106.0  # past steal_after_failure_s (10 s)
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == {"r0", "r1"}
