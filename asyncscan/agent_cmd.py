@@ -73,6 +73,9 @@ def build_driver(args: argparse.Namespace, config: dict[str, Any], robot_id: str
         raise UsageError(f"cannot load scene {args.scene}: {exc}") from None
     try:
         sim_params = SimParams.from_dict(config.get("sim", {}))
+        if sim_params.body.robot_contacts:
+            log.warning("sim.body.robot_contacts has no effect in an agent process of its own: its body does "
+                        "not see the other robots' bodies (lockstep runs make them solid)")
         seed = args.seed + (index or 0)
         return SimDriver(scene, _start_pose(args, scene, index), sim_params, seed=seed)
     except ValueError as exc:

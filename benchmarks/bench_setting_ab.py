@@ -6,7 +6,8 @@
 Runs every (variant, seed) in lockstep (two at a time by default) with the quick suite's half-size depth
 images, and prints T-C, O-Comp, T-LB and explored share per run and the means per variant; every run's
 record (events, trails, tasks, as the suite keeps them) goes under ``--out``. ``--set`` takes
-``section.field=value`` (value parsed as JSON, else a string); several ``--set`` make one variant.
+``section.field=value`` (value parsed as JSON, else a string; ``sim.body.robot_contacts=true`` reaches a
+table inside a section); several ``--set`` make one variant.
 """
 
 from __future__ import annotations
@@ -72,7 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     variant_b = copy.deepcopy(QUICK_CAMERAS)
     for section, name, value in args.settings:
-        variant_b.setdefault(section, {})[name] = value
+        *inner, leaf = name.split(".")  # sim.body.robot_contacts: a table inside the section
+        table = variant_b.setdefault(section, {})
+        for key in inner:
+            table = table.setdefault(key, {})
+        table[leaf] = value
     label_b = ", ".join(f"{s}.{n}={json.dumps(v)}" for s, n, v in args.settings)
     variants = {label_b: variant_b} if args.only_b else {"default": QUICK_CAMERAS, label_b: variant_b}
     jobs = [(label, ov, args.method, args.size, seed, args.robots, args.max_sim_minutes * 60.0,

@@ -14,6 +14,11 @@ checked with the ``collision_free`` callable at sub-steps of at most ``max_check
 body stops at the last free sub-step before a blocked one, clears its queue and reports "blocked".
 Mode switches (arm tuck/untuck) keep the body busy for ``mode_switch_s`` with no motion; queued motion
 resumes afterwards.
+
+Other robots (``others``, optional): discs the body may not drive into. A sub-step that would bring it
+closer to another body than the two radii is not taken; the body holds where it is (as a robot's local
+planner stops for a moving obstacle) for up to that body's patience, then stops and reports "blocked".
+Moves that take it away from a body it already overlaps are allowed, so that overlapping bodies part.
 """
 
 from __future__ import annotations
@@ -33,6 +38,8 @@ Mode = Literal["explorer", "reconstructor"]
 MotionStatus = Literal["idle", "moving", "switching", "arrived", "blocked"]
 _MODES = ("explorer", "reconstructor")
 _EPS = 1e-9
+Others = Callable[[], np.ndarray]
+"""(k, 4) rows (x, y, radius, patience_s) of the other robots' bodies: how long to wait behind each."""
 
 
 def wrap_angle(a: float) -> float:
@@ -90,6 +97,7 @@ class DiffDriveBody:
         pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
         mode: Mode = "explorer",
         max_check_step_m: float = 0.05,
+        others: Others | None = None,
     ) -> None:
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
@@ -100,6 +108,10 @@ class DiffDriveBody:
             raise ValueError(f"pose must be finite, got {pose!r}")
         self._spec = spec
         self._free = collision_free
+        self._others = others
+        self._held_s = 0.0  # how long it has been waiting behind another body
+        self.held_total_s = 0.0
+        """Seconds spent waiting behind other bodies, over the body's life (a figure of interference)."""
         self._x, self._y, self._th = x, y, wrap_angle(th)
         self._mode: Mode = mode
         self._step = float(max_check_step_m)
@@ -208,6 +220,7 @@ class DiffDriveBody:
     def _set_queue(self, queue: list[_Command]) -> None:
         self._queue = queue
         self._outcome = None
+        self._held_s = 0.0
 
     # ------------------------------------------------------------------------------------ simulation
     def advance(self, dt: float) -> MotionReport:
@@ -279,6 +292,22 @@ class DiffDriveBody:
         cmd.remaining = 0.0 if done else cmd.remaining - turned
         return used, abs(turned), done
 
+    def _held_at(self, pts: np.ndarray) -> tuple[int, float] | None:
+        """(first sub-step that drives into another body, the patience for that body), or None."""
+        if self._others is None:
+            return None
+        bodies = np.asarray(self._others(), dtype=np.float64).reshape(-1, 4)
+        if not len(bodies):
+            return None
+        reach = bodies[:, 2] + self._spec.radius
+        now = np.hypot(bodies[:, 0] - self._x, bodies[:, 1] - self._y)
+        d = np.hypot(pts[:, None, 0] - bodies[None, :, 0], pts[:, None, 1] - bodies[None, :, 1])
+        into = (d < reach[None, :]) & (d < now[None, :] - _EPS)
+        if not into.any():
+            return None
+        k = int(np.argmax(into.any(axis=1)))
+        return k, float(bodies[into[k], 3].min())
+
     def _step_goto(self, cmd: _Goto, budget: float) -> tuple[float, float, float, bool, bool]:
         """-> (time used, distance, rotation, done, blocked)."""
         dx, dy = cmd.xy[0] - self._x, cmd.xy[1] - self._y
@@ -308,6 +337,21 @@ class DiffDriveBody:
         free = np.asarray(self._free(pts), dtype=bool).reshape(-1)
         if free.shape[0] != n:
             raise ValueError(f"collision_free returned {free.shape[0]} values for {n} positions")
+        held = self._held_at(pts)
+        if held is not None and (free.all() or held[0] < int(np.argmin(free))):
+            k, patience = held
+            moved = float(s[k - 1]) if k > 0 else 0.0
+            if k > 0:
+                self._x, self._y = float(pts[k - 1, 0]), float(pts[k - 1, 1])
+                self._held_s = 0.0
+            wait = budget - used - moved / cmd.speed
+            self._held_s += wait
+            self.held_total_s += wait
+            if self._held_s >= patience - _EPS:
+                self._held_s = 0.0
+                return budget, moved, rotated, False, True
+            return budget, moved, rotated, False, False
+        self._held_s = 0.0
         if not free.all():
             k = int(np.argmin(free))  # first blocked sub-step
             moved = float(s[k - 1]) if k > 0 else 0.0

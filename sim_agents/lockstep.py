@@ -150,13 +150,13 @@ def build_lockstep(
 
     def others(i: int) -> Callable[[], np.ndarray]:
         def bodies() -> np.ndarray:
-            return np.array([(*d.pose()[:2], d.robot_radius) for j, d in enumerate(world.drivers) if j != i])
+            return np.array([(*d.pose()[:2], d.robot_radius, j) for j, d in enumerate(world.drivers) if j != i])
 
         return bodies
 
     for i in range(config.robots):
         pose = tuple(float(v) for v in scene.start_poses[i])
-        driver = SimDriver(scene, pose, sim_params, seed=config.seed * 1000 + i, other_bodies=others(i))
+        driver = SimDriver(scene, pose, sim_params, seed=config.seed * 1000 + i, other_bodies=others(i), priority=i)
         world.drivers.append(driver)
         endpoint = bus.endpoint() if agent_transport is None else agent_transport(f"r{i}", bus.endpoint())
         node = AgentNode(mission_id, f"r{i}", driver, endpoint, agent_params)
@@ -197,7 +197,8 @@ def run_lockstep(
         progress(core)
     wall = time.perf_counter() - t0
     extra = {"seed": config.seed, "scene": scene.name, "robots_count": config.robots, "method": config.method,
-             "wall_s": wall, "mode": "lockstep", "scene_floor_area_m2": scene.floor_area_m2()}
+             "wall_s": wall, "mode": "lockstep", "scene_floor_area_m2": scene.floor_area_m2(),
+             "held_behind_robots_s": round(sum(d.body.held_total_s for d in world.drivers), 1)}
     metrics = mission_metrics(core, extra)
     if out_dir is not None:
         write_report(core, out_dir, metrics)

@@ -178,6 +178,14 @@ class BodySpec:
     arm_max_height: float = 1.4
     mode_switch_s: float = 5.0
     heading_tolerance_deg: float = 5.0
+    robot_contacts: bool = False
+    """Bodies are solid to each other (runs that hold every body in one process: lockstep). Off, they
+    pass through each other: in session 8's quick suite two of Ours' four robots overlapped 12-28 % of a
+    mission's time, Dong's 29-54 %."""
+    robot_wait_s: float = 3.0
+    """With ``robot_contacts``: how long a body holds behind another before it stops and reports blocked;
+    the robot that comes first in the roster waits twice as long, so that of two robots that meet head on
+    the other one gives way (its task fails and the center routes it around, BENCHMARKS.md)."""
 
     def __post_init__(self) -> None:
         _positive("BodySpec.radius", self.radius)
@@ -185,6 +193,7 @@ class BodySpec:
         _positive("BodySpec.explorer_speed", self.explorer_speed)
         _positive("BodySpec.reconstructor_speed", self.reconstructor_speed)
         _positive("BodySpec.angular_speed", self.angular_speed)
+        _positive("BodySpec.robot_wait_s", self.robot_wait_s)
         _positive("BodySpec.head_camera_height", self.head_camera_height)
         tr = self.head_tilt_range_deg
         if not isinstance(tr, tuple) or len(tr) != 2:

@@ -28,7 +28,9 @@ from sim_agents.sensors import (
 from .base import DepthReading, LidarReading, MotionStatus
 
 OtherBodies = Callable[[], np.ndarray]
-"""Returns (k, 3) rows (x, y, radius) of the other robots' bodies, so the sensors see them."""
+"""Returns (k, 3) rows (x, y, radius) of the other robots' bodies, so the sensors see them, or (k, 4) rows
+with each one's place in the roster (``priority``, lower comes first) as well, which solid bodies
+(``BodySpec.robot_contacts``) need to know who gives way."""
 
 
 class SimDriver:
@@ -39,6 +41,7 @@ class SimDriver:
         params: SimParams | None = None,
         seed: int = 0,
         other_bodies: OtherBodies | None = None,
+        priority: int = 0,
     ) -> None:
         self.params = params or SimParams()
         self.scene = scene
@@ -50,10 +53,25 @@ class SimDriver:
         x, y, theta = (float(v) for v in start_pose)
         if not bool(grid.is_collision_free(np.array([[x, y]]))[0]):
             raise ValueError(f"start pose ({x:.2f}, {y:.2f}) is not collision free in scene {scene.name}")
-        self.body = DiffDriveBody(self.params.body, grid.is_collision_free, pose=(x, y, theta))
-        self.rng = np.random.default_rng(seed)
         self.other_bodies = other_bodies
+        self.priority = int(priority)
+        solid = self.params.body.robot_contacts and other_bodies is not None
+        self.body = DiffDriveBody(self.params.body, grid.is_collision_free, pose=(x, y, theta),
+                                  others=self._solid_bodies if solid else None)
+        self.rng = np.random.default_rng(seed)
         self._categories = {int(o.instance_id): o.category for o in scene.objects}
+
+    def _solid_bodies(self) -> np.ndarray:
+        """The other bodies with the patience this one has for each: ``robot_wait_s``, twice that for a
+        robot later in the roster (it gives way first)."""
+        assert self.other_bodies is not None
+        rows = np.asarray(self.other_bodies(), dtype=np.float64)
+        if rows.size == 0:
+            return np.zeros((0, 4))
+        rows = rows.reshape(len(rows), -1)
+        wait = self.params.body.robot_wait_s
+        later = rows[:, 3] > self.priority if rows.shape[1] > 3 else np.zeros(len(rows), dtype=bool)
+        return np.column_stack([rows[:, :3], np.where(later, 2.0 * wait, wait)])
 
     # ---------------------------------------------------------------- motion
     def pose(self) -> tuple[float, float, float]:
@@ -104,7 +122,9 @@ class SimDriver:
         r = scan_lidar(self._rc, spec, x, y, theta, rng=self.rng)
         ranges = r.ranges
         if self.other_bodies is not None:
-            ranges = _occlude_lidar(ranges, r.angles, x, y, theta, self.other_bodies(), spec.max_range)
+            bodies = np.asarray(self.other_bodies(), dtype=np.float64)
+            bodies = bodies.reshape(len(bodies), -1)[:, :3] if bodies.size else np.zeros((0, 3))
+            ranges = _occlude_lidar(ranges, r.angles, x, y, theta, bodies, spec.max_range)
         return LidarReading(x, y, theta, r.angles, ranges.astype(np.float32), spec.max_range)
 
     def head_tilts(self, count: int) -> list[float]:

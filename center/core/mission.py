@@ -41,6 +41,7 @@ from ..assignment import Assigner, make_assigner
 from ..planning import densify_trail
 from .bumps import BUMP_RADIUS_M, Bumps, bump_point
 from .events import EventLog
+from .make_way import distance_to_polyline, make_way_spot
 from .objects import ObjectReconstruction
 from .params import MissionParams
 from .planner import ExplorationPlanner, PlanOutcome
@@ -143,6 +144,7 @@ class MissionCore:
         self.end_reason: str | None = None
         self._pending_paths: set[str] = set()
         self._off_route: set[str] = set()  # robots that failed a task: their next routes start elsewhere
+        self._blocked_by: dict[str, list[str]] = {}  # robots that stopped against other robots: whom to avoid
         self._last_frontiers = 0  # frontier points the last planning round saw
         self._trail_codes = np.zeros(0, dtype=np.int64)  # planning cells robots drove through (_trail_points)
         self._trail_used: dict[str, int] = {}  # trail rows of each robot already in _trail_codes
@@ -445,12 +447,18 @@ class MissionCore:
         return self.now - since >= self.params.end_quiet_s
 
     # ------------------------------------------------------------------ planning
-    def _planning_snapshot(self, active: list[RobotRecord], bumps: bool = True) -> Any:
+    def _planning_snapshot(self, active: list[RobotRecord], bumps: bool = True,
+                           around: list[RobotRecord] | None = None) -> Any:
         """The map to plan on: robots' footprints free, the cells they drove through traversable, and the
-        unexpired bumps occupied (left out by the end check and the relaxed round)."""
-        discs = np.array([(r.x, r.y, self.params.robot_radius_m) for r in active])
+        unexpired bumps occupied (left out by the end check and the relaxed round). ``around``: robots
+        whose bodies count as obstacles (for a robot that stopped against them)."""
+        r = self.params.robot_radius_m
+        avoid = {o.id for o in around or ()}
+        discs = np.array([(o.x, o.y, r) for o in active if o.id not in avoid])
         self.bumps.expire(self.now)
-        return self.map.snapshot(discs, self.bumps.discs if bumps else None, self._trail_points())
+        blocked = [self.bumps.discs] if bumps and len(self.bumps.discs) else []
+        blocked += [np.array([(o.x, o.y, r) for o in around])] if around else []
+        return self.map.snapshot(discs, np.vstack(blocked) if blocked else None, self._trail_points())
 
     def _trail_points(self) -> np.ndarray | None:
         """Centres of the planning cells robot centres drove through (``MissionParams.trail_clearing``).
@@ -510,9 +518,11 @@ class MissionCore:
         if spot is None:
             return
         reach = self.params.robot_radius_m + BUMP_RADIUS_M + _ROBOT_CONTACT_MARGIN_M
-        if any(np.hypot(o.x - spot[0], o.y - spot[1]) <= reach for o in self.robots.values()
-               if o.id != robot.id and not o.lost):
-            return  # it ran into another robot (the center knows where they are), not an unmapped obstacle
+        others = [o.id for o in self.robots.values()
+                  if o.id != robot.id and not o.lost and np.hypot(o.x - spot[0], o.y - spot[1]) <= reach]
+        if others:  # it ran into another robot (the center knows where they are), not an unmapped obstacle
+            self._blocked_by[robot.id] = others
+            return
         for marked in self.bumps.contact(np.array([robot.x, robot.y]), spot, now=self.now):
             self.events.emit(self.now, "obstacle_bumped", robot=robot.id, task=task.id,
                              x=round(float(marked[0]), 3), y=round(float(marked[1]), 3))
@@ -773,6 +783,7 @@ class MissionCore:
         and viewpoints are planned again).
         """
         ids, self._off_route = self._off_route, set()
+        blocked_by = {rid: self._blocked_by.pop(rid) for rid in ids if rid in self._blocked_by}
         robots = [r for r in active if r.id in ids and r.remaining > 0]
         if not robots:
             return []
@@ -781,15 +792,92 @@ class MissionCore:
         for robot in robots:
             keep = robot.path[: robot.task_index]
             rest = robot.path[robot.task_index :]
-            rerouted = self.planner.reroute(snapshot, robot, None, rest)
+            around = [o for o in active if o.id in blocked_by.get(robot.id, ())]
+            aside, moved = self._give_way(robot, around, active, snapshot)
+            out += moved
+            if aside is not None:
+                rerouted = [aside] + self.planner.reroute(snapshot, robot, aside, rest)
+            else:
+                rerouted = self.planner.reroute(self._planning_snapshot(active, around=around), robot, None,
+                                                rest) if around else []
+                if len(rerouted) < len(rest):  # no way around the other robot: it moves on, try again
+                    rerouted = self.planner.reroute(snapshot, robot, None, rest)
             self._hand_back(robot, rest, rerouted)
             robot.path = keep + rerouted
             self._set_transits(robot, len(keep))
             robot.revision += 1
             out.append(self._path_message(robot))
             self.events.emit(self.now, "path_rerouted", robot=robot.id, tasks=len(rerouted),
-                             dropped=len(rest) - len(rerouted))
+                             dropped=len(rest) - len(rerouted) + (aside is not None))
         return out
+
+    # ------------------------------------------------------------------ robots in each other's way
+    def _rank(self, robot_id: str) -> tuple[int, str]:
+        """Roster order (who gives way: the later one); robots off the roster after it, by id."""
+        ids = self.params.robot_ids
+        return (ids.index(robot_id) if robot_id in ids else len(ids), robot_id)
+
+    def _way_of(self, robot: RobotRecord) -> np.ndarray:
+        """Where a robot is and where it drives next: what is left of its task's route (from the point on
+        it nearest the robot) and the next task's route."""
+        here = np.array([[robot.x, robot.y]])
+        parts = [here]
+        for i, task in enumerate(robot.path[robot.task_index : robot.task_index + 2]):
+            route = np.vstack([np.asarray(task.route, dtype=np.float64).reshape(-1, 2), [[task.x, task.y]]])
+            if i == 0 and len(route) > 1:
+                route = route[int(np.argmin(np.hypot(*(route - here[0]).T))) :]
+            parts.append(route)
+        return np.vstack(parts)
+
+    def _aside_task(self, robot: RobotRecord, other: RobotRecord, active: list[RobotRecord]) -> Task | None:
+        """A short task to the nearest spot off ``other``'s way (a turn-around there: it scans while it
+        waits), routed around ``other``'s body; None when there is no such spot within reach."""
+        snap = self._planning_snapshot(active, around=[other])
+        clearance = 2.0 * self.params.robot_radius_m + 0.2
+        spot = make_way_spot(snap.planning, np.array([robot.x, robot.y]), self._way_of(other), clearance)
+        if spot is None:
+            return None
+        route = snap.planning.route(np.array([robot.x, robot.y]), spot)
+        if route is None:
+            return None
+        return Task(id=self._new_task_id(), kind=TaskKind.TURNAROUND, x=float(spot[0]), y=float(spot[1]),
+                    theta=robot.theta, route=[tuple(p) for p in route.tolist()], mode=robot.mode)
+
+    def _give_way(self, robot: RobotRecord, blockers: list[RobotRecord], active: list[RobotRecord],
+                  snapshot: Any) -> tuple[Task | None, list[TaskPath]]:
+        """``robot`` stopped against ``blockers``. Of each pair the one that gives way is the blocker when
+        it is idle or drives on a route and comes later in the roster, else ``robot`` when it comes later
+        (a blocker scanning at its viewpoint is not interrupted: the earlier robot goes around it); it
+        steps aside (``_aside_task``, before the rest of its path) when it stands on the other's way.
+        Returns the aside task for ``robot`` itself (or None) and the new paths of blockers sent aside."""
+        clearance = 2.0 * self.params.robot_radius_m + 0.1
+        out: list[TaskPath] = []
+        for other in blockers:
+            idle = other.remaining == 0 and other.acked_revision >= other.revision
+            if idle or (other.state is RobotState.MOVING and self._rank(robot.id) < self._rank(other.id)):
+                mover, stayer = other, robot
+            elif self._rank(robot.id) > self._rank(other.id):
+                mover, stayer = robot, other
+            else:
+                continue  # it scans or switches where it stands, or comes later: it goes around it
+            here = np.array([[mover.x, mover.y]])
+            if distance_to_polyline(here, self._way_of(stayer))[0] >= clearance:
+                continue  # not in the other's way: the other goes around it
+            task = self._aside_task(mover, stayer, active)
+            if task is None:
+                continue
+            self.events.emit(self.now, "gave_way", robot=mover.id, to=stayer.id, x=round(task.x, 3),
+                             y=round(task.y, 3))
+            if mover is robot:
+                return task, out
+            rest = other.path[other.task_index :]
+            rerouted = [task] + self.planner.reroute(snapshot, other, task, rest)
+            self._hand_back(other, rest, rerouted)
+            other.path = other.path[: other.task_index] + rerouted
+            self._set_transits(other, other.task_index)
+            other.revision += 1
+            out.append(self._path_message(other))
+        return None, out
 
     def _hand_back(self, robot: RobotRecord, before: list[Task], after: list[Task]) -> None:
         """Tasks a reroute dropped (no route reaches them from the robot): frontiers free to plan again,

@@ -163,3 +163,40 @@ def test_zero_length_path_arrives():
     body = DiffDriveBody(SPEC, free_everywhere, pose=(1.0, 1.0, 0.0))
     body.follow(np.array([[1.0, 1.0]]))
     assert body.advance(0.1).status == "arrived"
+
+
+def test_a_body_holds_behind_another_then_reports_blocked():
+    other = np.array([[2.0, 0.0, 0.3, 3.0]])  # x, y, radius, patience (s)
+    body = DiffDriveBody(SPEC, free_everywhere, pose=(0.0, 0.0, 0.0), others=lambda: other)
+    body.follow(np.array([[4.0, 0.0]]), speed=0.5)
+    rep = body.advance(4.0)  # 1.4 m to contact at 0.5 m/s: 2.8 s, then it waits
+    x = body.pose[0]
+    assert rep.status == "moving" and 1.35 < x < 1.4 + 1e-9  # stopped short of the two radii (0.6 m)
+    assert body.held_total_s == pytest.approx(4.0 - x / 0.5)
+    rep = body.advance(1.0)
+    assert rep.status == "moving" and rep.distance == 0.0
+    rep = body.advance(2.0)  # 3 s of holding in all
+    assert rep.status == "blocked" and body.pose[0] == x and not body.busy
+
+
+def test_a_body_goes_on_when_the_other_moves_away_and_parts_from_an_overlap():
+    other = np.array([[2.0, 0.0, 0.3, 3.0]])
+    body = DiffDriveBody(SPEC, free_everywhere, pose=(0.0, 0.0, 0.0), others=lambda: other)
+    body.follow(np.array([[4.0, 0.0]]), speed=0.5)
+    body.advance(4.0)
+    other[0, 1] = 2.0  # it drove off
+    rep, _ = run_until_done(body)
+    assert rep.status == "arrived" and body.pose[0] == pytest.approx(4.0)
+    other[0, :2] = (4.2, 0.0)  # overlapping it now: moving away is allowed ...
+    body.follow(np.array([[3.0, 0.0]]), speed=0.5)
+    assert run_until_done(body)[0].status == "arrived"
+    other[0, :2] = (2.9, 0.0)  # ... moving closer is not (the body already faces it: no turn first)
+    body.follow(np.array([[2.0, 0.0]]), speed=0.5)
+    rep = body.advance(1.0)
+    assert rep.status == "moving" and rep.distance == 0.0
+
+
+def test_without_others_bodies_pass_through_each_other():
+    body = DiffDriveBody(SPEC, free_everywhere, pose=(0.0, 0.0, 0.0))
+    body.follow(np.array([[4.0, 0.0]]), speed=0.5)
+    assert run_until_done(body)[0].status == "arrived" and body.held_total_s == 0.0

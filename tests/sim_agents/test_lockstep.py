@@ -102,3 +102,26 @@ def test_a_memory_bound_tsdf_gives_the_same_scene_mesh(tmp_path: Path) -> None:
     b = o3d.io.read_triangle_mesh(str(tmp_path / "bounded" / "scene.ply"))
     assert len(a.triangles) == len(b.triangles) > 10_000
     assert abs(a.get_surface_area() - b.get_surface_area()) < 1e-6 * a.get_surface_area()
+
+
+def test_solid_bodies_never_pass_through_each_other_and_the_mission_still_ends() -> None:
+    """Three robots in the two-room scene (one 1 m doorway) with ``BodySpec.robot_contacts``: at no step do
+    two bodies overlap, and the mission explores the scene and ends by itself."""
+    import numpy as np
+
+    from sim_agents.lockstep import build_lockstep
+
+    sim = {**SMALL_CAMERAS["sim"], "body": {"robot_contacts": True}}
+    world = build_lockstep(two_room_scene(samples_per_object=200), LockstepConfig(robots=3, seed=2, sim=sim), "solid")
+    closest = np.inf
+    try:
+        while not world.core.done and world.t < 900.0:
+            world.step()
+            xy = np.array([d.pose()[:2] for d in world.drivers])
+            gaps = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))[np.triu_indices(3, 1)]
+            closest = min(closest, float(gaps.min()))
+        assert world.core.done
+        assert closest >= 2 * world.drivers[0].robot_radius - 1e-6
+        assert world.core.evaluator(world.core.map) >= 0.95  # the share of the reachable floor explored
+    finally:
+        world.close()
