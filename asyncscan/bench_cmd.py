@@ -7,6 +7,7 @@ Runs a suite of ``sim_agents.experiments.suite`` over a process pool into ``--ou
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from datetime import date
 from pathlib import Path
 from typing import Any
@@ -36,6 +37,10 @@ def add_bench_command(sub: Any, count: Any, seed: Any, positive_float: Any) -> N
     bench.add_argument("--no-fleet", action="store_true", help="skip the fleet sweep")
     bench.add_argument("--max-sim-minutes", type=positive_float, default=None,
                        help="simulated time limit per run (default: the suite's)")
+    bench.add_argument("--config", default=None, metavar="FILE.toml",
+                       help="settings for every run, as for `asyncscan run --config` ([mission], [exploration], "
+                            "[reconstruction], [agent], [sim] tables; e.g. configs/solid-bodies.toml); "
+                            "runs with other settings in the same --out are kept apart")
     bench.add_argument("--no-progress", action="store_true", help="no progress bar")
     bench.add_argument("--report-only", action="store_true",
                        help="run nothing: rewrite the tables and figures from the runs already in --out")
@@ -53,6 +58,8 @@ def bench_command(args: argparse.Namespace) -> int:
     )
 
     suite = SUITES[args.suite]
+    if args.config:
+        suite = replace(suite, overrides=_with_config(suite, args.config))
     try:
         suite = suite.narrowed(methods=args.methods, sizes=args.sizes, seeds=args.seeds, robots=args.robots,
                                fleet_robots=() if args.no_fleet else args.fleet_robots,
@@ -79,6 +86,50 @@ def bench_command(args: argparse.Namespace) -> int:
     print(f"results in {out}/: " + ", ".join(sorted({p.name for p in written if p.parent == out}))
           + (f"; figures in {out}/figures/" if any(p.parent.name == "figures" for p in written) else ""))
     return 1 if result.failed else 0
+
+
+def _merged(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``extra`` laid over it, table by table (nested tables merged, values replaced)."""
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _with_config(suite: Any, path: str) -> dict[str, Any]:
+    """The suite's overrides with a config file's tables laid over them, checked before any run starts:
+    a bad value is one line here, not a failed run per worker; a [mission] key that defines a method
+    (``synchronous`` is NoFlow, ``mode_policy`` the NoSw/NoEx ablations) cannot be set for a suite."""
+    from agent.params import AgentParams
+    from center.core.methods import method_overrides
+    from center.core.objects import reconstruction_params
+    from center.core.params import MissionParams
+    from center.core.planner import exploration_params
+    from sim_agents.params import SimParams
+
+    from .config import load_toml
+    from .run_cmd import RUN_SECTIONS
+
+    config = load_toml(path, RUN_SECTIONS)
+    defined: set[str] = {"region_centres", "region_index"}  # NBO x4's pre-split regions
+    for method in suite.methods:
+        try:
+            defined |= set(method_overrides(method))
+        except ValueError:
+            pass  # run by the harness (NBO x4 is isolated missions of nbo1's definition)
+    defining = sorted(defined & set(config.get("mission", {})))
+    if defining:
+        raise UsageError(f"{path}: [mission] {', '.join(defining)} define the methods; a suite cannot set them")
+    merged = _merged(suite.overrides, config)
+    try:
+        mission = MissionParams.from_dict({"mission_id": "check", **merged.get("mission", {})})
+        exploration_params(mission, merged.get("exploration", {}))
+        reconstruction_params(mission, merged.get("reconstruction", {}))
+        AgentParams.from_dict(merged.get("agent", {}))
+        SimParams.from_dict(merged.get("sim", {}))
+    except (ValueError, TypeError) as exc:
+        raise UsageError(f"{path}: {exc}") from None
+    return merged
 
 
 def _headline(out: Path) -> str:

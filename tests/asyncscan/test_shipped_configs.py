@@ -6,9 +6,11 @@ from pathlib import Path
 
 import pytest
 
+from agent.params import AgentParams
 from asyncscan.config import load_toml
 from center.core.objects import reconstruction_params
 from center.core.params import MissionParams
+from sim_agents.params import SimParams
 
 CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs").glob("*.toml"))
 
@@ -18,6 +20,8 @@ def test_shipped_config_loads_into_the_parameters(path: Path) -> None:
     data = load_toml(str(path), ("mission", "exploration", "reconstruction", "agent", "sim"))
     mission = MissionParams.from_dict({"mission_id": "m", **data.get("mission", {})})
     reconstruction_params(mission, data.get("reconstruction"))
+    AgentParams.from_dict(data.get("agent", {}))
+    SimParams.from_dict(data.get("sim", {}))
 
 
 def test_the_thorough_profile_switches_both_tests() -> None:

@@ -61,3 +61,27 @@ def test_smoke_suite_writes_everything_and_resumes(tmp_path, capsys: pytest.Capt
     assert main(["bench", "--suite", "smoke", "--out", str(out), "--no-progress"]) == 0  # in-process: no pool
     assert "0 run now, 4 resumed" in capsys.readouterr().out
     assert len((out / "runs.jsonl").read_text().splitlines()) == 4  # nothing re-run
+
+
+def test_a_config_file_reaches_every_run_and_bad_ones_are_usage_errors(tmp_path, capsys) -> None:
+    from asyncscan.bench_cmd import _with_config
+    from sim_agents.experiments.suite import SUITES
+
+    quick = SUITES["quick"]
+    from pathlib import Path
+
+    merged = _with_config(quick, str(Path(__file__).resolve().parents[3] / "configs" / "solid-bodies.toml"))
+    assert merged["sim"]["body"]["robot_contacts"] is True
+    assert merged["sim"]["head_camera"] == quick.overrides["sim"]["head_camera"]  # the suite's own settings stay
+    from dataclasses import replace
+
+    assert replace(quick, overrides=merged).config_tag() != quick.config_tag()  # kept apart in one --out
+    for text, says in (("[mission]\nsynchronous = true\n", "define the methods"),
+                       ("[sim.body]\nrobot_wait_s = -1\n", "robot_wait_s"),
+                       ("[warp]\nx = 1\n", "unknown sections")):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        assert main(["bench", "--suite", "quick", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and says in err, err
+    assert not (tmp_path / "o").exists()  # nothing ran
