@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..planning.polylines import project_on_segments
+
 BUMP_RADIUS_M = 0.1
 """Radius of the disc marked occupied for one contact (the planner inflates it by the robot radius)."""
 MAX_BUMPS = 2000
@@ -42,10 +44,9 @@ def bump_point(route: np.ndarray, xy: np.ndarray, ahead_m: float) -> np.ndarray 
     if not keep.any():
         return None
     a, seg, lengths = pts[:-1][keep], seg[keep], lengths[keep]
-    t = np.clip(np.einsum("ij,ij->i", p - a, seg) / lengths**2, 0.0, 1.0)
-    dist = np.linalg.norm(a + t[:, None] * seg - p, axis=1)
-    k = int(np.argmin(dist))
-    if k == len(seg) - 1 and t[k] >= 1.0 - 1e-6:
+    t, dist = project_on_segments(p.reshape(1, 2), a, seg)
+    k = int(np.argmin(dist[0]))
+    if k == len(seg) - 1 and t[0, k] >= 1.0 - 1e-6:
         return None  # it got to the end: nothing ahead to have hit
     return p + seg[k] / lengths[k] * ahead_m
 

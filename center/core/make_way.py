@@ -13,24 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from center.planning.grid_paths import PlanningGrid
+from center.planning.polylines import distance_to_polyline
 
-__all__ = ["distance_to_polyline", "make_way_spot"]
-
-
-def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    """Distance from each of ``points`` (N, 2) to the polyline (M, 2) (a single point when M is 1)."""
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    line = np.asarray(polyline, dtype=np.float64).reshape(-1, 2)
-    if len(line) == 0:
-        return np.full(len(pts), np.inf)
-    if len(line) == 1:
-        return np.hypot(*(pts - line[0]).T)
-    a, b = line[:-1], line[1:]
-    ab = b - a
-    den = np.maximum((ab**2).sum(axis=1), 1e-12)
-    t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(axis=2) / den[None], 0.0, 1.0)
-    near = a[None] + t[..., None] * ab[None]
-    return np.hypot(*(pts[:, None, :] - near).transpose(2, 0, 1)).min(axis=1)
+__all__ = ["make_way_spot"]
 
 
 def make_way_spot(planning: PlanningGrid, robot_xy: np.ndarray, way: np.ndarray, clearance: float,

@@ -38,10 +38,10 @@ from protocol import (
 )
 
 from ..assignment import Assigner, make_assigner
-from ..planning import densify_trail
+from ..planning import densify_trail, distance_to_polyline
 from .bumps import BUMP_RADIUS_M, Bumps, bump_point
 from .events import EventLog
-from .make_way import distance_to_polyline, make_way_spot
+from .make_way import make_way_spot
 from .objects import ObjectReconstruction
 from .params import MissionParams
 from .planner import ExplorationPlanner, PlanOutcome
@@ -59,6 +59,10 @@ _TAKE_OVER_MARGIN_S = 10.0
 _TRAIL_CODE_BASE = 1 << 20  # cell code = iy * base + ix (planning cells from the map's origin)
 _ROBOT_CONTACT_MARGIN_M = 0.15
 """A failed route's contact spot this close to another robot's body (beyond the radii) was that robot."""
+_IN_THE_WAY_MARGIN_M = 0.1
+"""A robot closer than two radii and this to another's way stands in it (``_give_way``)."""
+_ASIDE_MARGIN_M = 0.2
+"""Where it steps aside to keeps two radii and this from the other's way: a little more than in the way."""
 
 
 class MissionState(StrEnum):
@@ -697,10 +701,7 @@ class MissionCore:
         _, donor, taken = best
         task = donor.path[donor.task_index]
         rest = donor.path[donor.task_index + 1 :]
-        rerouted = self.planner.reroute(snapshot, donor, None, rest)
-        self._hand_back(donor, rest, rerouted)
-        donor.path = donor.path[: donor.task_index] + rerouted
-        self._set_transits(donor, donor.task_index)
+        self._replace_from(donor, donor.task_index, rest, self.planner.reroute(snapshot, donor, None, rest))
         robot.path = taken
         self.planning.tasks_stolen += 1
         self.events.emit(self.now, "tasks_stolen", robot=robot.id, donor=donor.id, tasks=[task.id],
@@ -793,18 +794,16 @@ class MissionCore:
             keep = robot.path[: robot.task_index]
             rest = robot.path[robot.task_index :]
             around = [o for o in active if o.id in blocked_by.get(robot.id, ())]
-            aside, moved = self._give_way(robot, around, active, snapshot)
+            around_snap = self._planning_snapshot(active, around=around) if around else None
+            aside, moved = self._give_way(robot, around, active, snapshot, around_snap)
             out += moved
             if aside is not None:
                 rerouted = [aside] + self.planner.reroute(snapshot, robot, aside, rest)
             else:
-                rerouted = self.planner.reroute(self._planning_snapshot(active, around=around), robot, None,
-                                                rest) if around else []
+                rerouted = self.planner.reroute(around_snap, robot, None, rest) if around_snap else []
                 if len(rerouted) < len(rest):  # no way around the other robot: it moves on, try again
                     rerouted = self.planner.reroute(snapshot, robot, None, rest)
-            self._hand_back(robot, rest, rerouted)
-            robot.path = keep + rerouted
-            self._set_transits(robot, len(keep))
+            self._replace_from(robot, len(keep), rest, rerouted)
             robot.revision += 1
             out.append(self._path_message(robot))
             self.events.emit(self.now, "path_rerouted", robot=robot.id, tasks=len(rerouted),
@@ -829,11 +828,11 @@ class MissionCore:
             parts.append(route)
         return np.vstack(parts)
 
-    def _aside_task(self, robot: RobotRecord, other: RobotRecord, active: list[RobotRecord]) -> Task | None:
+    def _aside_task(self, robot: RobotRecord, other: RobotRecord, snap: Any) -> Task | None:
         """A short task to the nearest spot off ``other``'s way (a turn-around there: it scans while it
-        waits), routed around ``other``'s body; None when there is no such spot within reach."""
-        snap = self._planning_snapshot(active, around=[other])
-        clearance = 2.0 * self.params.robot_radius_m + 0.2
+        waits), routed on ``snap`` (a map with ``other``'s body as an obstacle); None when there is no
+        such spot within reach."""
+        clearance = 2.0 * self.params.robot_radius_m + _ASIDE_MARGIN_M
         spot = make_way_spot(snap.planning, np.array([robot.x, robot.y]), self._way_of(other), clearance)
         if spot is None:
             return None
@@ -844,17 +843,17 @@ class MissionCore:
                     theta=robot.theta, route=[tuple(p) for p in route.tolist()], mode=robot.mode)
 
     def _give_way(self, robot: RobotRecord, blockers: list[RobotRecord], active: list[RobotRecord],
-                  snapshot: Any) -> tuple[Task | None, list[TaskPath]]:
+                  snapshot: Any, around_snap: Any) -> tuple[Task | None, list[TaskPath]]:
         """``robot`` stopped against ``blockers``. Of each pair the one that gives way is the blocker when
         it is idle or drives on a route and comes later in the roster, else ``robot`` when it comes later
         (a blocker scanning at its viewpoint is not interrupted: the earlier robot goes around it); it
         steps aside (``_aside_task``, before the rest of its path) when it stands on the other's way.
+        ``around_snap``: the map with the blockers' bodies as obstacles (for ``robot``'s own way aside).
         Returns the aside task for ``robot`` itself (or None) and the new paths of blockers sent aside."""
-        clearance = 2.0 * self.params.robot_radius_m + 0.1
+        clearance = 2.0 * self.params.robot_radius_m + _IN_THE_WAY_MARGIN_M
         out: list[TaskPath] = []
         for other in blockers:
-            idle = other.remaining == 0 and other.acked_revision >= other.revision
-            if idle or (other.state is RobotState.MOVING and self._rank(robot.id) < self._rank(other.id)):
+            if other.is_idle() or (other.state is RobotState.MOVING and self._rank(robot.id) < self._rank(other.id)):
                 mover, stayer = other, robot
             elif self._rank(robot.id) > self._rank(other.id):
                 mover, stayer = robot, other
@@ -863,7 +862,8 @@ class MissionCore:
             here = np.array([[mover.x, mover.y]])
             if distance_to_polyline(here, self._way_of(stayer))[0] >= clearance:
                 continue  # not in the other's way: the other goes around it
-            task = self._aside_task(mover, stayer, active)
+            snap = around_snap if mover is robot else self._planning_snapshot(active, around=[robot])
+            task = self._aside_task(mover, stayer, snap)
             if task is None:
                 continue
             self.events.emit(self.now, "gave_way", robot=mover.id, to=stayer.id, x=round(task.x, 3),
@@ -871,13 +871,17 @@ class MissionCore:
             if mover is robot:
                 return task, out
             rest = other.path[other.task_index :]
-            rerouted = [task] + self.planner.reroute(snapshot, other, task, rest)
-            self._hand_back(other, rest, rerouted)
-            other.path = other.path[: other.task_index] + rerouted
-            self._set_transits(other, other.task_index)
+            self._replace_from(other, other.task_index, rest, [task] + self.planner.reroute(snapshot, other, task, rest))
             other.revision += 1
             out.append(self._path_message(other))
         return None, out
+
+    def _replace_from(self, robot: RobotRecord, index: int, before: list[Task], after: list[Task]) -> None:
+        """The robot's path from ``index`` on becomes ``after`` (rerouted from ``before``), with transits;
+        what ``after`` dropped is handed back."""
+        self._hand_back(robot, before, after)
+        robot.path = robot.path[:index] + after
+        self._set_transits(robot, index)
 
     def _hand_back(self, robot: RobotRecord, before: list[Task], after: list[Task]) -> None:
         """Tasks a reroute dropped (no route reaches them from the robot): frontiers free to plan again,
@@ -903,10 +907,7 @@ class MissionCore:
         keep_prefix = robot.path[: robot.task_index + 1]
         rest = [t for t in robot.path[robot.task_index + 1 :] if t.id not in stale]
         start = keep_prefix[-1] if keep_prefix else None
-        rerouted = self.planner.reroute(snapshot, robot, start, rest)
-        self._hand_back(robot, rest, rerouted)
-        robot.path = keep_prefix + rerouted
-        self._set_transits(robot, len(keep_prefix))
+        self._replace_from(robot, len(keep_prefix), rest, self.planner.reroute(snapshot, robot, start, rest))
         for tid in stale:
             self._task_targets.pop(tid, None)
         self.planning.tasks_pruned += len(stale)

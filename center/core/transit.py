@@ -18,6 +18,8 @@ import numpy as np
 
 from protocol import Mode, Task, TaskKind
 
+from ..planning.polylines import project_on_segments
+
 
 def route_length(route: list[tuple[float, float]] | np.ndarray) -> float:
     pts = np.asarray(route, dtype=np.float64).reshape(-1, 2)
@@ -29,12 +31,11 @@ def route_remaining(route: list[tuple[float, float]] | np.ndarray, xy: tuple[flo
     pts = np.asarray(route, dtype=np.float64).reshape(-1, 2)
     if len(pts) < 2:
         return 0.0
-    p = np.asarray(xy, dtype=np.float64).reshape(2)
-    a, seg = pts[:-1], np.diff(pts, axis=0)
+    seg = np.diff(pts, axis=0)
     lengths = np.linalg.norm(seg, axis=1)
-    t = np.clip(np.einsum("ij,ij->i", p - a, seg) / np.maximum(lengths, 1e-12) ** 2, 0.0, 1.0)
-    k = int(np.argmin(np.linalg.norm(a + t[:, None] * seg - p, axis=1)))
-    return float((1.0 - t[k]) * lengths[k] + lengths[k + 1 :].sum())
+    t, dist = project_on_segments(np.asarray(xy, dtype=np.float64).reshape(1, 2), pts[:-1], seg)
+    k = int(np.argmin(dist[0]))
+    return float((1.0 - t[0, k]) * lengths[k] + lengths[k + 1 :].sum())
 
 
 def transit_metres(length: float, arriving_as: Mode, explorer_speed: float, reconstructor_speed: float,

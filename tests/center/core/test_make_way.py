@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from center.core.make_way import distance_to_polyline, make_way_spot
+from center.core.make_way import make_way_spot
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid
 
@@ -26,14 +26,6 @@ def _corridor_grid() -> OccupancyGrid:
 
 def _corridor_with_alcove() -> PlanningGrid:
     return PlanningGrid.from_occupancy(_corridor_grid(), robot_radius=0.3)
-
-
-def test_distance_to_a_polyline_and_to_a_point() -> None:
-    line = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0]])
-    pts = np.array([[2.0, 1.0], [5.0, 1.0], [-1.0, 0.0]])
-    assert np.allclose(distance_to_polyline(pts, line), [1.0, 1.0, 1.0])
-    assert np.allclose(distance_to_polyline(pts, line[:1]), [np.hypot(2, 1), np.hypot(5, 1), 1.0])
-    assert np.isinf(distance_to_polyline(pts, np.zeros((0, 2)))).all()
 
 
 def test_a_robot_in_a_corridor_steps_into_the_alcove_off_the_others_way() -> None:
@@ -79,7 +71,7 @@ def test_the_robot_that_gives_way_steps_into_the_alcove() -> None:
     core, snapshot, r0, r1 = _two_robots_in_the_corridor()
     r0.path, r0.state = [_task("t1", 9.0, 3.0)], RobotState.MOVING  # r0 drives east through r1's spot
     # r1 idles in r0's way: r1 is sent aside (a turn-around in the alcove, then nothing)
-    aside, moved = core._give_way(r0, [r1], [r0, r1], snapshot)
+    aside, moved = core._give_way(r0, [r1], [r0, r1], snapshot, snapshot)
     assert aside is None and [m.robot_id for m in moved] == ["r1"]
     spot = r1.path[-1]
     assert spot.kind is TaskKind.TURNAROUND and 6.0 <= spot.x <= 7.2 and spot.y >= 1.3
@@ -87,12 +79,12 @@ def test_the_robot_that_gives_way_steps_into_the_alcove() -> None:
 
     # head on: r1 (later in the roster) drives west; whichever of the two stopped, r1 gives way
     r1.path, r1.task_index, r1.state = [_task("t2", 0.5, 6.6)], 0, RobotState.MOVING
-    aside, moved = core._give_way(r0, [r1], [r0, r1], snapshot)
+    aside, moved = core._give_way(r0, [r1], [r0, r1], snapshot, snapshot)
     assert aside is None and moved and r1.path[0].kind is TaskKind.TURNAROUND and r1.path[1].id == "t2"
     r1.path, r1.task_index = [_task("t2", 0.5, 6.6)], 0
-    aside, moved = core._give_way(r1, [r0], [r0, r1], snapshot)
+    aside, moved = core._give_way(r1, [r0], [r0, r1], snapshot, snapshot)
     assert aside is not None and aside.kind is TaskKind.TURNAROUND and aside.y >= 1.3 and not moved
 
     # r1 scanning at its viewpoint is not interrupted: r0 goes around it (or tries again)
     r1.state = RobotState.SCANNING
-    assert core._give_way(r0, [r1], [r0, r1], snapshot) == (None, [])
+    assert core._give_way(r0, [r1], [r0, r1], snapshot, snapshot) == (None, [])
