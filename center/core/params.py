@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from protocol import keys
 
@@ -137,8 +138,11 @@ class MissionParams:
     reconstructor_fov_deg: float = 69.0
     """What exploration viewpoints may assume of the camera when robots explore as reconstructors (NoEx)."""
     region_centres: tuple[float, ...] = ()
-    """Flattened (x, y) centres of a pre-split scene (NBO x4): only tasks in the Voronoi cell of centre
-    ``region_index`` are generated. Empty: the whole scene."""
+    """Flattened (x, y) points of a pre-split scene (NBO x4): a place belongs to the region of its nearest
+    point, and only tasks in region ``region_index`` are generated. Empty: the whole scene."""
+    region_labels: tuple[int, ...] = ()
+    """The region of each point of ``region_centres`` (many points describe regions of any shape, e.g.
+    split along the floor). Empty: point k is region k."""
     region_index: int = 0
 
     def __post_init__(self) -> None:
@@ -171,8 +175,11 @@ class MissionParams:
         centres = self.region_centres
         if len(centres) % 2 or not all(isinstance(c, int | float) and math.isfinite(c) for c in centres):
             raise ValueError("region_centres must be finite (x, y) pairs, flattened")
-        if centres and not 0 <= self.region_index < len(centres) // 2:
-            raise ValueError(f"region_index {self.region_index} out of range for {len(centres) // 2} regions")
+        labels = self.region_labels
+        if labels and (len(labels) != len(centres) // 2 or not all(isinstance(v, int) for v in labels)):
+            raise ValueError("region_labels must hold one integer region per point of region_centres")
+        if centres and self.region_index not in (set(labels) if labels else range(len(centres) // 2)):
+            raise ValueError(f"region_index {self.region_index} is none of the regions of region_centres")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> MissionParams:
@@ -187,5 +194,6 @@ class MissionParams:
         if not self.region_centres:
             return np.ones(len(pts), dtype=bool)
         c = np.asarray(self.region_centres, dtype=np.float64).reshape(-1, 2)
-        d = np.linalg.norm(pts[:, None, :] - c[None, :, :], axis=2)
-        return np.argmin(d, axis=1) == self.region_index
+        labels = np.asarray(self.region_labels, dtype=np.int64) if self.region_labels else np.arange(len(c))
+        _, nearest = cKDTree(c).query(pts)
+        return labels[np.asarray(nearest, dtype=np.int64)] == self.region_index

@@ -38,6 +38,7 @@ No reachable, unblocked frontier -> no tasks: that is how an exploration mission
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -181,6 +182,7 @@ def generate_exploration_tasks(
     robot_xy: np.ndarray,
     params: ExplorationParams | None = None,
     blocked: np.ndarray | list[tuple[float, float, float]] | None = None,
+    keep: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> ExplorationResult:
     """Exploration viewpoints for this round (see module docstring).
 
@@ -192,6 +194,9 @@ def generate_exploration_tasks(
         params: generation parameters.
         blocked: (x, y, radius) discs whose frontier cells are ignored (frontiers the
             center gave up on), so missions terminate when the rest is unreachable.
+        keep: (N, 2) frontier cells -> (N,) bool, False for cells to ignore (a mission on one region of a
+            pre-split scene). Filtering the cells rather than the tasks matters: the ``max_tasks`` best
+            viewpoints of the whole map may all look outside the region while frontier inside it remains.
     """
     p = params if params is not None else ExplorationParams()
     if planning is None:
@@ -203,6 +208,8 @@ def generate_exploration_tasks(
     empty2 = np.empty((0, 2))
 
     cells = extract_frontier_cells(grid, p.frontier_min_length_m, blocked_arr)
+    if keep is not None and cells.shape[0]:
+        cells = cells[np.asarray(keep(cells), dtype=bool)]
     start = robots.mean(axis=0) if robots.shape[0] else None
     fidx = farthest_point_sampling(cells, p.frontier_spacing_m, start, p.max_frontier_points)
     frontier_xy = cells[fidx] if cells.shape[0] else empty2

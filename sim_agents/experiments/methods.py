@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.cluster.vq import kmeans2
 
 from center.core.methods import AVAILABLE_METHODS
 from center.evaluation.objects import DEFAULT_TAU, mean_scores, object_metrics
@@ -23,6 +22,7 @@ from center.evaluation.objects import DEFAULT_TAU, mean_scores, object_metrics
 from ..evaluation import reachable_free_area
 from ..lockstep import LockstepConfig, LockstepResult, run_lockstep
 from ..scenes import Scene
+from .regions import split_regions
 
 EXPERIMENT_METHODS: tuple[str, ...] = (*AVAILABLE_METHODS, "nbo4")
 """Every method ``run_method`` accepts."""
@@ -113,40 +113,19 @@ def _divided(run: MethodRun, fleet: int) -> MethodRun:
 
 
 # ---------------------------------------------------------------------- NBO x4
-def split_regions(scene: Scene, count: int, seed: int = 0, robot_radius: float = 0.3
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Pre-split the reachable floor into ``count`` regions (k-means on its cells, the "extra prior
-    knowledge of the scene structure" NBO x4 assumes): (centres (K, 2), start poses (K, 3)).
-
-    Each region's robot starts on the reachable robot-centre cell of that region nearest its centre.
-    """
-    gt = scene.ground_truth(robot_radius=robot_radius)
-    iy, ix = np.nonzero(gt.reachable)
-    cells = np.column_stack([gt.origin[0] + (ix + 0.5) * gt.resolution, gt.origin[1] + (iy + 0.5) * gt.resolution])
-    if len(cells) < count:
-        raise ValueError(f"scene {scene.name} has too little reachable floor for {count} regions")
-    centres, label = kmeans2(cells, count, seed=seed, minit="++")
-    poses = np.zeros((count, 3))
-    for k in range(count):
-        mine = cells[label == k] if np.any(label == k) else cells
-        poses[k, :2] = mine[int(np.argmin(np.linalg.norm(mine - centres[k], axis=1)))]
-    owner = np.argmin(np.linalg.norm(poses[:, None, :2] - centres[None], axis=2), axis=1)
-    centres = centres[owner] if len(set(owner.tolist())) == count else centres
-    return centres, poses
-
-
 def _run_isolated(scene: Scene, robots: int, seed: int, out_dir: Path | None, progress: Progress | None,
                   max_sim_s: float, overrides: dict[str, Any]) -> MethodRun:
     """NBO x4: one single-robot ``nbo1`` mission per region, sharing nothing; merged for scoring."""
-    centres, poses = split_regions(scene, robots, seed)
-    flat = tuple(float(v) for v in centres.reshape(-1))
+    split = split_regions(scene, robots, seed)
+    region = {"region_centres": tuple(float(v) for v in split.points.reshape(-1)),
+              "region_labels": tuple(int(v) for v in split.labels)}
     results, events, trails, tasks = [], [], {}, []
     for k in range(robots):
         part = copy.copy(scene)
-        part.start_poses = poses[k : k + 1].copy()
+        part.start_poses = split.poses[k : k + 1].copy()
         sub_dir = None if out_dir is None else out_dir / f"region{k}"
         result, ev = _single(part, "nbo1", 1, seed, sub_dir, progress, max_sim_s, overrides, f"-region{k}",
-                             {"region_centres": flat, "region_index": k})
+                             {**region, "region_index": k})
         rename = {"r0": f"r{k}"}
         results.append(result)
         events.extend({**e, "robot": rename.get(e.get("robot"), e.get("robot"))} if "robot" in e else e for e in ev)

@@ -180,6 +180,21 @@ def test_blocked_regions_remove_frontiers() -> None:
     assert np.all(np.hypot(part.frontier_points[:, 0] - 4.0, part.frontier_points[:, 1]) > 2.0)
 
 
+def test_a_region_filter_keeps_only_its_frontier_and_still_finds_tasks_for_it() -> None:
+    """A region mission (NBO x4) must get tasks for the frontier in its region even when the best
+    viewpoints of the whole map look elsewhere: the cells are filtered before the viewpoints are chosen."""
+    g = half_known_room()
+    p = ExplorationParams(max_tasks=1)
+    pg = PlanningGrid.from_occupancy(g, robot_radius=p.robot_radius_m, coarse_resolution=p.coarse_resolution_m)
+    robot = np.array([[3.0, 3.5]])
+    whole = generate_exploration_tasks(g, pg, robot, p)
+    assert whole.tasks and np.any(whole.tasks[0].covered[:, 1] > 2.0)
+    low = generate_exploration_tasks(g, pg, robot, p, keep=lambda xy: xy[:, 1] < 1.5)
+    assert low.frontier_points.shape[0] > 0 and np.all(low.frontier_points[:, 1] < 1.5)
+    assert low.tasks and np.all(low.tasks[0].covered[:, 1] < 1.5)
+    assert generate_exploration_tasks(g, pg, robot, p, keep=lambda xy: xy[:, 0] > 100).tasks == []
+
+
 def test_unreachable_frontier_gives_no_tasks() -> None:
     # known free pocket with a frontier, sealed off from the robot's room
     t = 0.1

@@ -30,14 +30,36 @@ def test_unknown_method_and_bad_fleet_are_refused(scene: Scene) -> None:
 
 
 def test_regions_cover_the_floor_and_each_start_lies_in_its_own(scene: Scene) -> None:
-    centres, poses = split_regions(scene, 2, seed=0)
-    assert centres.shape == (2, 2) and poses.shape == (2, 3)
-    owner = np.argmin(np.linalg.norm(poses[:, None, :2] - centres[None], axis=2), axis=1)
-    assert owner.tolist() == [0, 1]
-    assert abs(centres[0, 0] - centres[1, 0]) > 2.0  # the two rooms, not two halves of one
+    split = split_regions(scene, 2, seed=0)
+    assert split.centres.shape == (2, 2) and split.poses.shape == (2, 3)
+    assert len(split.points) == len(split.labels) and set(split.labels.tolist()) == {0, 1}
+    assert abs(split.centres[0, 0] - split.centres[1, 0]) > 2.0  # the two rooms, not two halves of one
     gt = scene.ground_truth()
-    ij = gt.world_to_cell(poses[:, :2])
+    ij = gt.world_to_cell(split.poses[:, :2])
     assert gt.reachable[ij[:, 0], ij[:, 1]].all()
+    nearest = np.argmin(np.linalg.norm(split.poses[:, None, :2] - split.points[None], axis=2), axis=1)
+    assert split.labels[nearest].tolist() == [0, 1]
+    assert split.area_m2().sum() == pytest.approx(len(split.points) * 0.25**2)
+
+
+def test_regions_follow_the_floor_not_the_straight_line() -> None:
+    """A U-shaped floor: the arms' tips are close by straight line but far apart along the floor. Each region
+    must be one connected piece; a straight-line (Voronoi) split would give a region both tips."""
+    from scipy import ndimage
+
+    from sim_agents.scenes import generate_scene
+
+    for size, seed in (("small", 0), ("medium", 1), ("large", 0)):
+        scene = generate_scene(size, seed)
+        split = split_regions(scene, 4, seed=seed)
+        step = 0.25
+        ij = np.round((split.points - split.points.min(axis=0)) / step).astype(int)
+        for k in range(4):
+            grid = np.zeros(ij.max(axis=0) + 1, dtype=bool)
+            grid[tuple(ij[split.labels == k].T)] = True
+            assert ndimage.label(grid)[1] == 1, f"{size} seed {seed}: region {k} is in pieces"
+        area = split.area_m2()
+        assert area.min() > 0.2 * area.sum() / 4
 
 
 def test_nbo4_runs_isolated_regions_and_merges_them(scene: Scene) -> None:
@@ -47,7 +69,8 @@ def test_nbo4_runs_isolated_regions_and_merges_them(scene: Scene) -> None:
     assert sorted(run.trails) == ["r0", "r1"]
     assert m["t_c_min"] == pytest.approx(max(r["t_c_min"] for r in m["regions"]))
     assert m["d_c_m"] == pytest.approx(sum(r["distance_m"] for r in m["robots"]))
-    assert m["explored_fraction"] > max(r["explored_fraction"] for r in m["regions"])  # the union
+    assert m["explored_fraction"] >= max(r["explored_fraction"] for r in m["regions"])  # the union
+    assert m["explored_fraction"] > 0.95
     assert 0.0 <= m["t_lb"] < 1.0 and m["o_comp"] > 0.0
 
 
