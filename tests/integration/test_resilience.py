@@ -52,6 +52,17 @@ def _wait_until(what: str, predicate, timeout_s: float, procs: dict[str, subproc
     raise AssertionError(f"timed out waiting for {what}:\n" + (logs / "center.log").read_text(errors="replace")[-3000:])
 
 
+def _robots_stored(out: Path) -> set[str]:
+    """Robots of which the center's store holds at least one scan."""
+    if not MissionStore.exists(out):
+        return set()
+    store = MissionStore.open_readonly(out)
+    try:
+        return set(store.highest_seqs())
+    finally:
+        store.close()
+
+
 def _stored_scans(out: Path) -> int:
     if not MissionStore.exists(out):
         return 0
@@ -80,9 +91,14 @@ def test_agent_and_center_killed_mid_mission(tmp_path: Path) -> None:
              "--start-index", str(i), "--seed", str(i), "--config", str(config), "--buffer-dir",
              str(tmp_path / "buffers"), *timing], logs / f"agent-r{i}.log")
     try:
+        # on a loaded machine an agent can take longer than 20 simulated seconds to start: kill r2 only once
+        # the center has stored its scans (else the store holds two robots, not three)
+        _wait_until("a stored scan of every robot", lambda: _robots_stored(out) == {"r0", "r1", "r2"}, 120, procs,
+                    logs)
         _wait_until("sim time 20 s", lambda: _sim_time(epoch) >= 20.0, 120, procs, logs)
         procs.pop("agent-r2").send_signal(signal.SIGKILL)
-        _wait_until("sim time 32 s", lambda: _sim_time(epoch) >= 32.0, 60, procs, logs)
+        killed_at = _sim_time(epoch)
+        _wait_until("12 s after the kill", lambda: _sim_time(epoch) >= killed_at + 12.0, 60, procs, logs)
         assert procs["center"].poll() is None, "the mission ended before the center could be killed"
         center = procs.pop("center")
         center.send_signal(signal.SIGKILL)
