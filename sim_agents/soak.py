@@ -258,7 +258,7 @@ def distributed_soak(agents: int = 16, sim_s: float = 600.0, size: str = "large"
             maps = float((view or {}).get("memory_mb", {}).get("maps", float("nan")))
             samples.append((sim_now(), now, maps))
             peak = now if peak != peak else max(peak, now)
-            if rss_start != rss_start and sim_now() >= warm:
+            if rss_start != rss_start and sim_now() >= warm and maps == maps:  # once the API has answered
                 rss_start, maps_start = now, maps
             if view is not None and view.get("state") in ("finished", "aborted", "failed"):
                 break
