@@ -103,7 +103,7 @@ def _with_config(suite: Any, path: str) -> dict[str, Any]:
     from agent.params import AgentParams
     from center.core.methods import method_overrides
     from center.core.objects import reconstruction_params
-    from center.core.params import MissionParams
+    from center.core.params import REGION_FIELDS, MissionParams
     from center.core.planner import exploration_params
     from sim_agents.params import SimParams
 
@@ -111,7 +111,7 @@ def _with_config(suite: Any, path: str) -> dict[str, Any]:
     from .run_cmd import RUN_SECTIONS
 
     config = load_toml(path, RUN_SECTIONS)
-    defined: set[str] = {"region_centres", "region_index"}  # NBO x4's pre-split regions
+    defined: set[str] = set(REGION_FIELDS)  # NBO x4's pre-split regions
     for method in suite.methods:
         try:
             defined |= set(method_overrides(method))

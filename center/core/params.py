@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,10 @@ from protocol import keys
 from ..params_mapping import params_from_mapping
 
 MODE_POLICIES = ("switch", "fixed", "reconstructor")
+
+
+REGION_FIELDS: tuple[str, ...] = ("region_points", "region_labels", "region_index")
+"""The fields that make a mission one region of a pre-split scene (NBO x4, set by the experiment harness)."""
 
 
 @dataclass(frozen=True)
@@ -137,11 +142,11 @@ class MissionParams:
     reconstructor_view_range_m: float = 1.5
     reconstructor_fov_deg: float = 69.0
     """What exploration viewpoints may assume of the camera when robots explore as reconstructors (NoEx)."""
-    region_centres: tuple[float, ...] = ()
+    region_points: tuple[float, ...] = ()
     """Flattened (x, y) points of a pre-split scene (NBO x4): a place belongs to the region of its nearest
     point, and only tasks in region ``region_index`` are generated. Empty: the whole scene."""
     region_labels: tuple[int, ...] = ()
-    """The region of each point of ``region_centres`` (many points describe regions of any shape, e.g.
+    """The region of each point of ``region_points`` (many points describe regions of any shape, e.g.
     split along the floor). Empty: point k is region k."""
     region_index: int = 0
 
@@ -172,14 +177,14 @@ class MissionParams:
             raise ValueError(f"mode_policy must be one of {', '.join(MODE_POLICIES)}, got {self.mode_policy!r}")
         if not 0 < self.explorer_share <= 1:
             raise ValueError(f"explorer_share must be in (0, 1], got {self.explorer_share}")
-        centres = self.region_centres
+        centres = self.region_points
         if len(centres) % 2 or not all(isinstance(c, int | float) and math.isfinite(c) for c in centres):
-            raise ValueError("region_centres must be finite (x, y) pairs, flattened")
+            raise ValueError("region_points must be finite (x, y) pairs, flattened")
         labels = self.region_labels
         if labels and (len(labels) != len(centres) // 2 or not all(isinstance(v, int) for v in labels)):
-            raise ValueError("region_labels must hold one integer region per point of region_centres")
+            raise ValueError("region_labels must hold one integer region per point of region_points")
         if centres and self.region_index not in (set(labels) if labels else range(len(centres) // 2)):
-            raise ValueError(f"region_index {self.region_index} is none of the regions of region_centres")
+            raise ValueError(f"region_index {self.region_index} is none of the regions of region_points")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> MissionParams:
@@ -191,9 +196,16 @@ class MissionParams:
     def region_of(self, xy: np.ndarray) -> np.ndarray:
         """(N,) bool: points inside this mission's region (all True without regions)."""
         pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        if not self.region_centres:
+        if not self.region_points:
             return np.ones(len(pts), dtype=bool)
-        c = np.asarray(self.region_centres, dtype=np.float64).reshape(-1, 2)
-        labels = np.asarray(self.region_labels, dtype=np.int64) if self.region_labels else np.arange(len(c))
-        _, nearest = cKDTree(c).query(pts)
+        tree, labels = self._regions
+        _, nearest = tree.query(pts)
         return labels[np.asarray(nearest, dtype=np.int64)] == self.region_index
+
+    @cached_property
+    def _regions(self) -> tuple[cKDTree, np.ndarray]:
+        """The region points' tree and labels, built once: ``region_of`` runs for every planning round's
+        frontier cells and the parameters never change."""
+        c = np.asarray(self.region_points, dtype=np.float64).reshape(-1, 2)
+        labels = np.asarray(self.region_labels, dtype=np.int64) if self.region_labels else np.arange(len(c))
+        return cKDTree(c), labels

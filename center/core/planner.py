@@ -123,20 +123,20 @@ class ExplorationPlanner:
         blocked = np.vstack(discs) if discs else None
         robot_xy = np.array([[r.x, r.y] for r in robots], dtype=np.float64).reshape(-1, 2)
         params = replace(self.exploration, max_tasks=max_tasks)
-        in_region = self.params.region_of if self.params.region_centres else None
+        in_region = self.params.region_of if self.params.region_points else None
         result = generate_exploration_tasks(snapshot.grid, snapshot.planning, robot_xy, params, blocked, in_region)
         generated = [
             PlannedTask(TaskKind.EXPLORATION, float(t.x), float(t.y), float(t.theta), np.zeros((0, 2)),
                         np.asarray(t.covered, dtype=np.float64).reshape(-1, 2))
             for t in result.tasks
         ]
-        for r in recon or []:
+        recon = list(recon or [])
+        if recon and self.params.region_points:  # exploration tasks already see only the region's frontier
+            where = np.array([r.target[:2] if r.target is not None else (r.x, r.y) for r in recon])
+            recon = [r for r, ok in zip(recon, self.params.region_of(where), strict=True) if ok]
+        for r in recon:
             generated.append(PlannedTask(TaskKind.RECONSTRUCTION, r.x, r.y, r.theta, np.zeros((0, 2)),
                                          np.zeros((0, 2)), r.viewpoint, r.target, r.instance))
-        if self.params.region_centres and generated:  # exploration tasks only see the region's frontier
-            where = np.array([t.target[:2] if t.target is not None else (t.x, t.y) for t in generated])
-            inside = self.params.region_of(where) | np.array([t.kind is TaskKind.EXPLORATION for t in generated])
-            generated = [t for t, ok in zip(generated, inside, strict=True) if ok]
         if self.params.mode_policy == "reconstructor":
             generated = [replace(t, mode=Mode.RECONSTRUCTOR) for t in generated]
         appended: dict[str, list[PlannedTask]] = {}

@@ -117,7 +117,7 @@ def _run_isolated(scene: Scene, robots: int, seed: int, out_dir: Path | None, pr
                   max_sim_s: float, overrides: dict[str, Any]) -> MethodRun:
     """NBO x4: one single-robot ``nbo1`` mission per region, sharing nothing; merged for scoring."""
     split = split_regions(scene, robots, seed)
-    region = {"region_centres": tuple(float(v) for v in split.points.reshape(-1)),
+    region = {"region_points": tuple(float(v) for v in split.points.reshape(-1)),
               "region_labels": tuple(int(v) for v in split.labels)}
     results, events, trails, tasks = [], [], {}, []
     for k in range(robots):

@@ -30,7 +30,7 @@ graph never joins two sides of a wall."""
 class RegionSplit:
     """``centres`` (K, 2): each region's seed; ``poses`` (K, 3): each robot's start, in its own region;
     ``points`` (M, 2) and ``labels`` (M,): the region of every reachable block (what a mission's
-    ``region_centres`` / ``region_labels`` take: a place belongs to the region of its nearest point)."""
+    ``region_points`` / ``region_labels`` take: a place belongs to the region of its nearest point)."""
 
     centres: np.ndarray
     poses: np.ndarray

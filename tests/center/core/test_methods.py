@@ -58,11 +58,11 @@ def test_switching_policy_has_no_roles() -> None:
 
 @pytest.mark.parametrize("bad", [
     {"mode_policy": "chaos"}, {"explorer_share": 0.0}, {"explorer_share": 1.5},
-    {"region_centres": (1.0, 2.0, 3.0)}, {"region_centres": (0.0, 0.0, 1.0, 1.0), "region_index": 2},
-    {"region_centres": (float("nan"), 0.0)},
-    {"region_centres": (0.0, 0.0, 1.0, 1.0), "region_labels": (0,)},
-    {"region_centres": (0.0, 0.0, 1.0, 1.0), "region_labels": (0, 1.5)},
-    {"region_centres": (0.0, 0.0, 1.0, 1.0), "region_labels": (3, 3), "region_index": 0},
+    {"region_points": (1.0, 2.0, 3.0)}, {"region_points": (0.0, 0.0, 1.0, 1.0), "region_index": 2},
+    {"region_points": (float("nan"), 0.0)},
+    {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (0,)},
+    {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (0, 1.5)},
+    {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (3, 3), "region_index": 0},
 ])
 def test_bad_method_parameters_are_refused(bad: dict) -> None:
     with pytest.raises(ValueError):
@@ -70,14 +70,14 @@ def test_bad_method_parameters_are_refused(bad: dict) -> None:
 
 
 def test_region_of_is_the_voronoi_cell_of_its_centre() -> None:
-    p = MissionParams(mission_id="m", region_centres=(0.0, 0.0, 10.0, 0.0), region_index=1)
+    p = MissionParams(mission_id="m", region_points=(0.0, 0.0, 10.0, 0.0), region_index=1)
     assert p.region_of(np.array([[1.0, 5.0], [6.0, -3.0], [4.9, 0.0]])).tolist() == [False, True, False]
     assert MissionParams(mission_id="m").region_of(np.zeros((3, 2))).all()
 
 
 def test_regions_of_any_shape_are_labelled_points() -> None:
     """Three points, two regions: region 1 is the two outer points, so x = 9 and x = -9 are in it."""
-    p = MissionParams(mission_id="m", region_centres=(-10.0, 0.0, 0.0, 0.0, 10.0, 0.0), region_labels=(1, 0, 1),
+    p = MissionParams(mission_id="m", region_points=(-10.0, 0.0, 0.0, 0.0, 10.0, 0.0), region_labels=(1, 0, 1),
                       region_index=1)
     assert p.region_of(np.array([[9.0, 0.0], [-9.0, 1.0], [1.0, 0.0]])).tolist() == [True, True, False]
 
@@ -109,7 +109,7 @@ def test_noex_runs_every_task_as_a_reconstructor(small_mission) -> None:
 
 def test_a_region_mission_only_gets_tasks_in_its_region(small_mission) -> None:
     centres = (2.0, 2.5, 6.0, 2.5)  # the two rooms, split at the doorway (x = 4)
-    mm = small_mission(robots=1, region_centres=centres, region_index=0)
+    mm = small_mission(robots=1, region_points=centres, region_index=0)
     mm.run_until_done(900.0)
     planned = [t for t in _tasks(mm) if t.kind is not TaskKind.TURNAROUND]
     assert planned and all(t.x < 4.0 for t in planned)

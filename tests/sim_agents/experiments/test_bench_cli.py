@@ -77,6 +77,7 @@ def test_a_config_file_reaches_every_run_and_bad_ones_are_usage_errors(tmp_path,
 
     assert replace(quick, overrides=merged).config_tag() != quick.config_tag()  # kept apart in one --out
     for text, says in (("[mission]\nsynchronous = true\n", "define the methods"),
+                       ("[mission]\nregion_labels = [0]\n", "define the methods"),
                        ("[sim.body]\nrobot_wait_s = -1\n", "robot_wait_s"),
                        ("[warp]\nx = 1\n", "unknown sections")):
         bad = tmp_path / "bad.toml"
