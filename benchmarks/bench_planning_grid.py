@@ -107,6 +107,8 @@ def main() -> None:
     robots = np.array([[10.0, 6.0], [5.5, 3.0], [14.0, 3.0]])
     t_route, _ = timeit(lambda: pg.route(robots[0], np.array([14.0, 3.0])))
     t_exp, res = timeit(lambda: generate_exploration_tasks(grid, pg, robots, ExplorationParams()), repeat=3)
+    paper = ExplorationParams(w_gain=0.0, frontier_min_unknown_m2=0.0)  # the paper's score, every pocket
+    t_exp0, res0 = timeit(lambda: generate_exploration_tasks(grid, pg, robots, paper), repeat=3)
     bb = grid.known_bbox()
     print(f"scene 25x12 m, known bbox {bb}, known free {grid.known_free_area_m2():.1f} m2")
     print(f"lidar integration (1080 beams, 8 m) : {1e3 * np.median(t_scan):7.2f} ms/scan")
@@ -117,6 +119,8 @@ def main() -> None:
     print(f"route() across the map             : {t_route:7.2f} ms")
     print(f"exploration generation             : {t_exp:7.2f} ms  ({len(res.tasks)} tasks, "
           f"{res.frontier_points.shape[0]} frontier pts, {res.candidates.shape[0]} candidates)")
+    print(f"  same, paper score, no pocket filter : {t_exp0:7.2f} ms  ({len(res0.tasks)} tasks, "
+          f"{res0.frontier_points.shape[0]} frontier pts, {res0.candidates.shape[0]} candidates)")
 
     # the planning target: 30 m x 20 m at 0.1 m, multi-room, fully known
     big = OccupancyGrid(resolution=0.05, extent_m=64.0, center_xy=(15.0, 10.0))

@@ -29,7 +29,8 @@ class CenterSettings(BaseSettings):
     mission_id: str = Field(default="mission", pattern=f"^{ID_PATTERN}$")
     """The mission id: a key chunk of every Zenoh key, the same on the center and every robot."""
     method: str = "ours"
-    """Method: ours, noflow or nore (the paper's other baselines are accepted names, not yet available)."""
+    """Method: ours or a baseline / ablation run as one mission (center/core/methods.py: dong, nbo1, nosw-3e1r,
+    nosw-2e2r, nosw-1e3r, nore, noex, noflow); nbo4 needs the experiment harness (`asyncscan bench`)."""
     zenoh_mode: str = "peer"
     """Zenoh session mode: peer, client (of a router) or router."""
     listen: list[str] = Field(default_factory=lambda: ["tcp/127.0.0.1:7447"])

@@ -61,7 +61,8 @@ class ExplorationPlanner:
     # ---------------------------------------------------------------- helpers
     def frontier_cells(self, snapshot: MapSnapshot) -> np.ndarray:
         if "frontiers" not in snapshot._cache:
-            snapshot._cache["frontiers"] = extract_frontier_cells(snapshot.grid, self.exploration.frontier_min_length_m)
+            snapshot._cache["frontiers"] = extract_frontier_cells(snapshot.grid, self.exploration.frontier_min_length_m,
+                                                                  min_unknown_m2=self.exploration.frontier_min_unknown_m2)
         return snapshot._cache["frontiers"]  # type: ignore[return-value]
 
     def any_frontier_near(self, snapshot: MapSnapshot, targets: np.ndarray, radius: float = 0.35) -> bool:

@@ -176,6 +176,38 @@ def _orient(view_xy: np.ndarray, pts: np.ndarray, half_fov: float) -> tuple[floa
     return theta, inside[j]
 
 
+_GAIN_BINS = 72
+
+
+def _view_gains(
+    cand_xy: np.ndarray,
+    frontier_xy: np.ndarray,
+    visible: np.ndarray,
+    uncovered: np.ndarray,
+    fov: float,
+    gain_range: float,
+) -> np.ndarray:
+    """(N,) best-heading gain of each candidate over the ``uncovered`` frontier points it sees.
+
+    Bearings are binned (5 degrees) and the weights ``(gain_range - d) / gain_range`` summed over a
+    circular window of the field of view: one vectorised pass, no per-candidate heading search.
+    """
+    ci, fi = np.nonzero(visible & uncovered[None, :])
+    gains = np.zeros(cand_xy.shape[0])
+    if ci.size == 0:
+        return gains
+    dx = frontier_xy[fi, 0] - cand_xy[ci, 0]
+    dy = frontier_xy[fi, 1] - cand_xy[ci, 1]
+    w = np.clip((gain_range - np.hypot(dx, dy)) / gain_range, 0.0, 1.0)
+    b = ((np.arctan2(dy, dx) + np.pi) / (2.0 * np.pi) * _GAIN_BINS).astype(np.int64) % _GAIN_BINS
+    hist = np.zeros((cand_xy.shape[0], _GAIN_BINS))
+    np.add.at(hist, (ci, b), w)
+    width = max(1, min(_GAIN_BINS, int(round(fov / (2.0 * np.pi) * _GAIN_BINS))))
+    ext = np.concatenate([hist, hist[:, : width - 1]], axis=1)
+    csum = np.concatenate([np.zeros((hist.shape[0], 1)), np.cumsum(ext, axis=1)], axis=1)
+    return (csum[:, width:] - csum[:, :-width]).max(axis=1)
+
+
 def generate_exploration_tasks(
     grid: OccupancyGrid,
     planning: PlanningGrid | None,
@@ -207,7 +239,7 @@ def generate_exploration_tasks(
     blocked_arr = None if blocked is None or len(blocked) == 0 else np.asarray(blocked, dtype=np.float64).reshape(-1, 3)
     empty2 = np.empty((0, 2))
 
-    cells = extract_frontier_cells(grid, p.frontier_min_length_m, blocked_arr)
+    cells = extract_frontier_cells(grid, p.frontier_min_length_m, blocked_arr, p.frontier_min_unknown_m2)
     if keep is not None and cells.shape[0]:
         cells = cells[np.asarray(keep(cells), dtype=bool)]
     start = robots.mean(axis=0) if robots.shape[0] else None
@@ -243,7 +275,11 @@ def generate_exploration_tasks(
     half_fov = np.deg2rad(p.fov_deg) / 2.0
     tasks: list[ExplorationTask] = []
     while len(tasks) < p.max_tasks and active.any() and not covered.all():  # <= max_tasks rounds
-        c = int(np.argmax(np.where(active, scores, -np.inf)))
+        value = scores
+        if p.w_gain > 0:
+            value = scores + p.w_gain * _view_gains(cand_xy, frontier_xy, visible, ~covered, 2.0 * half_fov,
+                                                     p.gain_range_m)
+        c = int(np.argmax(np.where(active, value, -np.inf)))
         seen = np.flatnonzero(visible[c] & ~covered)
         if seen.size == 0:
             active[c] = False

@@ -14,6 +14,12 @@ class ExplorationParams:
     Attributes:
         frontier_min_length_m: frontier segments whose bounding-box diagonal is shorter
             are dropped (speckles of unobserved cells inside known space).
+        frontier_min_unknown_m2: unknown pockets smaller than this (8-connected, not
+            reaching the map's edge) make no frontier: the specks of unknown inside a bed or a
+            sofa's mapped footprint (see ``frontier_mask``). 0 (default) keeps every pocket:
+            with 0.1 m2, small and medium seeds 0-4 ended exploration sooner but lost 3-4
+            O-Comp points, since the views of those specks are also close views of the furniture
+            (BENCHMARKS.md, session 11).
         frontier_spacing_m: farthest-point sampling stops when every frontier cell is
             closer than this to a sampled point; sampled points are >= this apart.
         max_frontier_points: hard cap on sampled frontier points per round.
@@ -36,9 +42,18 @@ class ExplorationParams:
             task when frontier points are close together (a single room edge), leaving
             the other robots idle, whereas the paper's Fig. 6(b) shows all frontiers
             covered -- hence the default.
+        w_gain: metres of travel one unit of expected gain is worth (0 = the paper's score,
+            which ignores gain). A view's gain is the sum, over the uncovered frontier points
+            it would cover at its best heading, of ``(gain_range_m - d) / gain_range_m``
+            (``d`` the view's distance to the point, clipped at 0): how deep past each
+            frontier point the camera can see. Without it the nearest view wins, which
+            sits at ``max_view_dist_m`` from a single frontier point, sees 1.5 m past it,
+            and the robot creeps in 1 m steps along a corridor of unknown.
+        gain_range_m: depth range used by the gain (the explorer head camera's range).
     """
 
     frontier_min_length_m: float = 0.3
+    frontier_min_unknown_m2: float = 0.0
     frontier_spacing_m: float = 0.8
     max_frontier_points: int = 200
     min_view_dist_m: float = 0.5
@@ -53,6 +68,8 @@ class ExplorationParams:
     unknown_los_grace_m: float = 0.3
     los_angular_res_deg: float = 1.0
     strict_suppression: bool = False
+    w_gain: float = 0.0
+    gain_range_m: float = 5.0
 
     def __post_init__(self) -> None:
         positive = {
@@ -62,15 +79,18 @@ class ExplorationParams:
             "d_f_cap_m": self.d_f_cap_m,
             "coarse_resolution_m": self.coarse_resolution_m,
             "los_angular_res_deg": self.los_angular_res_deg,
+            "gain_range_m": self.gain_range_m,
         }
         for name, v in positive.items():
             if not v > 0:
                 raise ValueError(f"{name} must be > 0, got {v}")
         non_negative = {
             "frontier_min_length_m": self.frontier_min_length_m,
+            "frontier_min_unknown_m2": self.frontier_min_unknown_m2,
             "min_view_dist_m": self.min_view_dist_m,
             "w_r": self.w_r,
             "w_f": self.w_f,
+            "w_gain": self.w_gain,
             "robot_radius_m": self.robot_radius_m,
             "unknown_los_grace_m": self.unknown_los_grace_m,
         }

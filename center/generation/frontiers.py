@@ -31,9 +31,24 @@ __all__ = [
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
-def frontier_mask(state: np.ndarray) -> np.ndarray:
-    """FREE cells 8-adjacent to UNKNOWN cells; cells beyond the array are not unknown."""
+def frontier_mask(state: np.ndarray, min_unknown_cells: int = 0) -> np.ndarray:
+    """FREE cells 8-adjacent to UNKNOWN cells; cells beyond the array are not unknown.
+
+    ``min_unknown_cells``: only unknown pockets (8-connected) of at least this many cells count, or ones
+    touching the array's edge (they go on into the unknown beyond). A bed or a sofa seen from a head
+    camera maps as a field of free, occupied and unknown cells a few cells each; every free cell next to
+    one of its pockets is a frontier that no view will ever clear (what lies there is the inside of the
+    furniture), and on small scenes a third of the exploration tasks, half of the last ones, went to such
+    specks (session 11). A pocket smaller than a robot's footprint holds nothing a robot could explore.
+    """
     unknown = state == UNKNOWN
+    if min_unknown_cells > 1 and unknown.any():
+        labels, n = ndimage.label(unknown, structure=_EIGHT)
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        big = sizes >= min_unknown_cells
+        big[np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))] = True
+        big[0] = False
+        unknown = big[labels]
     return (state == FREE) & ndimage.binary_dilation(unknown, structure=_EIGHT, border_value=0)
 
 
@@ -73,12 +88,14 @@ def extract_frontier_cells(
     grid: OccupancyGrid,
     min_length_m: float,
     blocked: np.ndarray | None = None,
+    min_unknown_m2: float = 0.0,
 ) -> np.ndarray:
     """(F0, 2) world xy (cell centres) of frontier cells, in row-major scan order.
 
     Works on the known bounding box padded by one cell, so cost scales with explored
     area, not with the grid extent.  Cells inside ``blocked`` discs are removed after
-    segment filtering (a partly blocked segment keeps its unblocked part).
+    segment filtering (a partly blocked segment keeps its unblocked part). Unknown pockets smaller
+    than ``min_unknown_m2`` make no frontier (:func:`frontier_mask`).
     """
     bbox = grid.known_bbox()
     if bbox is None:
@@ -86,7 +103,8 @@ def extract_frontier_cells(
     h, w = grid.shape
     win = (max(bbox[0] - 1, 0), min(bbox[1] + 1, h), max(bbox[2] - 1, 0), min(bbox[3] + 1, w))
     st = grid.state(win)
-    mask = filter_frontier_segments(frontier_mask(st), grid.resolution, min_length_m)
+    min_cells = int(np.ceil(min_unknown_m2 / grid.resolution**2)) if min_unknown_m2 > 0 else 0
+    mask = filter_frontier_segments(frontier_mask(st, min_cells), grid.resolution, min_length_m)
     iy, ix = np.nonzero(mask)
     xy = grid.cell_to_world(iy + win[0], ix + win[2])
     return xy[points_outside_discs(xy, blocked)]

@@ -11,6 +11,7 @@ from center.generation import (
     farthest_point_sampling,
     generate_exploration_tasks,
 )
+from center.generation.exploration import _view_gains
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid
 
@@ -68,6 +69,37 @@ def test_walls_and_speckles_are_not_frontiers() -> None:
     g.logodds[iy, ix] = 0.0
     assert extract_frontier_cells(g, 0.3).shape[0] == 0
     assert extract_frontier_cells(g, 0.0).shape[0] == 8
+
+
+def furniture_specks(g: OccupancyGrid, x0: float, y0: float, n: int = 12) -> None:
+    """Paint an n x n cell patch like a mapped bed: occupied cells with unknown specks and free gaps."""
+    iy0, ix0 = g.world_to_cell(np.array([x0, y0]))
+    rng = np.random.default_rng(3)
+    st = rng.choice([FREE, OCCUPIED, OCCUPIED, UNKNOWN], size=(n, n)).astype(np.int8)
+    st[0, :] = st[-1, :] = st[:, 0] = st[:, -1] = OCCUPIED  # the lidar sees its sides
+    st[2:5, 3] = UNKNOWN  # a longer speck
+    win = g.state()
+    win[iy0 : iy0 + n, ix0 : ix0 + n] = st
+    g.set_states(win)
+
+
+def test_small_unknown_pockets_in_furniture_make_no_frontier() -> None:
+    g = closed_room()
+    furniture_specks(g, 2.0, 1.0)
+    assert extract_frontier_cells(g, 0.0).shape[0] > 0  # every speck's free neighbours
+    assert extract_frontier_cells(g, 0.0, min_unknown_m2=0.1).shape[0] == 0
+    # a real unexplored area next to the furniture stays a frontier
+    iy, ix = g.world_to_cell(np.array([[4.5, 2.5]]))
+    st = g.state()
+    st[int(iy[0]) - 10 : int(iy[0]) + 10, int(ix[0]) - 10 : int(ix[0]) + 10] = UNKNOWN  # 1 m x 1 m
+    g.set_states(st)
+    cells = extract_frontier_cells(g, 0.3, min_unknown_m2=0.1)
+    assert cells.shape[0] > 0
+    assert np.all(np.abs(cells - [4.5, 2.5]).max(axis=1) < 0.6)
+    # unknown beyond the known window's edge is never a pocket, however few cells of it lie inside
+    assert extract_frontier_cells(half_known_room(), 0.3, min_unknown_m2=100.0).shape[0] > 0
+    with pytest.raises(ValueError, match="frontier_min_unknown_m2"):
+        ExplorationParams(frontier_min_unknown_m2=-0.1)
 
 
 def test_fps_spacing_and_coverage() -> None:
@@ -204,6 +236,43 @@ def test_unreachable_frontier_gives_no_tasks() -> None:
     assert len(reachable.tasks) >= 1
     res, _ = run(g, [[1.0, 2.0]])
     assert res.frontier_points.shape[0] > 0 and res.tasks == []
+
+
+# ---------------------------------------------------------------- view gain
+def test_view_gains_sum_depth_weights_within_the_field_of_view() -> None:
+    cand = np.array([[0.0, 0.0], [5.0, 5.0]])
+    pts = np.array([[1.0, 0.0], [2.0, 0.2], [0.0, -3.0]])
+    visible = np.array([[True, True, True], [False, False, False]])
+    fov = np.deg2rad(58.0)
+    g = _view_gains(cand, pts, visible, np.ones(3, dtype=bool), fov, 5.0)
+    # the two points ahead fit one heading (weights 0.8 and ~0.6); the one at -90 degrees does not join them
+    assert g[0] == pytest.approx(0.8 + (5.0 - np.hypot(2.0, 0.2)) / 5.0, abs=1e-9)
+    assert g[1] == 0.0
+    # covered points count no more; a point past the gain range weighs nothing
+    g2 = _view_gains(cand, pts, visible, np.array([False, True, True]), fov, 5.0)
+    assert g2[0] == pytest.approx((5.0 - np.hypot(2.0, 0.2)) / 5.0, abs=1e-9)
+    assert _view_gains(cand, pts, visible, np.ones(3, dtype=bool), fov, 0.5)[0] == 0.0
+
+
+def test_gain_weight_takes_fewer_deeper_views_of_the_same_frontier() -> None:
+    """Without gain the nearest view wins: at the range limit, one frontier point per view. With it,
+    fewer views cover the whole frontier, each seeing several points from closer."""
+    g = half_known_room()
+    plain, _ = run(g, [[0.5, 2.0]])
+    gain, _ = run(g, [[0.5, 2.0]], ExplorationParams(w_gain=1.0))
+    assert plain.frontier_covered.all() and gain.frontier_covered.all()
+    assert len(gain.tasks) < len(plain.tasks)
+    first_plain, first_gain = plain.tasks[0], gain.tasks[0]
+    assert len(first_gain.covered) > len(first_plain.covered)
+
+    def mean_dist(t):
+        return float(np.hypot(t.covered[:, 0] - t.x, t.covered[:, 1] - t.y).mean())
+
+    assert mean_dist(first_gain) < mean_dist(first_plain)
+    with pytest.raises(ValueError, match="w_gain"):
+        ExplorationParams(w_gain=-1.0)
+    with pytest.raises(ValueError, match="gain_range_m"):
+        ExplorationParams(gain_range_m=0.0)
 
 
 def test_deterministic() -> None:
