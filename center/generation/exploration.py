@@ -33,6 +33,16 @@ Steps, mirroring the paper:
    :class:`ExplorationParams`).  Either way each frontier point is covered at most
    once.  Stop at ``max_tasks`` or when no frontier point / candidate is left.
 
+   Beyond the paper, "best" adds a view gain (``w_gain``, on by default): the paper's score
+   alone ignores how much a view will reveal, so the nearest candidate wins, and that one
+   sits at ``max_view_dist_m`` from a single frontier point. It sees 1.5 m past it (5 m
+   camera), and the robot creeps along unknown space in steps of a metre, one head sweep
+   each. The gain sums, over the uncovered frontier points a candidate would cover at its
+   best heading, how deep past each the camera reaches, ``(gain_range_m - d) / gain_range_m``,
+   and ``w_gain`` prices it in metres of travel. Over seeds 0-4 of the three size classes
+   (4 robots, full-size cameras) it cut Ours' mission time by 27 / 17 / 29 % (small / medium /
+   large) for about one O-Comp point (BENCHMARKS.md, session 11).
+
 No reachable, unblocked frontier -> no tasks: that is how an exploration mission ends.
 """
 
@@ -62,7 +72,9 @@ _CHUNK = 16
 @dataclass(frozen=True, eq=False)
 class ExplorationTask:
     """Viewpoint (x, y, theta) in world metres/radians; ``covered`` (k, 2) frontier points
-    it is meant to observe and ``covered_index`` their rows in ``frontier_points``."""
+    it is meant to observe and ``covered_index`` their rows in ``frontier_points``. ``score`` is the
+    validity score, ``gain`` the view gain it was chosen with (``ExplorationParams.w_gain``; 0 when
+    gain is not weighed): the greedy selection took the largest ``score + w_gain * gain``."""
 
     x: float
     y: float
@@ -70,6 +82,7 @@ class ExplorationTask:
     score: float
     covered: np.ndarray
     covered_index: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    gain: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,6 +192,52 @@ def _orient(view_xy: np.ndarray, pts: np.ndarray, half_fov: float) -> tuple[floa
 _GAIN_BINS = 72
 
 
+@dataclass(frozen=True)
+class _ViewGains:
+    """The (candidate, frontier point) pairs in view with their depth weights and bearing bins, built once
+    per round so that each greedy selection re-sums only the pairs still uncovered."""
+
+    n: int
+    ci: np.ndarray
+    fi: np.ndarray
+    bins: np.ndarray
+    w: np.ndarray
+    width: int
+
+    @classmethod
+    def build(cls, cand_xy: np.ndarray, frontier_xy: np.ndarray, visible: np.ndarray, fov: float,
+              gain_range: float) -> _ViewGains:
+        ci, fi = np.nonzero(visible)
+        dx = frontier_xy[fi, 0] - cand_xy[ci, 0]
+        dy = frontier_xy[fi, 1] - cand_xy[ci, 1]
+        w = np.clip((gain_range - np.hypot(dx, dy)) / gain_range, 0.0, 1.0)
+        b = ((np.arctan2(dy, dx) + np.pi) / (2.0 * np.pi) * _GAIN_BINS).astype(np.int64) % _GAIN_BINS
+        width = max(1, min(_GAIN_BINS, int(round(fov / (2.0 * np.pi) * _GAIN_BINS))))
+        return cls(cand_xy.shape[0], ci, fi, b, w, width)
+
+    def gains(self, uncovered: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """(N,) best-heading gain of each candidate over the ``uncovered`` frontier points it sees: the
+        weights summed over a circular window of the field of view, at its best position. ``rows``: bool
+        (N,), compute only these candidates (the others get 0), so late selections cost little."""
+        out = np.zeros(self.n)
+        keep = uncovered[self.fi] if rows is None else uncovered[self.fi] & rows[self.ci]
+        if not keep.any():
+            return out
+        c = self.ci[keep]  # sorted: the pairs come from np.nonzero in row order
+        first = np.empty(c.size, dtype=bool)
+        first[0] = True
+        first[1:] = c[1:] != c[:-1]
+        inv = np.cumsum(first) - 1
+        ids = c[first]
+        m = ids.size
+        hist = np.bincount(inv * _GAIN_BINS + self.bins[keep], weights=self.w[keep], minlength=m * _GAIN_BINS)
+        hist = hist.reshape(m, _GAIN_BINS)
+        ext = np.concatenate([hist, hist[:, : self.width - 1]], axis=1)
+        csum = np.concatenate([np.zeros((m, 1)), np.cumsum(ext, axis=1)], axis=1)
+        out[ids] = (csum[:, self.width :] - csum[:, : -self.width]).max(axis=1)
+        return out
+
+
 def _view_gains(
     cand_xy: np.ndarray,
     frontier_xy: np.ndarray,
@@ -189,23 +248,11 @@ def _view_gains(
 ) -> np.ndarray:
     """(N,) best-heading gain of each candidate over the ``uncovered`` frontier points it sees.
 
-    Bearings are binned (5 degrees) and the weights ``(gain_range - d) / gain_range`` summed over a
-    circular window of the field of view: one vectorised pass, no per-candidate heading search.
+    A point at distance ``d`` weighs ``(gain_range - d) / gain_range`` (clipped at 0); bearings are binned
+    (5 degrees) and the weights summed over a circular window of the field of view: one vectorised pass, no
+    per-candidate heading search.
     """
-    ci, fi = np.nonzero(visible & uncovered[None, :])
-    gains = np.zeros(cand_xy.shape[0])
-    if ci.size == 0:
-        return gains
-    dx = frontier_xy[fi, 0] - cand_xy[ci, 0]
-    dy = frontier_xy[fi, 1] - cand_xy[ci, 1]
-    w = np.clip((gain_range - np.hypot(dx, dy)) / gain_range, 0.0, 1.0)
-    b = ((np.arctan2(dy, dx) + np.pi) / (2.0 * np.pi) * _GAIN_BINS).astype(np.int64) % _GAIN_BINS
-    hist = np.zeros((cand_xy.shape[0], _GAIN_BINS))
-    np.add.at(hist, (ci, b), w)
-    width = max(1, min(_GAIN_BINS, int(round(fov / (2.0 * np.pi) * _GAIN_BINS))))
-    ext = np.concatenate([hist, hist[:, : width - 1]], axis=1)
-    csum = np.concatenate([np.zeros((hist.shape[0], 1)), np.cumsum(ext, axis=1)], axis=1)
-    return (csum[:, width:] - csum[:, :-width]).max(axis=1)
+    return _ViewGains.build(cand_xy, frontier_xy, visible, fov, gain_range).gains(uncovered)
 
 
 def generate_exploration_tasks(
@@ -274,12 +321,10 @@ def generate_exploration_tasks(
     active = np.ones(cand_xy.shape[0], dtype=bool)
     half_fov = np.deg2rad(p.fov_deg) / 2.0
     tasks: list[ExplorationTask] = []
+    view_gains = _ViewGains.build(cand_xy, frontier_xy, visible, 2.0 * half_fov, p.gain_range_m) if p.w_gain > 0 else None
     while len(tasks) < p.max_tasks and active.any() and not covered.all():  # <= max_tasks rounds
-        value = scores
-        if p.w_gain > 0:
-            value = scores + p.w_gain * _view_gains(cand_xy, frontier_xy, visible, ~covered, 2.0 * half_fov,
-                                                     p.gain_range_m)
-        c = int(np.argmax(np.where(active, value, -np.inf)))
+        gains = view_gains.gains(~covered, active) if view_gains is not None else np.zeros(cand_xy.shape[0])
+        c = int(np.argmax(np.where(active, scores + p.w_gain * gains, -np.inf)))
         seen = np.flatnonzero(visible[c] & ~covered)
         if seen.size == 0:
             active[c] = False
@@ -296,6 +341,7 @@ def generate_exploration_tasks(
         pts.setflags(write=False)
         cov.setflags(write=False)
         tasks.append(
-            ExplorationTask(float(cand_xy[c, 0]), float(cand_xy[c, 1]), theta, float(scores[c]), pts, cov)
+            ExplorationTask(float(cand_xy[c, 0]), float(cand_xy[c, 1]), theta, float(scores[c]), pts, cov,
+                            float(gains[c]))
         )
     return ExplorationResult(tasks, frontier_xy, cand_xy, scores, covered)

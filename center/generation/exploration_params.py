@@ -42,8 +42,8 @@ class ExplorationParams:
             task when frontier points are close together (a single room edge), leaving
             the other robots idle, whereas the paper's Fig. 6(b) shows all frontiers
             covered -- hence the default.
-        w_gain: metres of travel one unit of expected gain is worth (0 = the paper's score,
-            which ignores gain). A view's gain is the sum, over the uncovered frontier points
+        w_gain: metres of travel one unit of expected gain is worth (default 2; 0 = the
+            paper's score, which ignores gain). A view's gain is the sum, over the uncovered frontier points
             it would cover at its best heading, of ``(gain_range_m - d) / gain_range_m``
             (``d`` the view's distance to the point, clipped at 0): how deep past each
             frontier point the camera can see. Without it the nearest view wins, which
@@ -68,7 +68,7 @@ class ExplorationParams:
     unknown_los_grace_m: float = 0.3
     los_angular_res_deg: float = 1.0
     strict_suppression: bool = False
-    w_gain: float = 0.0
+    w_gain: float = 2.0
     gain_range_m: float = 5.0
 
     def __post_init__(self) -> None:

@@ -145,8 +145,9 @@ def test_greedy_covers_each_frontier_once_within_fov_and_range(strict: bool) -> 
         rel = (np.arctan2(v[:, 1], v[:, 0]) - t.theta + np.pi) % (2 * np.pi) - np.pi
         assert np.all(np.abs(rel) <= half + 1e-6)
         assert np.array_equal(res.frontier_points[t.covered_index], t.covered)
-    # scores are non-increasing in selection order (greedy best-first)
-    s = [t.score for t in res.tasks]
+    # selection values are non-increasing in selection order (greedy best-first; a view's gain only
+    # shrinks as other views cover its points)
+    s = [t.score + p.w_gain * t.gain for t in res.tasks]
     assert all(a >= b - 1e-12 for a, b in zip(s, s[1:], strict=False))
 
 
@@ -216,7 +217,7 @@ def test_a_region_filter_keeps_only_its_frontier_and_still_finds_tasks_for_it() 
     """A region mission (NBO x4) must get tasks for the frontier in its region even when the best
     viewpoints of the whole map look elsewhere: the cells are filtered before the viewpoints are chosen."""
     g = half_known_room()
-    p = ExplorationParams(max_tasks=1)
+    p = ExplorationParams(max_tasks=1, w_gain=0.0)  # the paper's score: the nearest view, in the upper half
     pg = PlanningGrid.from_occupancy(g, robot_radius=p.robot_radius_m, coarse_resolution=p.coarse_resolution_m)
     robot = np.array([[3.0, 3.5]])
     whole = generate_exploration_tasks(g, pg, robot, p)
@@ -258,8 +259,9 @@ def test_gain_weight_takes_fewer_deeper_views_of_the_same_frontier() -> None:
     """Without gain the nearest view wins: at the range limit, one frontier point per view. With it,
     fewer views cover the whole frontier, each seeing several points from closer."""
     g = half_known_room()
-    plain, _ = run(g, [[0.5, 2.0]])
+    plain, _ = run(g, [[0.5, 2.0]], ExplorationParams(w_gain=0.0))
     gain, _ = run(g, [[0.5, 2.0]], ExplorationParams(w_gain=1.0))
+    assert ExplorationParams().w_gain > 0  # the default weighs gain
     assert plain.frontier_covered.all() and gain.frontier_covered.all()
     assert len(gain.tasks) < len(plain.tasks)
     first_plain, first_gain = plain.tasks[0], gain.tasks[0]
