@@ -23,11 +23,13 @@ def two_rooms() -> Scene:
 
 @pytest.fixture
 def mini_mission(two_rooms: Scene):
-    """``mini_mission(robots, **mission_params)``: mission "m" in the two-room scene, robots r0..r{n-1}."""
+    """``mini_mission(robots, exploration=None, **mission_params)``: mission "m" in the two-room scene, robots
+    r0..r{n-1}; ``exploration`` overrides ``ExplorationParams`` fields."""
     worlds: list[LockstepWorld] = []
 
-    def build(robots: int = 2, **params) -> LockstepWorld:
-        world = build_lockstep(two_rooms, LockstepConfig(robots=robots, mission=params, sim=QUARTER_CAMERAS), "m")
+    def build(robots: int = 2, exploration: dict | None = None, **params) -> LockstepWorld:
+        world = build_lockstep(two_rooms, LockstepConfig(robots=robots, mission=params, sim=QUARTER_CAMERAS,
+                                                         exploration=exploration or {}), "m")
         worlds.append(world)
         return world
 

@@ -87,7 +87,10 @@ def test_killed_and_cut_off_agents(two_rooms: Scene) -> None:
 
 def test_center_restart_keeps_every_scan(two_rooms: Scene, tmp_path) -> None:
     # paths beyond 3 tasks go out (and are stored) without their finished head: resume must rebuild them
-    world = build_lockstep(two_rooms, LockstepConfig(robots=2, mission={"path_window_tasks": 3}), "m")
+    # the paper's exploration score: with the view gain this two-room mission ends in under a minute, on too
+    # few tasks for a window-cut path before the restart at 60 s
+    world = build_lockstep(two_rooms, LockstepConfig(robots=2, mission={"path_window_tasks": 3},
+                                                     exploration={"w_gain": 0.0}), "m")
     events = _events(world)
     faults.record_center(world, tmp_path)
     world.run_until_done(60.0)

@@ -57,7 +57,9 @@ def test_silent_robot_is_marked_lost_and_its_tasks_released(mini_mission) -> Non
 
 
 def test_two_robot_mission_explores_and_ends_by_itself(mini_mission) -> None:
-    mm = mini_mission(robots=2, path_window_tasks=6)  # long paths go out without their finished head
+    # long paths go out without their finished head; the paper's exploration score, since with the view gain
+    # this mission takes too few tasks for a path to be cut
+    mm = mini_mission(robots=2, path_window_tasks=6, exploration={"w_gain": 0.0})
     mm.run_until_done(900)
     core = mm.core
     assert core.state is MissionState.FINISHED, core.end_reason
