@@ -75,6 +75,9 @@ def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -
     mission = "routed"
     config = tmp_path / "light.toml"
     config.write_text(LIGHT_CONFIG)
+    # the paper's exploration score: with the view gain the two-room mission can end before the freeze below
+    center_config = tmp_path / "center.toml"
+    center_config.write_text("[exploration]\nw_gain = 0.0\n")
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     popen = {"env": env, "start_new_session": True, "text": True}
     router = subprocess.Popen([*PY, "router", "--listen", endpoint], stdout=subprocess.PIPE,
@@ -88,7 +91,7 @@ def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -
         center = subprocess.Popen(
             [*PY, "center", "--mission-id", mission, *common, "--api-port", str(aport), "--data-dir", str(tmp_path),
              "--expected-robots", "2", "--robot-ids", "r0,r1", "--max-sim-minutes", "15",
-             "--ground-truth", str(tmp_path / "ground_truth.npz")],
+             "--ground-truth", str(tmp_path / "ground_truth.npz"), "--config", str(center_config)],
             stdout=open(tmp_path / "center.log", "w"), stderr=subprocess.STDOUT, **popen)  # noqa: SIM115
         procs.append(center)
         for i in range(2):
