@@ -237,6 +237,17 @@ class _ViewGains:
         out[ids] = (csum[:, self.width :] - csum[:, : -self.width]).max(axis=1)
         return out
 
+    def gain_of(self, c: int, uncovered: np.ndarray) -> float:
+        """One candidate's gain, summed exactly as :meth:`gains` sums it (same order, same float result)."""
+        lo, hi = np.searchsorted(self.ci, [c, c + 1])
+        keep = uncovered[self.fi[lo:hi]]
+        if not keep.any():
+            return 0.0
+        hist = np.bincount(self.bins[lo:hi][keep], weights=self.w[lo:hi][keep], minlength=_GAIN_BINS)
+        ext = np.concatenate([hist, hist[: self.width - 1]])
+        csum = np.concatenate([np.zeros(1), np.cumsum(ext)])
+        return float((csum[self.width :] - csum[: -self.width]).max())
+
 
 def _view_gains(
     cand_xy: np.ndarray,
@@ -321,10 +332,25 @@ def generate_exploration_tasks(
     active = np.ones(cand_xy.shape[0], dtype=bool)
     half_fov = np.deg2rad(p.fov_deg) / 2.0
     tasks: list[ExplorationTask] = []
-    view_gains = _ViewGains.build(cand_xy, frontier_xy, visible, 2.0 * half_fov, p.gain_range_m) if p.w_gain > 0 else None
+    # Lazy greedy: a view's gain only shrinks as others cover its points, so a value computed earlier bounds it
+    # from above. Take the best bound; if it is stale, recompute that one candidate and look again. The pick is
+    # the eager one, ties included (the lowest index among the largest values), at a few candidates a round.
+    gains = np.zeros(cand_xy.shape[0])
+    value = scores
+    fresh = np.ones(cand_xy.shape[0], dtype=bool)
+    view_gains = None
+    if p.w_gain > 0:
+        view_gains = _ViewGains.build(cand_xy, frontier_xy, visible, 2.0 * half_fov, p.gain_range_m)
+        gains = view_gains.gains(np.ones(nf, dtype=bool))
+        value = scores + p.w_gain * gains
     while len(tasks) < p.max_tasks and active.any() and not covered.all():  # <= max_tasks rounds
-        gains = view_gains.gains(~covered, active) if view_gains is not None else np.zeros(cand_xy.shape[0])
-        c = int(np.argmax(np.where(active, scores + p.w_gain * gains, -np.inf)))
+        while True:
+            c = int(np.argmax(np.where(active, value, -np.inf)))
+            if view_gains is None or fresh[c]:
+                break
+            gains[c] = view_gains.gain_of(c, ~covered)
+            value[c] = scores[c] + p.w_gain * gains[c]
+            fresh[c] = True
         seen = np.flatnonzero(visible[c] & ~covered)
         if seen.size == 0:
             active[c] = False
@@ -332,6 +358,7 @@ def generate_exploration_tasks(
         theta, in_fov = _orient(cand_xy[c], frontier_xy[seen], half_fov)
         cov = seen[in_fov]
         covered[cov] = True
+        fresh[:] = False
         if p.strict_suppression:
             active &= ~visible[:, cov].any(axis=1)
         else:
