@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 
 from protocol import DepthFrame, LidarScan
 
-from ..mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from ..mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, unknown_pockets
 from ..mapping.segmentation import frame_points_grid
 from ..planning.grid_paths import PlanningGrid
 from .params import MissionParams
@@ -70,15 +70,12 @@ def fill_small_unknown_holes(grid: OccupancyGrid, max_area_m2: float) -> int:
         return 0
     st = grid.state(win)
     unknown = st == UNKNOWN
-    labels, n = ndimage.label(unknown, structure=np.ones((3, 3), bool))
-    if n == 0:
+    labels, sizes, edge = unknown_pockets(st)
+    if sizes.size == 1:
         return 0
-    sizes = np.bincount(labels.ravel())
     near_occupied = ndimage.binary_dilation(st == OCCUPIED, structure=np.ones((3, 3), bool))
-    bad = np.zeros(n + 1, dtype=bool)
+    bad = edge.copy()
     bad[np.unique(labels[near_occupied & unknown])] = True
-    border = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
-    bad[np.unique(border)] = True
     small = sizes * grid.resolution**2 <= max_area_m2
     fill = small & ~bad
     fill[0] = False

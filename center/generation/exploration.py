@@ -192,10 +192,21 @@ def _orient(view_xy: np.ndarray, pts: np.ndarray, half_fov: float) -> tuple[floa
 _GAIN_BINS = 72
 
 
+def _window_max(hist: np.ndarray, width: int) -> np.ndarray:
+    """(M,) largest sum of ``width`` circularly consecutive bins of each row of ``hist`` (M, B)."""
+    ext = np.concatenate([hist, hist[:, : width - 1]], axis=1)
+    csum = np.concatenate([np.zeros((hist.shape[0], 1)), np.cumsum(ext, axis=1)], axis=1)
+    return (csum[:, width:] - csum[:, :-width]).max(axis=1)
+
+
 @dataclass(frozen=True)
 class _ViewGains:
-    """The (candidate, frontier point) pairs in view with their depth weights and bearing bins, built once
-    per round so that each greedy selection re-sums only the pairs still uncovered."""
+    """Best-heading view gains: the (candidate, frontier point) pairs in view with their depth weights
+    ``(gain_range - d) / gain_range`` (clipped at 0) and bearing bins (5 degrees), built once per round.
+
+    A candidate's gain over the uncovered points it sees is its weights summed over a circular window of
+    the field of view at its best position: one vectorised pass, no per-candidate heading search.
+    """
 
     n: int
     ci: np.ndarray
@@ -207,7 +218,7 @@ class _ViewGains:
     @classmethod
     def build(cls, cand_xy: np.ndarray, frontier_xy: np.ndarray, visible: np.ndarray, fov: float,
               gain_range: float) -> _ViewGains:
-        ci, fi = np.nonzero(visible)
+        ci, fi = np.nonzero(visible)  # row order: each candidate's pairs are contiguous
         dx = frontier_xy[fi, 0] - cand_xy[ci, 0]
         dy = frontier_xy[fi, 1] - cand_xy[ci, 1]
         w = np.clip((gain_range - np.hypot(dx, dy)) / gain_range, 0.0, 1.0)
@@ -215,55 +226,18 @@ class _ViewGains:
         width = max(1, min(_GAIN_BINS, int(round(fov / (2.0 * np.pi) * _GAIN_BINS))))
         return cls(cand_xy.shape[0], ci, fi, b, w, width)
 
-    def gains(self, uncovered: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        """(N,) best-heading gain of each candidate over the ``uncovered`` frontier points it sees: the
-        weights summed over a circular window of the field of view, at its best position. ``rows``: bool
-        (N,), compute only these candidates (the others get 0), so late selections cost little."""
-        out = np.zeros(self.n)
-        keep = uncovered[self.fi] if rows is None else uncovered[self.fi] & rows[self.ci]
-        if not keep.any():
-            return out
-        c = self.ci[keep]  # sorted: the pairs come from np.nonzero in row order
-        first = np.empty(c.size, dtype=bool)
-        first[0] = True
-        first[1:] = c[1:] != c[:-1]
-        inv = np.cumsum(first) - 1
-        ids = c[first]
-        m = ids.size
-        hist = np.bincount(inv * _GAIN_BINS + self.bins[keep], weights=self.w[keep], minlength=m * _GAIN_BINS)
-        hist = hist.reshape(m, _GAIN_BINS)
-        ext = np.concatenate([hist, hist[:, : self.width - 1]], axis=1)
-        csum = np.concatenate([np.zeros((m, 1)), np.cumsum(ext, axis=1)], axis=1)
-        out[ids] = (csum[:, self.width :] - csum[:, : -self.width]).max(axis=1)
-        return out
+    def gains(self, uncovered: np.ndarray) -> np.ndarray:
+        """(N,) every candidate's gain over the ``uncovered`` frontier points it sees."""
+        hist = np.bincount(self.ci * _GAIN_BINS + self.bins, weights=self.w * uncovered[self.fi],
+                           minlength=self.n * _GAIN_BINS)
+        return _window_max(hist.reshape(self.n, _GAIN_BINS), self.width)
 
     def gain_of(self, c: int, uncovered: np.ndarray) -> float:
-        """One candidate's gain, summed exactly as :meth:`gains` sums it (same order, same float result)."""
+        """Candidate ``c``'s gain, summed as :meth:`gains` sums it (the same float result)."""
         lo, hi = np.searchsorted(self.ci, [c, c + 1])
         keep = uncovered[self.fi[lo:hi]]
-        if not keep.any():
-            return 0.0
         hist = np.bincount(self.bins[lo:hi][keep], weights=self.w[lo:hi][keep], minlength=_GAIN_BINS)
-        ext = np.concatenate([hist, hist[: self.width - 1]])
-        csum = np.concatenate([np.zeros(1), np.cumsum(ext)])
-        return float((csum[self.width :] - csum[: -self.width]).max())
-
-
-def _view_gains(
-    cand_xy: np.ndarray,
-    frontier_xy: np.ndarray,
-    visible: np.ndarray,
-    uncovered: np.ndarray,
-    fov: float,
-    gain_range: float,
-) -> np.ndarray:
-    """(N,) best-heading gain of each candidate over the ``uncovered`` frontier points it sees.
-
-    A point at distance ``d`` weighs ``(gain_range - d) / gain_range`` (clipped at 0); bearings are binned
-    (5 degrees) and the weights summed over a circular window of the field of view: one vectorised pass, no
-    per-candidate heading search.
-    """
-    return _ViewGains.build(cand_xy, frontier_xy, visible, fov, gain_range).gains(uncovered)
+        return float(_window_max(hist[None, :], self.width)[0])
 
 
 def generate_exploration_tasks(

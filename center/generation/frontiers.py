@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from center.mapping.occupancy import FREE, UNKNOWN, OccupancyGrid
+from center.mapping.occupancy import FREE, UNKNOWN, OccupancyGrid, unknown_pockets
 
 __all__ = [
     "frontier_mask",
@@ -43,10 +43,8 @@ def frontier_mask(state: np.ndarray, min_unknown_cells: int = 0) -> np.ndarray:
     """
     unknown = state == UNKNOWN
     if min_unknown_cells > 1 and unknown.any():
-        labels, n = ndimage.label(unknown, structure=_EIGHT)
-        sizes = np.bincount(labels.ravel(), minlength=n + 1)
-        big = sizes >= min_unknown_cells
-        big[np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))] = True
+        labels, sizes, edge = unknown_pockets(state)
+        big = (sizes >= min_unknown_cells) | edge
         big[0] = False
         unknown = big[labels]
     return (state == FREE) & ndimage.binary_dilation(unknown, structure=_EIGHT, border_value=0)

@@ -32,16 +32,29 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import ndimage
 
 from center.mapping.raycast2d import cell_to_xy, sample_segments, xy_to_cell
 
-__all__ = ["UNKNOWN", "FREE", "OCCUPIED", "OccupancyParams", "OccupancyGrid"]
+__all__ = ["UNKNOWN", "FREE", "OCCUPIED", "OccupancyParams", "OccupancyGrid", "unknown_pockets"]
 
 UNKNOWN: int = 0
 FREE: int = 1
 OCCUPIED: int = 2
 
 Window = tuple[int, int, int, int]  # (iy0, iy1, ix0, ix1), half-open
+
+
+def unknown_pockets(state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """8-connected components of UNKNOWN cells in a state window: (labels, cells per label, touches the
+    window's edge per label), label 0 being the known cells. A component on the edge may go on into the
+    unknown beyond the window, so its size says nothing of the pocket's."""
+    labels, n = ndimage.label(state == UNKNOWN, structure=np.ones((3, 3), dtype=bool))
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    edge = np.zeros(n + 1, dtype=bool)
+    edge[np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))] = True
+    edge[0] = False
+    return labels, sizes, edge
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from center.generation import (
     farthest_point_sampling,
     generate_exploration_tasks,
 )
-from center.generation.exploration import _view_gains
+from center.generation.exploration import _ViewGains
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid
 
@@ -245,14 +245,16 @@ def test_view_gains_sum_depth_weights_within_the_field_of_view() -> None:
     pts = np.array([[1.0, 0.0], [2.0, 0.2], [0.0, -3.0]])
     visible = np.array([[True, True, True], [False, False, False]])
     fov = np.deg2rad(58.0)
-    g = _view_gains(cand, pts, visible, np.ones(3, dtype=bool), fov, 5.0)
+    gains = _ViewGains.build(cand, pts, visible, fov, 5.0)
+    g = gains.gains(np.ones(3, dtype=bool))
     # the two points ahead fit one heading (weights 0.8 and ~0.6); the one at -90 degrees does not join them
     assert g[0] == pytest.approx(0.8 + (5.0 - np.hypot(2.0, 0.2)) / 5.0, abs=1e-9)
     assert g[1] == 0.0
     # covered points count no more; a point past the gain range weighs nothing
-    g2 = _view_gains(cand, pts, visible, np.array([False, True, True]), fov, 5.0)
+    g2 = gains.gains(np.array([False, True, True]))
     assert g2[0] == pytest.approx((5.0 - np.hypot(2.0, 0.2)) / 5.0, abs=1e-9)
-    assert _view_gains(cand, pts, visible, np.ones(3, dtype=bool), fov, 0.5)[0] == 0.0
+    assert [gains.gain_of(k, np.array([False, True, True])) for k in (0, 1)] == g2.tolist()
+    assert _ViewGains.build(cand, pts, visible, fov, 0.5).gains(np.ones(3, dtype=bool))[0] == 0.0
 
 
 def test_gain_weight_takes_fewer_deeper_views_of_the_same_frontier() -> None:
