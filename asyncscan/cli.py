@@ -72,7 +72,8 @@ def _add_zenoh_flags(p: argparse.ArgumentParser, listen_default: list[str], conn
     g = p.add_argument_group("zenoh")
     g.add_argument("--mode", choices=("peer", "client", "router"), default="peer", help="zenoh session mode")
     g.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
-                   help=f"endpoint to listen on (repeatable; default {listen_default or 'none'})")
+                   help=f"endpoint to listen on (repeatable; default "
+                   f"{', '.join(listen_default) + ', none in client mode' if listen_default else 'none'})")
     g.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
                    help=f"endpoint to connect to (repeatable; default {connect_default or 'none'})")
     g.add_argument("--zenoh-config", default=None, metavar="FILE", help="a zenoh JSON5 config file")

@@ -34,7 +34,8 @@ class CenterSettings(BaseSettings):
     zenoh_mode: str = "peer"
     """Zenoh session mode: peer, client (of a router) or router."""
     listen: list[str] = Field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
-    """Zenoh endpoints to listen on (peer/router mode)."""
+    """Zenoh endpoints to listen on. A client of a router listens on none unless given some: the default
+    port is the router's, and a client bound to it took it from a router (or a peer center) on the host."""
     connect: list[str] = Field(default_factory=list)
     """Zenoh endpoints to connect to (a router, or peers)."""
     zenoh_config: Path | None = None
@@ -81,6 +82,12 @@ class CenterSettings(BaseSettings):
             except ValueError:
                 raise ValueError(f"api_host must be an IP address or localhost, not {value!r}") from None
         return value
+
+    @model_validator(mode="after")
+    def _client_listens_on_nothing_by_default(self) -> CenterSettings:
+        if self.zenoh_mode == "client" and "listen" not in self.model_fields_set:
+            self.listen = []
+        return self
 
     @model_validator(mode="after")
     def _safe_bind(self) -> CenterSettings:

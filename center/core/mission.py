@@ -153,6 +153,8 @@ class MissionCore:
         self._trail_codes = np.zeros(0, dtype=np.int64)  # planning cells robots drove through (_trail_points)
         self._trail_used: dict[str, int] = {}  # trail rows of each robot already in _trail_codes
         self._replan_now = False  # a robot was lost: its released tasks go into a round at once
+        self._awake_since = -math.inf  # the tick after the center itself stalled: robots' silence counts from here
+        self._last_tick: float | None = None
         self.evaluator: Callable[[WorldMap], float] | None = None
         self.object_truth: dict[int, np.ndarray] | None = None
         """Ground-truth surface samples per object (simulation), for O-Comp / O-RMS."""
@@ -328,19 +330,27 @@ class MissionCore:
         return updates
 
     def _tick(self, now: float) -> list[TaskPath]:
+        gap = now - self._last_tick if self._last_tick is not None else 0.0
+        self._last_tick = now
         self.now = max(self.now, now)
         updates = [self._path_message(self.robots[r]) for r in sorted(self._pending_paths)]
         self._pending_paths.clear()
         if self.state is not MissionState.RUNNING:
             return updates
+        if gap > self.params.lost_timeout_s / 2:
+            # the center itself stood still (a hung host, a stopped process): what the robots sent meanwhile is
+            # still on its way in, so their silence counts from now, not from their last status
+            self._awake_since = self.now
+            self.events.emit(self.now, "center_stalled", seconds=round(gap, 1))
         for robot in self.robots.values():
             if robot.lost:
                 continue
-            silent = self.now - robot.last_seen
+            heard = max(robot.last_seen, self._awake_since)
+            silent = self.now - heard
             if silent > self.params.lost_timeout_s:
                 self._mark_lost(robot, f"no status for {silent:.1f} s")
             elif robot.token_gone_at is not None and \
-                    self.now - max(robot.token_gone_at, robot.last_seen) > self.params.liveliness_grace_s:
+                    self.now - max(robot.token_gone_at, heard) > self.params.liveliness_grace_s:
                 self._mark_lost(robot, "liveliness token gone")
         if self.started_at is not None and self.now - self.started_at > self.params.max_mission_s:
             self.state = MissionState.FAILED

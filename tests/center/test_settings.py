@@ -20,6 +20,13 @@ def test_defaults_are_loopback_without_a_token() -> None:
     assert s.listen == ["tcp/127.0.0.1:7447"]
 
 
+def test_a_client_listens_only_where_told() -> None:
+    """The default port is the router's: a client center bound to it would take it from the router."""
+    assert CenterSettings(zenoh_mode="client").listen == []
+    assert CenterSettings(zenoh_mode="client", listen=["tcp/127.0.0.1:7500"]).listen == ["tcp/127.0.0.1:7500"]
+    assert CenterSettings(zenoh_mode="router").listen == ["tcp/127.0.0.1:7447"]
+
+
 @pytest.mark.parametrize("host", LOOPBACK)
 def test_loopback_needs_no_token(host: str) -> None:
     assert CenterSettings(api_host=host).api_host == host

@@ -60,6 +60,22 @@ def _stop(proc: subprocess.Popen[str], timeout_s: float = 15.0) -> int:
         return proc.wait()
 
 
+def _why_not_finished(out: Path, center_log: str) -> str:
+    """What a failed run leaves to go on: the end reason, the mission's control events, the log's tail."""
+    lines = [f"center log tail: {center_log[-2000:]!r}"]
+    metrics = out / "metrics.json"
+    if metrics.exists():
+        m = json.loads(metrics.read_text())
+        lines.append(f"end: {m.get('state')} {m.get('end_reason')!r}, T-C {m.get('t_c_min')} min, "
+                     f"explored {m.get('explored_fraction')}")
+    events = out / "events.jsonl"
+    if events.exists():
+        kinds = ("mission_", "robot_lost", "robot_back", "robot_joined", "liveliness")
+        lines += [line[:200] for line in events.read_text().splitlines()
+                  if any(f'"type": "{k}' in line for k in kinds)][-30:]
+    return "\n".join(lines)
+
+
 @pytest.fixture
 def two_room_dir(tmp_path: Path) -> Path:
     """The tiny two-room scene on disk, with its reachable free area for the explored figure."""
@@ -126,7 +142,7 @@ def test_mission_through_the_python_router(tmp_path: Path, two_room_dir: Path) -
             _stop(p)
         router_rc = _stop(router)
     center_log = (tmp_path / "center.log").read_text()
-    assert center.returncode == 0, center_log[-3000:]
+    assert center.returncode == 0, _why_not_finished(tmp_path / mission, center_log)
     metrics = json.loads((tmp_path / mission / "metrics.json").read_text())
     assert metrics["terminated"], metrics.get("end_reason")
     assert metrics["explored_fraction"] >= 0.9

@@ -56,6 +56,26 @@ def test_silent_robot_is_marked_lost_and_its_tasks_released(mini_mission) -> Non
     assert mm.core.state is MissionState.FINISHED
 
 
+def test_a_stalled_center_does_not_blame_the_robots() -> None:
+    """A center that stood still (SIGSTOP, a hung host) wakes with every status older than the loss timeout:
+    the robots' silence counts from its waking, so only a robot still silent a timeout later is lost."""
+    core = MissionCore(MissionParams(mission_id="m", expected_robots=2, lost_timeout_s=10.0))
+    for i, rid in enumerate(("r0", "r1")):
+        core.handle_status(_status(rid, 1, 0.0, x=1.0 + i))
+    core.tick(0.0)
+    core.tick(1.0)
+    core.tick(40.0)  # 39 s with no tick at all
+    assert not any(r.lost for r in core.robots.values())
+    assert [e["seconds"] for e in core.events.recent if e["type"] == "center_stalled"] == [39.0]
+    for t in range(41, 50):  # r0's heartbeats get through; r1 stays silent
+        core.handle_status(_status("r0", t, float(t)))
+        core.tick(float(t))
+    assert not core.robots["r1"].lost
+    core.handle_status(_status("r0", 51, 51.0))
+    core.tick(51.0)
+    assert core.robots["r1"].lost and not core.robots["r0"].lost
+
+
 def test_two_robot_mission_explores_and_ends_by_itself(mini_mission) -> None:
     # long paths go out without their finished head; the paper's exploration score, since with the view gain
     # this mission takes too few tasks for a path to be cut
