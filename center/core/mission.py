@@ -150,6 +150,7 @@ class MissionCore:
         self._off_route: set[str] = set()  # robots that failed a task: their next routes start elsewhere
         self._blocked_by: dict[str, list[str]] = {}  # robots that stopped against other robots: whom to avoid
         self._last_frontiers = 0  # frontier points the last planning round saw
+        self._last_exploration = 1  # exploration tasks the last planning round generated
         self._trail_codes = np.zeros(0, dtype=np.int64)  # planning cells robots drove through (_trail_points)
         self._trail_used: dict[str, int] = {}  # trail rows of each robot already in _trail_codes
         self._replan_now = False  # a robot was lost: its released tasks go into a round at once
@@ -575,7 +576,11 @@ class MissionCore:
                 if self._prune_stale(robot, snapshot):
                     changed.add(robot.id)
         hungry = {r.id for r in active if self._hungry(r)}
-        recon = self.objects.plan(snapshot.planning, snapshot.grid, assess_pending=self.params.recon_assess_pending)
+        spare = 0
+        if self.params.recon_spare_views and self._last_exploration == 0:
+            spare = sum(1 for r in active if r.id in hungry and r.remaining == 0)
+        recon = self.objects.plan(snapshot.planning, snapshot.grid, assess_pending=self.params.recon_assess_pending,
+                                  spare=spare)
         outcome: PlanOutcome = self.planner.plan(
             snapshot, active, hungry, self._attempt_points(final_check or relaxed), self._pending_points(active),
             self.params.tasks_per_robot * len(active), self.assigner, recon,
@@ -621,6 +626,7 @@ class MissionCore:
                          assigned=assigned, frontiers=outcome.frontier_count, final_check=final_check,
                          relaxed=relaxed, robots=sorted(hungry))
         self._last_frontiers = outcome.frontier_count
+        self._last_exploration = sum(1 for t in outcome.tasks if t.kind is TaskKind.EXPLORATION)
         idle = all(r.remaining == 0 for r in active)
         if not relaxed:
             self._empty_rounds = self._empty_rounds + 1 if assigned == 0 and idle else 0

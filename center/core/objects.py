@@ -68,6 +68,9 @@ class ObjectState:
     tasks: list[str] = field(default_factory=list)
     pending: set[str] = field(default_factory=set)
     dirty: bool = True
+    pending_key: tuple[frozenset[str], int] | None = None
+    """The pending tasks and the outstanding cap of its last assessment (one for spare robots is not repeated
+    while they stay the same)."""
 
 
 @dataclass(frozen=True)
@@ -145,20 +148,32 @@ class ObjectReconstruction:
                     state.dirty = True
 
     # ---------------------------------------------------------------- planning
-    def plan(self, planning: Any, occupancy: Any, assess_pending: bool = False) -> list[ReconPlan]:
+    def plan(self, planning: Any, occupancy: Any, assess_pending: bool = False, spare: int = 0) -> list[ReconPlan]:
         """Re-assess the objects whose scans grew; reconstruction tasks for the incomplete ones.
 
         ``assess_pending``: objects with tasks still pending may be re-assessed too (their views count as
-        taken)."""
+        taken). ``spare``: robots that would wait with nothing to do (no exploration task is left for them):
+        an object may then have up to ``spare`` more views outstanding, and one whose views are all still
+        pending is assessed again for them (its pending views counted as taken). Without it an object's
+        next views wait until its last ones are done: at a mission's end one or two robots scanned the last
+        objects in rounds of three views while the others stood idle."""
         self.refresh()
         if not self.params.reconstruction:
             return []
         released = self._offer_released()
         cap = self.recon_params.max_tasks_per_object
-        candidates = [s for s in self.states.values()
-                      if s.dirty and (not s.pending or (assess_pending and len(s.pending) < cap))
-                      and s.points >= self.params.recon_min_points
-                      and self._budget_left(s) > 0 and not self.history.no_more_tasks(s.instance)]
+        outstanding = cap + spare if spare > 0 else cap
+        pending_ok = assess_pending or spare > 0
+
+        def wanted(s: ObjectState) -> bool:
+            if s.pending and not (pending_ok and len(s.pending) < outstanding):
+                return False
+            if not s.dirty and not (spare > 0 and s.pending and s.pending_key != (frozenset(s.pending), outstanding)):
+                return False
+            return (s.points >= self.params.recon_min_points and self._budget_left(s) > 0
+                    and not self.history.no_more_tasks(s.instance))
+
+        candidates = [s for s in self.states.values() if wanted(s)]
         candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))
         chosen = candidates[: self.params.recon_objects_per_round]
         if not chosen:
@@ -173,9 +188,12 @@ class ObjectReconstruction:
             taken = [self._task_info[t][1] for t in sorted(s.pending) if t in self._task_info]
             observations.append(ObjectObservation(s.instance, s.category, pts, normals,
                                                   np.array(taken, dtype=np.float64).reshape(-1, 5)))
-        result = generate_reconstruction_tasks(observations, self.completer, planning, self.recon_params,
+        params = self.recon_params if outstanding == cap else replace(self.recon_params, max_tasks_per_object=outstanding)
+        result = generate_reconstruction_tasks(observations, self.completer, planning, params,
                                                self.history, occupancy)
         self.assessments += len(chosen)
+        for s in chosen:
+            s.pending_key = (frozenset(s.pending), outstanding)
         for a in result.objects:
             s = self.states[a.instance]
             s.assessed_points = s.points

@@ -111,6 +111,10 @@ class MissionParams:
     views counted as taken (at most the generator's per-object cap outstanding), instead of waiting until
     every pending one is done: more of an object's views run in parallel, on more robots. Small scenes, five
     seeds: T-LB 0.052 -> 0.037, O-Comp +2 points, T-C +11 % (more reconstruction tasks) (BENCHMARKS.md)."""
+    recon_spare_views: bool = True
+    """Robots left with nothing to do when the last round found no exploration task get more views of the
+    objects being reconstructed (up to one more outstanding view per such robot, the pending ones counted as
+    taken) instead of waiting for those objects' next assessment (``ObjectReconstruction.plan``)."""
     recon_transit: bool = True
     """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""

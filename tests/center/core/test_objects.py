@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import pytest
 
 import center.core.objects as objects_module
@@ -70,6 +72,32 @@ def test_an_object_with_pending_tasks_waits_for_them_unless_asked(monkeypatch) -
         comp.states[5].pending.add(f"t{i}")
         comp._task_info[f"t{i}"] = (5, view, 0.4)
     assert comp.plan(None, None, assess_pending=True) == []  # the cap is outstanding
+
+
+def test_spare_robots_get_more_views_of_an_object_whose_views_are_all_pending(monkeypatch) -> None:
+    """Robots with nothing to do (``spare``) may have an object assessed again while all of its capped views
+    are pending, for as many more views as there are such robots; not again while nothing changed."""
+    calls: list[tuple[list, int]] = []
+
+    def generator(observations, _completer, _planning, params, *_args, **_kw):
+        calls.append(([o.taken.tolist() for o in observations], params.max_tasks_per_object))
+        return SimpleNamespace(objects=[], tasks=[])
+
+    comp = _component(budget=12, tasks=3, monkeypatch=monkeypatch)
+    monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
+    cap = comp.recon_params.max_tasks_per_object
+    state = comp.states[5]
+    state.dirty = False
+    for i in range(cap):
+        state.pending.add(f"t{i}")
+        comp._task_info[f"t{i}"] = (5, (1.0, 2.0 + i, 0.8, 0.5, -0.2), 0.4)
+    assert comp.plan(None, None) == [] and not calls
+    assert comp.plan(None, None, spare=2) == []
+    assert len(calls) == 1 and len(calls[0][0][0]) == cap and calls[0][1] == cap + 2
+    comp.plan(None, None, spare=2)
+    assert len(calls) == 1  # the same pending views, the same cap: the assessment is not repeated
+    comp.plan(None, None, spare=3)
+    assert len(calls) == 2 and calls[1][1] == cap + 3
 
 
 def test_plans_no_robot_got_are_offered_again(monkeypatch) -> None:
