@@ -82,8 +82,13 @@ def test_agent_and_center_killed_mid_mission(tmp_path: Path) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     epoch = time.time() + 6.0
     timing = ["--time-scale", str(TIME_SCALE), "--epoch", repr(epoch)]
+    # the paper's exploration score: with the view gain the two-room mission is so short that a robot can be out
+    # of tasks by the time the center is killed, and an idle robot scans nothing to buffer (a CI run failed so)
+    center_config = tmp_path / "center.toml"
+    center_config.write_text("[exploration]\nw_gain = 0.0\n")
     center_args = ["center", "--mission-id", MISSION, "--listen", endpoint, "--no-api", "--data-dir", str(tmp_path),
-                   "--expected-robots", "3", "--robot-ids", "r0,r1,r2", "--max-sim-minutes", "15", *timing]
+                   "--expected-robots", "3", "--robot-ids", "r0,r1,r2", "--max-sim-minutes", "15",
+                   "--config", str(center_config), *timing]
     procs = {"center": _spawn(center_args, logs / "center.log")}
     for i in range(3):
         procs[f"agent-r{i}"] = _spawn(
