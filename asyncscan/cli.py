@@ -170,9 +170,28 @@ def _setup_logging(verbose: int) -> None:
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
 
 
+HARD_EXIT_COMMANDS = frozenset({"center", "agent", "router"})
+"""Commands that end their process without the interpreter's teardown (``lifecycle.exit_now``)."""
+
+
+def run_module() -> None:
+    """``python -m asyncscan``: :func:`main`, then the exit status (at once for the long-running commands)."""
+    code = main()
+    if _command in HARD_EXIT_COMMANDS:
+        from .lifecycle import exit_now
+
+        exit_now(code)
+    sys.exit(code)
+
+
+_command: str | None = None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    global _command
     parser = build_parser()
     args = parser.parse_args(argv)
+    _command = args.command
     _setup_logging(args.verbose)
     try:
         if args.command == "run":

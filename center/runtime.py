@@ -214,3 +214,4 @@ class CenterRuntime:
             self.api.stop()
         self.service.close()
         self.transport.close()
+        self.core.objects.tsdf.close()  # its paged blocks' files, now: the process may end without a teardown
