@@ -176,22 +176,22 @@ HARD_EXIT_COMMANDS = frozenset({"center", "agent", "router"})
 
 def run_module() -> None:
     """``python -m asyncscan``: :func:`main`, then the exit status (at once for the long-running commands)."""
-    code = main()
-    if _command in HARD_EXIT_COMMANDS:
+    parser = build_parser()
+    args = parser.parse_args()
+    code = _run(parser, args)
+    if args.command in HARD_EXIT_COMMANDS:
         from .lifecycle import exit_now
 
         exit_now(code)
     sys.exit(code)
 
 
-_command: str | None = None
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    global _command
     parser = build_parser()
-    args = parser.parse_args(argv)
-    _command = args.command
+    return _run(parser, parser.parse_args(argv))
+
+
+def _run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     _setup_logging(args.verbose)
     try:
         if args.command == "run":
