@@ -58,6 +58,8 @@ class PlanningOut(BaseModel):
     tasks_generated: int = 0
     tasks_assigned: int = 0
     tasks_pruned: int = 0
+    tasks_stolen: int = 0
+    tasks_filled: int = 0
 
 
 class MessagesOut(BaseModel):

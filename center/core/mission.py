@@ -42,7 +42,7 @@ from ..planning import densify_trail, distance_to_polyline
 from .bumps import BUMP_RADIUS_M, Bumps, bump_point
 from .events import EventLog
 from .make_way import make_way_spot
-from .objects import ObjectReconstruction
+from .objects import ObjectReconstruction, ReconPlan
 from .params import MissionParams
 from .planner import ExplorationPlanner, PlanOutcome
 from .robots import RobotRecord
@@ -54,6 +54,8 @@ PATH_KEEP_FINISHED = 4
 """Finished tasks still sent ahead of a long path's first unfinished one (context for a restarted agent)."""
 _TASK_OVERHEAD_S = 5.0  # rough per-task (and per mode switch) seconds beyond driving, for queue estimates
 _TAKE_OVER_SHARE = 0.7
+_VIEW_SCAN_S = 10.0
+"""Rough seconds of a reconstruction view at its viewpoint (arm out, the hand camera's scan): 2-17 s measured."""
 _TAKE_OVER_MARGIN_S = 10.0
 """An idle robot takes over a task another robot is driving to only when it gets there this much sooner."""
 _TRAIL_CODE_BASE = 1 << 20  # cell code = iy * base + ix (planning cells from the map's origin)
@@ -96,6 +98,8 @@ class PlanningStats:
     tasks_assigned: int = 0
     tasks_pruned: int = 0
     tasks_stolen: int = 0
+    tasks_filled: int = 0
+    """Views given to robots that would otherwise have waited (``MissionCore._fill_idle``)."""
 
     def summary(self) -> dict[str, Any]:
         lat = np.asarray(self.latencies_ms, dtype=float)
@@ -108,6 +112,7 @@ class PlanningStats:
             "tasks_assigned": self.tasks_assigned,
             "tasks_pruned": self.tasks_pruned,
             "tasks_stolen": self.tasks_stolen,
+            "tasks_filled": self.tasks_filled,
         }
 
 
@@ -613,6 +618,10 @@ class MissionCore:
             self.objects.plans_unassigned([p for p in recon if (p.instance, p.viewpoint) not in given])
         if self.params.work_stealing and not self.params.synchronous:
             changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
+        explorations = sum(1 for t in outcome.tasks if t.kind is TaskKind.EXPLORATION)
+        if self.params.recon_fill_idle and self.params.reconstruction and not self.params.synchronous \
+                and explorations == 0:
+            changed |= self._fill_idle(active, hungry, snapshot, changed | set(outcome.appended))
         out = []
         for rid in sorted(changed):
             robot = self.robots[rid]
@@ -626,7 +635,7 @@ class MissionCore:
                          assigned=assigned, frontiers=outcome.frontier_count, final_check=final_check,
                          relaxed=relaxed, robots=sorted(hungry))
         self._last_frontiers = outcome.frontier_count
-        self._last_exploration = sum(1 for t in outcome.tasks if t.kind is TaskKind.EXPLORATION)
+        self._last_exploration = explorations
         idle = all(r.remaining == 0 for r in active)
         if not relaxed:
             self._empty_rounds = self._empty_rounds + 1 if assigned == 0 and idle else 0
@@ -654,6 +663,93 @@ class MissionCore:
         for robot in idle:
             changed |= self._steal_tail(robot, active, snapshot) or self._take_over(robot, active, snapshot)
         return changed
+
+    def _fill_idle(self, active: list[RobotRecord], hungry: set[str], snapshot: Any, served: set[str]) -> set[str]:
+        """A robot with nothing to do while another still works gets a view of an object (``recon_fill_idle``).
+
+        Why: three quarters of the robots' waiting came after their last task, while one robot drove to the
+        last frontiers or scanned the last object; the others stood idle to the mission's end. Called only when
+        the round found no exploration task (mid-mission, a robot busy with a fill view was missing when the
+        next frontiers came: one small scene took 73 % longer). Each idle robot
+        that got nothing this round (no task, nothing to steal) takes the reconstruction view, among those of
+        the least complete objects with none pending (``ObjectReconstruction.fill_plans``), with the most
+        coverage per second that it would finish -- drive, mode switch and scan -- within
+        ``recon_fill_share`` of the busiest robot's remaining work and ``recon_fill_max_s``. One view per robot and round, one per
+        object at a time; a robot whose roles are frozen to exploration takes none. Returns the robots whose
+        paths changed."""
+        calm = self.now - self.params.steal_after_failure_s
+        idle = [r for r in sorted(active, key=lambda r: r.id)
+                if r.id in hungry and r.remaining == 0 and r.id not in served and r.failed_at <= calm
+                and self.role_of(r.id) is not Mode.EXPLORER]
+        busy = [d for d in active if not d.lost and d.remaining > 0]
+        if not idle or not busy:
+            return set()
+        horizon = max(self._work_left(d) for d in busy)
+        budget = min(self.params.recon_fill_share * horizon, self.params.recon_fill_max_s)
+        if horizon < self.params.recon_fill_min_s:
+            return set()
+        plans = self.objects.fill_plans(snapshot.planning, snapshot.grid, max(self.params.recon_objects_per_round,
+                                                                             2 * len(idle)))
+        changed: set[str] = set()
+        for robot in idle:
+            best: tuple[float, Task, ReconPlan] | None = None
+            for plan in plans:
+                vp = plan.viewpoint
+                task = Task(id="fill", kind=TaskKind.RECONSTRUCTION, x=plan.x, y=plan.y, theta=plan.theta,
+                            viewpoint=vp, target=plan.target, target_instance=plan.instance, z=vp[2], phi=vp[4])
+                moved = self.planner.reroute(snapshot, robot, None, [task])
+                if not moved:
+                    continue
+                routed = self._transited(robot, robot.path + moved, len(robot.path))[-1]
+                seconds = self._view_seconds(robot, routed)
+                rate = plan.coverage / max(seconds, 1.0)
+                if seconds <= budget and (best is None or rate > best[0]):
+                    best = (rate, routed, plan)
+            if best is None:
+                continue
+            _, routed, plan = best
+            task = routed.model_copy(update={"id": self._new_task_id()})
+            self.objects.task_created(task)
+            robot.path.append(task)
+            plans = [p for p in plans if p.instance != plan.instance]
+            changed.add(robot.id)
+            self.planning.tasks_filled += 1
+            self.events.emit(self.now, "idle_filled", robot=robot.id, task=task.id, instance=plan.instance,
+                             budget_s=round(budget, 1))
+        return changed
+
+    def _work_left(self, robot: RobotRecord) -> float:
+        """Rough seconds before ``robot`` is done with its path: what is left of the route in progress, the
+        later routes, a mode switch wherever the mode changes (two around a reconstructor's transit), and each
+        task's work at its viewpoint (``_TASK_OVERHEAD_S`` for an exploration view, ``_VIEW_SCAN_S`` for a
+        reconstruction view)."""
+        p = self.params
+        total, mode = 0.0, robot.mode
+        for i in range(robot.task_index, len(robot.path)):
+            task = robot.path[i]
+            drive = drive_seconds(task, p.explorer_speed, p.reconstructor_speed)
+            if i == robot.task_index and task.route:
+                length = route_length(task.route)
+                drive *= route_remaining(task.route, (robot.x, robot.y)) / length if length > 0 else 0.0
+            elif task.transit_m:
+                total += (2 if mode is Mode.RECONSTRUCTOR else 1) * p.mode_switch_estimate_s
+            elif task.run_mode is not mode:
+                total += p.mode_switch_estimate_s
+            mode = task.run_mode
+            total += drive + (_VIEW_SCAN_S if task.kind is TaskKind.RECONSTRUCTION else _TASK_OVERHEAD_S)
+        return total
+
+    def _view_seconds(self, robot: RobotRecord, task: Task) -> float:
+        """Rough seconds for ``robot``, standing, to do the reconstruction ``task`` routed from where it stands:
+        the drive (arm tucked for its transit), every mode switch on the way (two when a reconstructor
+        tucks its arm for a transit) and the approach and scan (``_VIEW_SCAN_S``)."""
+        p = self.params
+        if task.transit_m:
+            switches = 2 if robot.mode is Mode.RECONSTRUCTOR else 1
+        else:
+            switches = 0 if robot.mode is Mode.RECONSTRUCTOR else 1
+        return (drive_seconds(task, p.explorer_speed, p.reconstructor_speed)
+                + switches * p.mode_switch_estimate_s + _VIEW_SCAN_S)
 
     def _peers(self, robot: RobotRecord, active: list[RobotRecord]) -> list[RobotRecord]:
         """Robots an idle one may take work from: present, with their latest path, in its role (NoSw)."""
@@ -1028,7 +1124,8 @@ class MissionCore:
                          "rejected_by_reason": dict(c.rejected_by_reason), "by_robot": dict(c.by_robot),
                          "bytes_by_robot": dict(c.bytes_by_robot)},
             "planning": {"latencies_ms": list(p.latencies_ms), "tasks_generated": p.tasks_generated,
-                         "tasks_assigned": p.tasks_assigned, "tasks_pruned": p.tasks_pruned},
+                         "tasks_assigned": p.tasks_assigned, "tasks_pruned": p.tasks_pruned,
+                         "tasks_stolen": p.tasks_stolen, "tasks_filled": p.tasks_filled},
             "objects": self.objects.bookkeeping(),
             "bumps": self.bumps.to_json(),
         }
@@ -1057,7 +1154,7 @@ class MissionCore:
                 setattr(self.counters, name, Counter({k: int(v) for k, v in c[name].items()}))
         pl = data.get("planning", {})
         self.planning.latencies_ms = [float(v) for v in pl.get("latencies_ms", [])]
-        for name in ("tasks_generated", "tasks_assigned", "tasks_pruned"):
+        for name in ("tasks_generated", "tasks_assigned", "tasks_pruned", "tasks_stolen", "tasks_filled"):
             setattr(self.planning, name, int(pl.get(name, 0)))
         self.objects.restore(data.get("objects", {}))
         self.bumps = Bumps(data.get("bumps") or None, ttl_s=self._bump_ttl(), now=self.now)

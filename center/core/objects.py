@@ -109,6 +109,8 @@ class ObjectReconstruction:
         self._task_info: dict[str, tuple[int, tuple[float, ...], float | None]] = {}
         self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []
         self._released: list[tuple[ReconPlan, int]] = []  # viewpoints of lost robots' tasks, offers left
+        self._fill: dict[int, tuple[int, list[ReconPlan]]] = {}  # fill views per object: (its points then, plans)
+        self.fill_assessments = 0
         self.frames = 0
         self.assessments = 0
 
@@ -215,6 +217,47 @@ class ObjectReconstruction:
                                    float(t.coverage)))
         return released + plans
 
+    def fill_plans(self, planning: Any, occupancy: Any, objects: int) -> list[ReconPlan]:
+        """Views for robots that would otherwise wait until the mission's end: the ``objects`` least complete
+        objects with no view pending and assessed since their last view, judged complete or not (the
+        completeness test left out; the viewpoint history -- which that assessment fed --, task budget and
+        coverage thresholds kept).
+
+        Why: near a mission's end one robot is still driving to the last frontiers while the others have
+        nothing to do (three quarters of the waiting time came after a robot's last task). An object that
+        passed the completeness test is still short of its whole surface (O-Comp 78-80 %), and a view of it
+        costs a waiting robot nothing. The mission decides who gets one and whether it ends in time
+        (``MissionCore._fill_idle``). An object's plans are kept until its scan grows by
+        ``recon_reassess_growth`` or it gets a task."""
+        self.refresh()
+        if not self.params.reconstruction:
+            return []
+        scored = [s for s in self.states.values()
+                  if not s.pending and not s.dirty and s.mean_score is not None
+                  and s.points >= self.params.recon_min_points
+                  and self._budget_left(s) > 0 and not self.history.no_more_tasks(s.instance)]
+        scored.sort(key=lambda s: (-(s.mean_score or 0.0), s.instance))
+        chosen = scored[:objects]
+        growth = self.params.recon_reassess_growth
+        stale = [s for s in chosen if s.instance not in self._fill
+                 or s.points > (1.0 + growth) * max(self._fill[s.instance][0], 1)]
+        if stale:
+            observations = [ObjectObservation(s.instance, s.category, self.map.points(s.instance),
+                                              self.map.normals(s.instance), np.zeros((0, 5)))
+                            for s in stale]
+            params = replace(self.recon_params, tau=1e-9, max_objects_per_round=None)
+            result = generate_reconstruction_tasks(observations, self.completer, planning, params,
+                                                   self.history, occupancy)
+            self.fill_assessments += len(stale)
+            for s in stale:
+                self._fill[s.instance] = (s.points, [])
+            for t in result.tasks:
+                self._fill[int(t.instance)][1].append(
+                    ReconPlan(int(t.instance), float(t.base_x), float(t.base_y), float(t.base_theta),
+                              tuple(float(v) for v in t.viewpoint), tuple(float(v) for v in t.target),
+                              float(t.coverage)))
+        return [plan for s in chosen for plan in self._fill[s.instance][1]]
+
     def _budget_left(self, state: ObjectState) -> int:
         budget = self.params.recon_task_budget
         return 1 << 30 if budget == 0 else budget - len(state.tasks)
@@ -276,6 +319,7 @@ class ObjectReconstruction:
                           if not (p.instance == task.target_instance and p.viewpoint == tuple(task.viewpoint))]
         state.tasks.append(task.id)
         state.pending.add(task.id)
+        self._fill.pop(task.target_instance, None)
         before = float(state.points) if self.params.recon_history_gain == "surface" else state.completeness
         self._task_info[task.id] = (task.target_instance, task.viewpoint, before)
 

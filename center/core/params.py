@@ -115,6 +115,20 @@ class MissionParams:
     """Robots left with nothing to do when the last round found no exploration task get more views of the
     objects being reconstructed (up to one more outstanding view per such robot, the pending ones counted as
     taken) instead of waiting for those objects' next assessment (``ObjectReconstruction.plan``)."""
+    recon_fill_idle: bool = True
+    """When a round finds no exploration task, a robot left with nothing to do while another still works gets
+    a view of one of the least complete objects with none pending, complete or not, if it would be done
+    within ``recon_fill_share`` of the time the busiest robot still needs (task-flow, robots that may
+    reconstruct; ``MissionCore._fill_idle``)."""
+    recon_fill_share: float = 0.8
+    """A fill view (drive, mode switches, scan) must end within this share of the busiest robot's remaining
+    work, so that it does not outlast the mission: the estimates are rough."""
+    recon_fill_min_s: float = 15.0
+    """No fill view when the busiest robot's remaining work is shorter than this (no view fits)."""
+    recon_fill_max_s: float = 30.0
+    """A fill view takes at most this long (a view near the robot): a round with no exploration task also
+    comes mid-mission, when every frontier is being driven to, and the robot must be back on call when the
+    next frontiers come (large seed 4, without it: two robots sent on 75 s and 106 s views at 190 s, T-C +23 %)."""
     recon_transit: bool = True
     """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""
@@ -169,6 +183,8 @@ class MissionParams:
             raise ValueError("need 0 < map_resolution_m <= planning_resolution_m")
         if not 1 <= self.path_window_tasks <= 4000:
             raise ValueError(f"path_window_tasks must be in [1, 4000], got {self.path_window_tasks}")
+        if not 0.0 < self.recon_fill_share <= 1.0:
+            raise ValueError(f"recon_fill_share must be in (0, 1], got {self.recon_fill_share}")
         if self.recon_give_up_after < 1:
             raise ValueError(f"recon_give_up_after must be >= 1, got {self.recon_give_up_after}")
         if self.tasks_per_robot < 1 or self.depth_stride < 1:

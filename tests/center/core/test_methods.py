@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -63,6 +65,7 @@ def test_switching_policy_has_no_roles() -> None:
     {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (0,)},
     {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (0, 1.5)},
     {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (3, 3), "region_index": 0},
+    {"recon_fill_share": 0.0}, {"recon_fill_share": 1.5}, {"recon_fill_max_s": -1.0},
 ])
 def test_bad_method_parameters_are_refused(bad: dict) -> None:
     with pytest.raises(ValueError):
@@ -232,3 +235,47 @@ def test_a_robot_whose_task_just_failed_takes_no_other_robots_tasks() -> None:
     assert len(r0.path) == 6 and r1.path == []
     core.now = 106.0  # past steal_after_failure_s (10 s)
     assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == {"r0", "r1"}
+
+
+def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypatch) -> None:
+    """While r0 still has 30 m to drive, idle r1 gets the fill view it finishes within ``recon_fill_share`` of
+    r0's remaining work and ``recon_fill_max_s`` with the most coverage per second (not the richer ones 8 m
+    and 30 m away); nothing when r0 is nearly done, and nothing for a robot frozen to exploration."""
+    from center.core.objects import ReconPlan
+    from protocol import Task
+
+    near = ReconPlan(11, 12.0, 0.0, 0.0, (12.3, 0.0, 0.8, 0.0, -0.3), (12.8, 0.0, 0.5), 2.0)
+    far = ReconPlan(12, 10.0, 30.0, 0.0, (10.3, 30.0, 0.8, 0.0, -0.3), (10.8, 30.0, 0.5), 9.0)
+    errand = ReconPlan(13, 10.0, 8.0, 0.0, (10.3, 8.0, 0.8, 0.0, -0.3), (10.8, 8.0, 0.5), 20.0)  # 33 s: over 30
+    asked: list[int] = []
+
+    def fill_plans(_planning, _grid, objects):
+        asked.append(objects)
+        return [far, errand, near]
+
+    snap = SimpleNamespace(planning=None, grid=None)
+    core = _core_with_queue(0)
+    monkeypatch.setattr(core.objects, "fill_plans", fill_plans)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    r0.path = [Task(id="t0", kind=TaskKind.EXPLORATION, x=-5.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-5.0, 0.0)])]
+    assert core._fill_idle([r0, r1], {"r1"}, snap, set()) == set() and not asked  # 13 s of work left: no view fits
+    r0.path = [Task(id="t0", kind=TaskKind.EXPLORATION, x=-30.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-30.0, 0.0)])]
+    assert core._fill_idle([r0, r1], {"r1"}, snap, {"r1"}) == set()  # r1 got work this round
+    assert core._fill_idle([r0, r1], {"r1"}, snap, set()) == {"r1"}
+    task = r1.path[-1]
+    assert task.kind is TaskKind.RECONSTRUCTION and task.target_instance == 11 and task.route[0] == (10.0, 0.0)
+    assert task.transit_m is not None  # routed like any reconstruction task: arm tucked until near the view
+    assert core.objects.states[11].pending == {task.id} and core.planning.tasks_filled == 1
+    assert any(e["type"] == "idle_filled" and e["instance"] == 11 for e in core.events.recent)
+
+    frozen = _core_with_queue(0, mode_policy="fixed", explorer_share=1.0)
+    monkeypatch.setattr(frozen.objects, "fill_plans", fill_plans)
+    f0, f1 = frozen.robots["r0"], frozen.robots["r1"]
+    f0.path = list(r0.path)
+    assert frozen._fill_idle([f0, f1], {"r1"}, snap, set()) == set()
+
+    longer = _core_with_queue(0, recon_fill_max_s=40.0)
+    monkeypatch.setattr(longer.objects, "fill_plans", fill_plans)
+    l0, l1 = longer.robots["r0"], longer.robots["r1"]
+    l0.path = list(r0.path)
+    assert longer._fill_idle([l0, l1], {"r1"}, snap, set()) == {"r1"} and l1.path[-1].target_instance == 13

@@ -145,3 +145,36 @@ def _task(task_id: str, plan: ReconPlan):
 
     return Task(id=task_id, kind=TaskKind.RECONSTRUCTION, x=plan.x, y=plan.y, theta=plan.theta,
                 viewpoint=plan.viewpoint, target=plan.target, target_instance=plan.instance)
+
+
+def test_fill_views_come_from_the_least_complete_objects_with_none_pending(monkeypatch) -> None:
+    """Fill views skip the completeness test (an object judged complete still gets views), take the objects
+    with no view pending by mean score, and are generated again only once the object's scan grew or it got
+    a task."""
+    calls: list[tuple[list[int], float]] = []
+
+    def generator(observations, _completer, _planning, params, *_args, **_kw):
+        calls.append(([o.instance for o in observations], params.tau))
+        tasks = [SimpleNamespace(instance=o.instance, base_x=1.0, base_y=float(o.instance), base_theta=0.0,
+                                 viewpoint=(1.2, float(o.instance), 0.8, 0.0, -0.3), target=(1.8, 2.0, 0.5),
+                                 coverage=2.0) for o in observations]
+        return SimpleNamespace(objects=[], tasks=tasks)
+
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
+    comp.states[5].mean_score, comp.states[5].complete, comp.states[5].dirty = 0.15, True, False
+    comp.states[6] = ObjectState(6, "table", points=3000, mean_score=0.3, dirty=False)
+    comp.states[7] = ObjectState(7, "chair", points=3000, mean_score=0.1, dirty=False)
+    comp.states[8] = ObjectState(8, "bed", points=3000, mean_score=0.9, dirty=False, pending={"t1"})
+    comp.states[9] = ObjectState(9, "lamp", points=3000, mean_score=None)  # never assessed
+    comp.states[10] = ObjectState(10, "sofa", points=3000, mean_score=0.8, dirty=True)  # a view since its assessment
+    plans = comp.fill_plans(None, None, objects=2)
+    assert [p.instance for p in plans] == [6, 5]  # by mean score; pending, unassessed and dirty ones left out
+    assert calls == [([6, 5], calls[0][1])] and calls[0][1] < 1e-6  # every object counts as incomplete
+    assert comp.fill_plans(None, None, objects=2) == plans and len(calls) == 1  # kept while nothing changed
+    comp.states[6].points = 3600  # grew by 20 % (> recon_reassess_growth)
+    comp.fill_plans(None, None, objects=2)
+    assert calls[-1][0] == [6]
+    comp.task_created(_task("t2", plans[1]))  # object 5 got a view: pending now, out of the fill
+    assert [p.instance for p in comp.fill_plans(None, None, objects=2)] == [6, 7]
+    assert calls[-1][0] == [7]
