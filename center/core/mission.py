@@ -668,15 +668,15 @@ class MissionCore:
         """A robot with nothing to do while another still works gets a view of an object (``recon_fill_idle``).
 
         Why: three quarters of the robots' waiting came after their last task, while one robot drove to the
-        last frontiers or scanned the last object; the others stood idle to the mission's end. Called only when
-        the round found no exploration task (mid-mission, a robot busy with a fill view was missing when the
-        next frontiers came: one small scene took 73 % longer). Each idle robot
-        that got nothing this round (no task, nothing to steal) takes the reconstruction view, among those of
-        the least complete objects with none pending (``ObjectReconstruction.fill_plans``), with the most
-        coverage per second that it would finish -- drive, mode switch and scan -- within
-        ``recon_fill_share`` of the busiest robot's remaining work and ``recon_fill_max_s``. One view per robot and round, one per
-        object at a time; a robot whose roles are frozen to exploration takes none. Returns the robots whose
-        paths changed."""
+        last frontiers or scanned the last object; the others stood idle to the mission's end. Called only
+        when the round found no exploration task (mid-mission, a robot busy with a fill view was missing when
+        the next frontiers came: one small scene took 73 % longer). Each idle robot that got nothing this
+        round (no task, nothing to steal) takes the reconstruction view, among those of the least complete
+        objects with none pending (``ObjectReconstruction.fill_plans``), with the most coverage per second
+        that it would finish (drive, mode switches and scan: ``_view_seconds``) within ``recon_fill_share`` of
+        the busiest robot's remaining work (``_work_left``) and within ``recon_fill_max_s``. One view per
+        robot and round, one per object at a time; a robot frozen to exploration (NoSw) takes none. Returns
+        the robots whose paths changed."""
         calm = self.now - self.params.steal_after_failure_s
         idle = [r for r in sorted(active, key=lambda r: r.id)
                 if r.id in hungry and r.remaining == 0 and r.id not in served and r.failed_at <= calm

@@ -210,7 +210,8 @@ WHY: dict[str, str] = {
     "dong-tlb": "Ours' idle time is mostly the tail of the mission, when the last robots finish tasks the "
                 "idle ones could not reach sooner (work stealing moves a queued task only then)",
     "ours-tlb": "the remaining idle time is the mission's tail: the last robots finish single tasks the others "
-                "cannot share, and every robot waits for the end check",
+                "cannot share, often within 10-15 s of each other, too little for the reconstruction view an "
+                "idle robot gets when one fits (recon_fill_idle), and every robot waits for the end check",
     "dong-ocomp": "the head camera sees most of each object from the many exploration viewpoints, and the "
                   "paper's completeness test (mean max-normalised score < 0.2) passes most objects after "
                   "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
