@@ -279,3 +279,25 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
     l0, l1 = longer.robots["r0"], longer.robots["r1"]
     l0.path = list(r0.path)
     assert longer._fill_idle([l0, l1], {"r1"}, snap, set()) == {"r1"} and l1.path[-1].target_instance == 13
+
+
+def test_the_wait_is_filled_only_in_rounds_that_found_no_exploration_task(monkeypatch) -> None:
+    """Mid-mission a robot away on a fill view is missing when the next frontiers come: a round that generated
+    an exploration task (even one no robot got) fills nothing."""
+    from center.core.planner import PlannedTask, PlanOutcome
+    from protocol import Task
+
+    core = _core_with_queue(0, prune_stale_tasks=False)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    r0.path = [Task(id="t0", kind=TaskKind.EXPLORATION, x=-30.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-30.0, 0.0)])]
+    frontier = PlannedTask(TaskKind.EXPLORATION, 50.0, 0.0, 0.0, np.zeros((0, 2)), np.zeros((0, 2)))
+    outcomes = [PlanOutcome([frontier], {}, 1), PlanOutcome([], {}, 1)]
+    filled: list[float] = []
+    monkeypatch.setattr(core, "_planning_snapshot", lambda *_a, **_k: SimpleNamespace(planning=None, grid=None))
+    monkeypatch.setattr(core.objects, "plan", lambda *_a, **_k: [])
+    monkeypatch.setattr(core.planner, "plan", lambda *_a, **_k: outcomes.pop(0), raising=False)
+    monkeypatch.setattr(core, "_fill_idle", lambda *_a: filled.append(core.now) or set())
+    core._plan_round([r0, r1])
+    assert filled == [] and core._last_exploration == 1
+    core._plan_round([r0, r1])
+    assert len(filled) == 1 and core._last_exploration == 0
