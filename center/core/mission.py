@@ -723,33 +723,42 @@ class MissionCore:
         later routes, a mode switch wherever the mode changes (two around a reconstructor's transit), and each
         task's work at its viewpoint (``_TASK_OVERHEAD_S`` for an exploration view, ``_VIEW_SCAN_S`` for a
         reconstruction view)."""
-        p = self.params
         total, mode = 0.0, robot.mode
         for i in range(robot.task_index, len(robot.path)):
             task = robot.path[i]
-            drive = drive_seconds(task, p.explorer_speed, p.reconstructor_speed)
-            if i == robot.task_index and task.route:
-                length = route_length(task.route)
-                drive *= route_remaining(task.route, (robot.x, robot.y)) / length if length > 0 else 0.0
-            elif task.transit_m:
-                total += (2 if mode is Mode.RECONSTRUCTOR else 1) * p.mode_switch_estimate_s
-            elif task.run_mode is not mode:
-                total += p.mode_switch_estimate_s
+            if i > robot.task_index:  # the task in progress has had its switches
+                total += self._switches(mode, task) * self.params.mode_switch_estimate_s
             mode = task.run_mode
-            total += drive + (_VIEW_SCAN_S if task.kind is TaskKind.RECONSTRUCTION else _TASK_OVERHEAD_S)
+            total += self._drive_left(robot, i) + (_VIEW_SCAN_S if task.kind is TaskKind.RECONSTRUCTION
+                                                   else _TASK_OVERHEAD_S)
         return total
+
+    def _drive_left(self, robot: RobotRecord, index: int) -> float:
+        """Rough seconds of driving left on the task at ``index`` of the robot's path: all of its route, or for
+        the task in progress what is left of it from where the robot stands."""
+        p = self.params
+        task = robot.path[index]
+        drive = drive_seconds(task, p.explorer_speed, p.reconstructor_speed)
+        if index == robot.task_index and task.route:
+            length = route_length(task.route)
+            drive *= route_remaining(task.route, (robot.x, robot.y)) / length if length > 0 else 0.0
+        return drive
+
+    @staticmethod
+    def _switches(arriving_as: Mode, task: Task) -> int:
+        """Mode switches a task costs a robot that arrives in ``arriving_as``: a reconstructor's transit tucks
+        and untucks the arm (two), an explorer's only untucks it (one); otherwise one when the modes differ."""
+        if task.transit_m:
+            return 2 if arriving_as is Mode.RECONSTRUCTOR else 1
+        return 0 if task.run_mode is arriving_as else 1
 
     def _view_seconds(self, robot: RobotRecord, task: Task) -> float:
         """Rough seconds for ``robot``, standing, to do the reconstruction ``task`` routed from where it stands:
         the drive (arm tucked for its transit), every mode switch on the way (two when a reconstructor
         tucks its arm for a transit) and the approach and scan (``_VIEW_SCAN_S``)."""
         p = self.params
-        if task.transit_m:
-            switches = 2 if robot.mode is Mode.RECONSTRUCTOR else 1
-        else:
-            switches = 0 if robot.mode is Mode.RECONSTRUCTOR else 1
         return (drive_seconds(task, p.explorer_speed, p.reconstructor_speed)
-                + switches * p.mode_switch_estimate_s + _VIEW_SCAN_S)
+                + self._switches(robot.mode, task) * p.mode_switch_estimate_s + _VIEW_SCAN_S)
 
     def _peers(self, robot: RobotRecord, active: list[RobotRecord]) -> list[RobotRecord]:
         """Robots an idle one may take work from: present, with their latest path, in its role (NoSw)."""
@@ -834,15 +843,10 @@ class MissionCore:
         with the idle robot's own drive: arrival against arrival (the donor's whole queue time, the task
         in progress counted from its start and without the last drive, once sent a robot 13 m across a
         scene for a task its donor was about to reach)."""
-        p = self.params
         total = 0.0
         for i in range(robot.task_index, min(index, len(robot.path) - 1) + 1):
             task = robot.path[i]
-            drive = drive_seconds(task, p.explorer_speed, p.reconstructor_speed)
-            if i == robot.task_index and task.route:
-                length = route_length(task.route)
-                drive *= route_remaining(task.route, (robot.x, robot.y)) / length if length > 0 else 0.0
-            total += drive
+            total += self._drive_left(robot, i)
             if i < index:
                 total += _TASK_OVERHEAD_S
             elif i > robot.task_index and task.run_mode is not robot.path[i - 1].run_mode:

@@ -85,6 +85,13 @@ class ReconPlan:
     target: tuple[float, float, float]
     coverage: float
 
+    @classmethod
+    def of(cls, task: Any) -> ReconPlan:
+        """The plan of one generated ``ReconstructionTask``."""
+        return cls(int(task.instance), float(task.base_x), float(task.base_y), float(task.base_theta),
+                   tuple(float(v) for v in task.viewpoint), tuple(float(v) for v in task.target),
+                   float(task.coverage))
+
 
 def tsdf_params(params: MissionParams) -> TSDFParams:
     """The TSDF's settings from the mission's: its memory bound in blocks (0: unbounded)."""
@@ -110,7 +117,6 @@ class ObjectReconstruction:
         self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []
         self._released: list[tuple[ReconPlan, int]] = []  # viewpoints of lost robots' tasks, offers left
         self._fill: dict[int, tuple[int, list[ReconPlan]]] = {}  # fill views per object: (its points then, plans)
-        self.fill_assessments = 0
         self.frames = 0
         self.assessments = 0
 
@@ -212,9 +218,7 @@ class ObjectReconstruction:
             granted[instance] = granted.get(instance, 0) + 1
             if granted[instance] > self._budget_left(self.states[instance]):
                 continue
-            plans.append(ReconPlan(int(t.instance), float(t.base_x), float(t.base_y), float(t.base_theta),
-                                   tuple(float(v) for v in t.viewpoint), tuple(float(v) for v in t.target),
-                                   float(t.coverage)))
+            plans.append(ReconPlan.of(t))
         return released + plans
 
     def fill_plans(self, planning: Any, occupancy: Any, objects: int) -> list[ReconPlan]:
@@ -248,14 +252,10 @@ class ObjectReconstruction:
             params = replace(self.recon_params, tau=1e-9, max_objects_per_round=None)
             result = generate_reconstruction_tasks(observations, self.completer, planning, params,
                                                    self.history, occupancy)
-            self.fill_assessments += len(stale)
             for s in stale:
                 self._fill[s.instance] = (s.points, [])
             for t in result.tasks:
-                self._fill[int(t.instance)][1].append(
-                    ReconPlan(int(t.instance), float(t.base_x), float(t.base_y), float(t.base_theta),
-                              tuple(float(v) for v in t.viewpoint), tuple(float(v) for v in t.target),
-                              float(t.coverage)))
+                self._fill[int(t.instance)][1].append(ReconPlan.of(t))
         return [plan for s in chosen for plan in self._fill[s.instance][1]]
 
     def _budget_left(self, state: ObjectState) -> int:
