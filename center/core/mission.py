@@ -468,17 +468,19 @@ class MissionCore:
 
     # ------------------------------------------------------------------ planning
     def _planning_snapshot(self, active: list[RobotRecord], bumps: bool = True,
-                           around: list[RobotRecord] | None = None) -> Any:
+                           around: list[RobotRecord] | None = None, narrow: bool = False) -> Any:
         """The map to plan on: robots' footprints free, the cells they drove through traversable, and the
         unexpired bumps occupied (left out by the end check and the relaxed round). ``around``: robots
-        whose bodies count as obstacles (for a robot that stopped against them)."""
+        whose bodies count as obstacles (for a robot that stopped against them). ``narrow`` (the end check
+        and the relaxed round): diagonal steps may cut corners (``relaxed_corner_cut``)."""
         r = self.params.robot_radius_m
         avoid = {o.id for o in around or ()}
         discs = np.array([(o.x, o.y, r) for o in active if o.id not in avoid])
         self.bumps.expire(self.now)
         blocked = [self.bumps.discs] if bumps and len(self.bumps.discs) else []
         blocked += [np.array([(o.x, o.y, r) for o in around])] if around else []
-        return self.map.snapshot(discs, np.vstack(blocked) if blocked else None, self._trail_points())
+        return self.map.snapshot(discs, np.vstack(blocked) if blocked else None, self._trail_points(),
+                                 narrow and self.params.relaxed_corner_cut)
 
     def _trail_points(self) -> np.ndarray | None:
         """Centres of the planning cells robot centres drove through (``MissionParams.trail_clearing``).
@@ -575,7 +577,7 @@ class MissionCore:
         self._last_plan_time = self.now
         self._scans_since_plan = 0
         changed: set[str] = set()  # robots whose path gets a new revision
-        snapshot = self._planning_snapshot(active, bumps=not (final_check or relaxed))
+        snapshot = self._planning_snapshot(active, bumps=not (final_check or relaxed), narrow=final_check or relaxed)
         if self.params.prune_stale_tasks:
             for robot in active:
                 if self._prune_stale(robot, snapshot):

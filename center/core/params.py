@@ -65,6 +65,13 @@ class MissionParams:
     trail_clearing: bool = True
     """Planning counts the cells along each robot's reported trail as traversable, so that a passage a robot
     drove through stays open however the fused map narrows it (center/planning/grid_paths.py)."""
+    relaxed_corner_cut: bool = True
+    """The end check and the relaxed round (the rounds that try harder before a mission gives up on what is
+    left) let a route take a diagonal step between two traversable planning cells whose corner cells are
+    not traversable, at ten times its length (``PlanningGrid.from_occupancy``'s ``cut_corners``): the
+    corner rule closes bent corridors a robot fits through. On large seed 7 a 0.8 m gap between a bed and
+    a shelf, open on two diagonal cells only, cut a third of the apartment off, and Ours and Dong both
+    ended with 68 % of the floor explored. The cells a robot drives through stay open (``trail_clearing``)."""
     prune_stale_tasks: bool = True
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""

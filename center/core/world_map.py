@@ -51,12 +51,15 @@ class MapSnapshot:
     planning_resolution: float
     trail: np.ndarray | None = None
     """(N, 2) points robot centres drove through (``PlanningGrid.from_occupancy``'s ``trail``)."""
+    cut_corners: bool = False
+    """Diagonal steps may cut corners (``PlanningGrid.from_occupancy``; ``MissionParams.relaxed_corner_cut``)."""
     _cache: dict[str, object] = field(default_factory=dict)
 
     @cached_property
     def planning(self) -> PlanningGrid:
         return PlanningGrid.from_occupancy(self.grid, robot_radius=self.robot_radius,
-                                           coarse_resolution=self.planning_resolution, trail=self.trail)
+                                           coarse_resolution=self.planning_resolution, trail=self.trail,
+                                           cut_corners=self.cut_corners)
 
 
 def fill_small_unknown_holes(grid: OccupancyGrid, max_area_m2: float) -> int:
@@ -151,7 +154,7 @@ class WorldMap:
         return small[labels]
 
     def snapshot(self, robot_discs: np.ndarray | None = None, obstacle_discs: np.ndarray | None = None,
-                 trail_points: np.ndarray | None = None) -> MapSnapshot:
+                 trail_points: np.ndarray | None = None, cut_corners: bool = False) -> MapSnapshot:
         """A copy of the fused map to plan on; robots' own footprints count as free floor, and
         ``obstacle_discs`` (contacts no sensor mapped, center/core/bumps.py) as occupied. The planning
         cells holding ``trail_points`` (where robot centres drove) count as traversable
@@ -171,7 +174,8 @@ class WorldMap:
             if trail_points is not None and len(trail_points):
                 trail_points = _off_contacts(trail_points, obstacle_discs, self.params.robot_radius_m)
         fill_small_unknown_holes(grid, self.params.hole_max_m2)
-        return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m, trail_points)
+        return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m, trail_points,
+                           cut_corners)
 
     def state(self) -> tuple[np.ndarray, tuple[int, int, int, int] | None]:
         grid = self.combined()

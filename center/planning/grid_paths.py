@@ -20,7 +20,8 @@ Pipeline of :meth:`PlanningGrid.from_occupancy`:
    cell, i.e. approximately to the obstacle's boundary) is >= ``robot_radius``.
 4. 8-connected graph over traversable cells, edge weight = metric length
    (diagonal = sqrt(2)*res); diagonal moves require both orthogonal neighbours
-   traversable (no corner cutting).
+   traversable (no corner cutting), except on a grid built with ``cut_corners``, where
+   a corner-cutting step costs ``CORNER_CUT_COST`` times its length.
 
 Distances are 8-connected grid path lengths (octile metric: up to ~8 % longer than
 the any-angle length); :meth:`PlanningGrid.route` shortcuts paths, so route lengths
@@ -91,8 +92,13 @@ def _cells_under(points: np.ndarray, ox: float, oy: float, res: float,
     return iy[ok], ix[ok]
 
 
-def _build_graph(traversable: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, csr_matrix]:
-    """Vectorised 8-connected CSR graph over traversable cells (both edge directions)."""
+def _build_graph(traversable: np.ndarray, res: float, cut_corners: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray, csr_matrix]:
+    """Vectorised 8-connected CSR graph over traversable cells (both edge directions).
+
+    A diagonal step needs both of its corner cells traversable (no corner cut); with ``cut_corners`` one
+    without them is an edge too, at ``CORNER_CUT_COST`` times its length.
+    """
     h, w = traversable.shape
     node_id = np.full((h, w), -1, dtype=np.int64)
     cells = np.argwhere(traversable)
@@ -101,29 +107,32 @@ def _build_graph(traversable: np.ndarray, res: float) -> tuple[np.ndarray, np.nd
     rows: list[np.ndarray] = []
     cols: list[np.ndarray] = []
     wts: list[np.ndarray] = []
-    # right, up, up-right, up-left; diagonals need both orthogonal neighbours (no corner cut)
-    right = t[:, :-1] & t[:, 1:]
-    rows.append(node_id[:, :-1][right])
-    cols.append(node_id[:, 1:][right])
-    wts.append(np.full(rows[-1].size, res))
-    up = t[:-1, :] & t[1:, :]
-    rows.append(node_id[:-1, :][up])
-    cols.append(node_id[1:, :][up])
-    wts.append(np.full(rows[-1].size, res))
-    ur = t[:-1, :-1] & t[1:, 1:] & t[1:, :-1] & t[:-1, 1:]
-    rows.append(node_id[:-1, :-1][ur])
-    cols.append(node_id[1:, 1:][ur])
-    wts.append(np.full(rows[-1].size, res * _SQRT2))
-    ul = t[:-1, 1:] & t[1:, :-1] & t[1:, 1:] & t[:-1, :-1]
-    rows.append(node_id[:-1, 1:][ul])
-    cols.append(node_id[1:, :-1][ul])
-    wts.append(np.full(rows[-1].size, res * _SQRT2))
+
+    def add(edge: np.ndarray, a: np.ndarray, b: np.ndarray, length: float) -> None:
+        rows.append(a[edge])
+        cols.append(b[edge])
+        wts.append(np.full(rows[-1].size, length))
+
+    add(t[:, :-1] & t[:, 1:], node_id[:, :-1], node_id[:, 1:], res)  # right
+    add(t[:-1, :] & t[1:, :], node_id[:-1, :], node_id[1:, :], res)  # up
+    ends_ur, ends_ul = t[:-1, :-1] & t[1:, 1:], t[:-1, 1:] & t[1:, :-1]
+    both_ur, both_ul = t[1:, :-1] & t[:-1, 1:], t[1:, 1:] & t[:-1, :-1]  # each diagonal's corner cells
+    add(ends_ur & both_ur, node_id[:-1, :-1], node_id[1:, 1:], res * _SQRT2)  # up-right
+    add(ends_ul & both_ul, node_id[:-1, 1:], node_id[1:, :-1], res * _SQRT2)  # up-left
+    if cut_corners:
+        add(ends_ur & ~both_ur, node_id[:-1, :-1], node_id[1:, 1:], res * _SQRT2 * CORNER_CUT_COST)
+        add(ends_ul & ~both_ul, node_id[:-1, 1:], node_id[1:, :-1], res * _SQRT2 * CORNER_CUT_COST)
     r = np.concatenate(rows)
     c = np.concatenate(cols)
     wt = np.concatenate(wts)
     n = cells.shape[0]
     graph = csr_matrix((np.concatenate([wt, wt]), (np.concatenate([r, c]), np.concatenate([c, r]))), shape=(n, n))
     return node_id, cells, graph
+
+
+CORNER_CUT_COST = 10.0
+"""A diagonal step that cuts a corner (``PlanningGrid.from_occupancy``'s ``cut_corners``) counts as this many
+times its length: a route takes one only where going round is much longer, or impossible."""
 
 
 POCKET_NODES = 10
@@ -189,6 +198,7 @@ class PlanningGrid:
         robot_radius: inflation radius (m).
         coarse_state: int8 UNKNOWN/FREE/OCCUPIED per coarse cell.
         traversable: bool, robot centre may be at this cell.
+        cut_corners: diagonal steps may cut corners (see :meth:`from_occupancy`).
         clearance: metres from cell centre to the nearest obstacle boundary (obstacle
             as defined by ``unknown_is_free``).
         unfree_distance: same but obstacles = occupied or unknown (the paper's d_f).
@@ -210,6 +220,7 @@ class PlanningGrid:
     node_cells: np.ndarray
     graph: csr_matrix
     max_snap_m: float
+    cut_corners: bool
     _snap_iy: np.ndarray
     _snap_ix: np.ndarray
     _coarse_cache: dict[int, tuple[np.ndarray, csr_matrix]] = field(default_factory=dict, repr=False)
@@ -227,6 +238,7 @@ class PlanningGrid:
         max_snap_m: float = 1.0,
         clear_discs: np.ndarray | None = None,
         trail: np.ndarray | None = None,
+        cut_corners: bool = False,
     ) -> PlanningGrid:
         """Build from an occupancy grid (see module docstring for the rules).
 
@@ -241,6 +253,14 @@ class PlanningGrid:
         can narrow a passage a robot drove through (depth noise, close-up scans of the furniture beside
         it) until inflation closes it; two robots once sat 9 minutes in a pocket of a large scene that the
         planner no longer connected to anything.
+
+        ``cut_corners``: a diagonal step between two traversable cells is an edge even when its corner cells
+        are not traversable (at ``CORNER_CUT_COST`` times its length). Why: every point of a step lies within
+        half its length of one of its ends, and clearance changes no faster than distance, so a robot centre
+        on a diagonal step keeps at least its radius less 0.07 m (at 0.1 m cells) to anything mapped, against
+        0.05 m on a straight step; the corner rule buys 2 cm and closes bent corridors a robot fits through:
+        a 45 degree corridor narrower than 0.78 m, and on large seed 7 a 0.8 m gap between a bed and a shelf
+        that hid a third of the apartment (``MissionParams.relaxed_corner_cut``).
         """
         if robot_radius < 0:
             raise ValueError(f"robot_radius must be >= 0, got {robot_radius}")
@@ -302,10 +322,10 @@ class PlanningGrid:
             oy = grid.origin_y + y0 * grid.resolution
             ty, tx = _cells_under(trail, ox, oy, res, (hc, wc))
             traversable[ty, tx] = True
-        node_id, cells, graph = _build_graph(traversable, res)
+        node_id, cells, graph = _build_graph(traversable, res, cut_corners)
         if cells.shape[0] > 0:
-            _, (siy, six) = ndimage.distance_transform_edt(~_snappable(traversable, cells, graph),
-                                                           return_indices=True)
+            snappable = _snappable(traversable, cells, graph)
+            _, (siy, six) = ndimage.distance_transform_edt(~snappable, return_indices=True)
         else:
             siy = np.full(traversable.shape, -1, dtype=np.int64)
             six = siy.copy()
@@ -322,6 +342,7 @@ class PlanningGrid:
             node_cells=cells,
             graph=graph,
             max_snap_m=float(max_snap_m),
+            cut_corners=bool(cut_corners),
             _snap_iy=np.asarray(siy, dtype=np.int64),
             _snap_ix=np.asarray(six, dtype=np.int64),
         )
@@ -439,10 +460,12 @@ class PlanningGrid:
             return hit
         h, w = self.shape
         hc, wc = -(-h // k), -(-w // k)
-        padded = np.zeros((hc * k, wc * k), dtype=bool)
-        padded[:h, :w] = self.traversable
-        coarse_trav = padded.reshape(hc, k, wc, k).any(axis=(1, 3))
-        node_id, _, graph = _build_graph(coarse_trav, self.resolution * k)
+        def coarsen(mask: np.ndarray) -> np.ndarray:
+            padded = np.zeros((hc * k, wc * k), dtype=bool)
+            padded[:h, :w] = mask
+            return padded.reshape(hc, k, wc, k).any(axis=(1, 3))
+
+        node_id, _, graph = _build_graph(coarsen(self.traversable), self.resolution * k, self.cut_corners)
         fine_to_coarse = node_id[self.node_cells[:, 0] // k, self.node_cells[:, 1] // k]
         self._coarse_cache[k] = (fine_to_coarse, graph)
         return fine_to_coarse, graph

@@ -301,3 +301,25 @@ def test_the_wait_is_filled_only_in_rounds_that_found_no_exploration_task(monkey
     assert filled == [] and core._last_exploration == 1
     core._plan_round([r0, r1])
     assert len(filled) == 1 and core._last_exploration == 0
+
+
+def test_only_the_rounds_that_try_harder_cut_corners(monkeypatch) -> None:
+    """The relaxed round and the end check plan on a map whose routes may cut corners; the others do not
+    (large seed 7: a bent 0.8 m gap the strict planner closed hid a third of the apartment from both methods)."""
+    from center.core.planner import PlanOutcome
+
+    core = _core_with_queue(0, prune_stale_tasks=False)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    seen: list[bool] = []
+    real = core.map.snapshot
+    monkeypatch.setattr(core.map, "snapshot", lambda *a: seen.append(a[3]) or real(*a))
+    monkeypatch.setattr(core.objects, "plan", lambda *_a, **_k: [])
+    monkeypatch.setattr(core.planner, "plan", lambda *_a, **_k: PlanOutcome([], {}, 0), raising=False)
+    core._plan_round([r0, r1])
+    core._plan_round([r0, r1], relaxed=True)
+    core._plan_round([r0, r1], final_check=True)
+    assert seen == [False, True, True]
+    assert real(None, None, None, True).planning.cut_corners
+    core.params = MissionParams(mission_id="m", relaxed_corner_cut=False)
+    core._plan_round([r0, r1], relaxed=True)
+    assert seen[-1] is False

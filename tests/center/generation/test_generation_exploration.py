@@ -295,3 +295,30 @@ def test_params_validate() -> None:
         ExplorationParams(frontier_spacing_m=0.0)
     with pytest.raises(ValueError):
         ExplorationParams(w_r=-1.0)
+
+
+
+def test_a_frontier_up_a_bent_corridor_gets_a_view_only_when_corners_may_be_cut() -> None:
+    """A room reached by a 45 degree corridor 0.7 m wide, whose planning cells touch only at corners: the
+    strict planner leaves its frontier to no one; with ``cut_corners`` a view goes up the corridor."""
+    g = OccupancyGrid(resolution=RES, extent_m=20.0, center_xy=(5.0, 5.0))
+    h, w = g.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    c = g.cell_to_world(yy, xx)
+    x, y = c[..., 0], c[..., 1]
+    st = np.full((h, w), UNKNOWN, dtype=np.int8)
+    inside = (x > 0) & (x < 10) & (y > 0) & (y < 10)
+    st[(x > -0.5) & (x < 10.5) & (y > -0.5) & (y < 10.5)] = OCCUPIED  # walls all round
+    st[inside & (np.abs(y - x) <= 0.35 * np.sqrt(2))] = FREE  # the corridor
+    st[(x > 0) & (x < 2) & (y > 0) & (y < 2)] = FREE  # the robot's room
+    st[(x > 6) & (x < 10) & (y > 6) & (y < 10)] = FREE  # the far room, known up to x = 10 ...
+    st[(x > 9) & (x < 10) & (y > 6) & (y < 10)] = UNKNOWN  # ... but its last metre
+    g.set_states(st)
+    robot = np.array([[1.0, 1.0]])
+    p = ExplorationParams()
+    strict = PlanningGrid.from_occupancy(g, robot_radius=0.3)
+    cut = PlanningGrid.from_occupancy(g, robot_radius=0.3, cut_corners=True)
+    assert generate_exploration_tasks(g, strict, robot, p).tasks == []
+    tasks = generate_exploration_tasks(g, cut, robot, p).tasks
+    assert tasks and all(t.x > 5.5 and t.y > 5.5 for t in tasks)
+    assert cut.route(robot[0], np.array([tasks[0].x, tasks[0].y])) is not None

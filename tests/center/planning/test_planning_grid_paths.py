@@ -218,3 +218,49 @@ def test_a_robot_in_a_pocket_the_trail_left_snaps_out_of_it() -> None:
     assert route is not None and np.hypot(*(route[0] - pocket[0])) < 0.2  # it starts next to the robot
     inside = np.array([[1.0, 1.0], [5.0, 4.0]])
     assert np.allclose(pg.distances(inside, inside), plain.distances(inside, inside))  # the room: unchanged
+
+
+
+def _diagonal_corridor(width: float) -> OccupancyGrid:
+    """A 45 degree corridor ``width`` m wide (across) from (0, 0) to (8, 8), walls on both sides."""
+    g = OccupancyGrid(resolution=RES, extent_m=14.0, center_xy=(4.0, 4.0))
+    h, w = g.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    c = g.cell_to_world(yy, xx)
+    inside = (c[..., 0] > 0) & (c[..., 0] < 8) & (c[..., 1] > 0) & (c[..., 1] < 8)
+    st = np.full((h, w), UNKNOWN, dtype=np.int8)
+    st[inside] = OCCUPIED
+    st[inside & (np.abs(c[..., 1] - c[..., 0]) <= width / 2 * np.sqrt(2))] = FREE
+    g.set_states(st)
+    return g
+
+
+def test_cutting_corners_opens_a_bent_corridor_a_robot_fits_through() -> None:
+    a, b = np.array([1.5, 1.5]), np.array([6.5, 6.5])
+    g = _diagonal_corridor(0.7)  # 0.1 m of room for a 0.6 m robot; its cells touch only at corners
+    strict = PlanningGrid.from_occupancy(g, robot_radius=0.3)
+    cut = PlanningGrid.from_occupancy(g, robot_radius=0.3, cut_corners=True)
+    assert strict.n_nodes == cut.n_nodes > 0 and np.array_equal(strict.traversable, cut.traversable)
+    assert strict.route(a, b) is None
+    route = cut.route(a, b)
+    assert route is not None and route[0] == pytest.approx(a) and route[-1] == pytest.approx(b)
+    # the cut steps cost CORNER_CUT_COST times their length: finite, and far more than the straight line
+    d = float(cut.distances(a[None], b[None])[0, 0])
+    assert 0.9 * gp.CORNER_CUT_COST * np.hypot(5.0, 5.0) < d < np.inf
+    assert np.isfinite(cut.cost_matrix(np.stack([a, b]), coarse_factor=2)).all()
+    # a corridor narrower than the robot stays shut
+    assert PlanningGrid.from_occupancy(_diagonal_corridor(0.55), robot_radius=0.3, cut_corners=True).route(a, b) is None
+
+
+def test_cutting_corners_leaves_routes_that_need_no_cut_as_they_were() -> None:
+    g = make_grid(8, 3, [(0, 0, 8, 3)], box_walls(0, 0, 8, 3) + [(3.95, 0, 4.05, 1.0), (3.95, 2.0, 4.05, 3)])
+    for grid, pts in ((wall_room(), [[1.0, 1.0], [5.0, 1.0], [3.0, 3.5], [0.5, 3.5]]),
+                      (g, [[1.0, 1.5], [7.0, 1.5], [2.0, 0.5], [6.0, 2.5]])):
+        xy = np.array(pts)
+        strict = PlanningGrid.from_occupancy(grid, robot_radius=0.3)
+        cut = PlanningGrid.from_occupancy(grid, robot_radius=0.3, cut_corners=True)
+        assert cut.graph.nnz > strict.graph.nnz  # corner cuts at the walls' ends, unused here
+        np.testing.assert_allclose(cut.all_pairs(xy), strict.all_pairs(xy))
+        np.testing.assert_allclose(cut.cost_matrix(xy, coarse_factor=2), strict.cost_matrix(xy, coarse_factor=2))
+        for i in range(1, len(xy)):
+            np.testing.assert_allclose(cut.route(xy[0], xy[i]), strict.route(xy[0], xy[i]))
