@@ -85,6 +85,10 @@ class MissionStore:
             if not db.is_file():
                 raise StoreError(f"no mission store at {db}")
             self.db = sqlite3.connect(f"file:{db}?mode=ro", uri=True, check_same_thread=False, timeout=10.0)
+            tables = {name for (name,) in self.db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            if "scans" not in tables:  # the writer created the file and has not written the schema yet
+                self.db.close()
+                raise StoreError(f"the mission store at {db} is not initialised yet")
         else:
             (self.directory / "scans").mkdir(parents=True, exist_ok=True)
             self.db = sqlite3.connect(db, check_same_thread=False, timeout=10.0, isolation_level="DEFERRED")

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from center.persistence import MissionStore
+from center.persistence import MissionStore, StoreError
 from sim_agents.scenes import two_room_scene
 
 from .conftest import LIGHT_CONFIG, free_port
@@ -56,7 +56,10 @@ def _robots_stored(out: Path) -> set[str]:
     """Robots of which the center's store holds at least one scan."""
     if not MissionStore.exists(out):
         return set()
-    store = MissionStore.open_readonly(out)
+    try:
+        store = MissionStore.open_readonly(out)
+    except StoreError:  # the center is still creating it (a loaded CI machine got there first)
+        return set()
     try:
         return set(store.highest_seqs())
     finally:

@@ -73,3 +73,17 @@ def test_paths_robots_targets_events_and_meta(tmp_path) -> None:
     assert reader.get_meta("bookkeeping")["task_seq"] == 3 and reader.get_meta("missing", 7) == 7
     reader.close()
     store.close()
+
+
+def test_a_reader_racing_the_writer_gets_a_clear_error_not_a_missing_table(tmp_path) -> None:
+    """The center creates the file before its schema: a reader that opens it in between is told so."""
+    import sqlite3
+
+    from center.persistence.store import DB_NAME
+
+    sqlite3.connect(tmp_path / DB_NAME).close()  # the file, no tables yet
+    assert MissionStore.exists(tmp_path)
+    with pytest.raises(StoreError, match="not initialised"):
+        MissionStore.open_readonly(tmp_path)
+    MissionStore(tmp_path).close()
+    MissionStore.open_readonly(tmp_path).close()
