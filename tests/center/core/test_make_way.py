@@ -7,16 +7,15 @@ import numpy as np
 from center.core.make_way import make_way_spot
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid
+from tests.center.grids import cell_centres
 
 
 def _corridor_grid() -> OccupancyGrid:
     """A 10 x 1 m corridor (y in [0, 1]) with a 1.2 x 1.2 m alcove on its north side at x in [6, 7.2]."""
     g = OccupancyGrid(resolution=0.05, extent_m=16.0, center_xy=(5.0, 1.0))
-    h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    c = g.cell_to_world(yy, xx)
+    c = cell_centres(g)
     x, y = c[..., 0], c[..., 1]
-    st = np.full((h, w), UNKNOWN, dtype=np.int8)
+    st = np.full(g.shape, UNKNOWN, dtype=np.int8)
     st[(x > -0.1) & (x < 10.1) & (y > -0.1) & (y < 2.3)] = OCCUPIED
     st[(x >= 0) & (x < 10) & (y >= 0) & (y < 1.0)] = FREE
     st[(x >= 6.0) & (x < 7.2) & (y >= 1.0) & (y < 2.2)] = FREE

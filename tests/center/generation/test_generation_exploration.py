@@ -14,22 +14,14 @@ from center.generation import (
 from center.generation.exploration import _ViewGains
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid
+from tests.center.grids import cell_centres, rect_grid
 
 RES = 0.05
 
 
 def make_grid(width: float, height: float, free_rects, wall_rects, unknown_rects=()) -> OccupancyGrid:
     """World [0,width]x[0,height]; rects (x0, y0, x1, y1) painted free, then walls, then unknown."""
-    g = OccupancyGrid(resolution=RES, extent_m=max(width, height) + 8.0, center_xy=(width / 2, height / 2))
-    h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    c = g.cell_to_world(yy, xx)
-    st = np.full((h, w), UNKNOWN, dtype=np.int8)
-    for rects, val in ((free_rects, FREE), (wall_rects, OCCUPIED), (unknown_rects, UNKNOWN)):
-        for x0, y0, x1, y1 in rects:
-            st[(c[..., 0] >= x0) & (c[..., 0] < x1) & (c[..., 1] >= y0) & (c[..., 1] < y1)] = val
-    g.set_states(st)
-    return g
+    return rect_grid(width, height, free_rects, wall_rects, unknown_rects, margin_m=8.0, resolution_m=RES)
 
 
 def half_known_room() -> OccupancyGrid:
@@ -302,11 +294,9 @@ def test_a_frontier_up_a_bent_corridor_gets_a_view_only_when_corners_may_be_cut(
     """A room reached by a 45 degree corridor 0.7 m wide, whose planning cells touch only at corners: the
     strict planner leaves its frontier to no one; with ``cut_corners`` a view goes up the corridor."""
     g = OccupancyGrid(resolution=RES, extent_m=20.0, center_xy=(5.0, 5.0))
-    h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    c = g.cell_to_world(yy, xx)
+    c = cell_centres(g)
     x, y = c[..., 0], c[..., 1]
-    st = np.full((h, w), UNKNOWN, dtype=np.int8)
+    st = np.full(g.shape, UNKNOWN, dtype=np.int8)
     inside = (x > 0) & (x < 10) & (y > 0) & (y < 10)
     st[(x > -0.5) & (x < 10.5) & (y > -0.5) & (y < 10.5)] = OCCUPIED  # walls all round
     st[inside & (np.abs(y - x) <= 0.35 * np.sqrt(2))] = FREE  # the corridor

@@ -20,6 +20,7 @@ from center.generation import (
 )
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid
+from tests.center.grids import cell_centres, rect_grid
 
 RES = 0.05
 BOX_LO, BOX_HI = (2.7, 1.7, 0.0), (3.3, 2.3, 0.8)  # centre x = 3.0; the +x half is unseen
@@ -52,16 +53,8 @@ class FixedCompleter:
 
 
 def make_grid(free_rects, wall_rects, unknown_rects=()) -> OccupancyGrid:
-    g = OccupancyGrid(resolution=RES, extent_m=max(ROOM) + 8.0, center_xy=(ROOM[0] / 2, ROOM[1] / 2))
-    h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    c = g.cell_to_world(yy, xx)
-    st = np.full((h, w), UNKNOWN, dtype=np.int8)
-    for rects, val in ((free_rects, FREE), (wall_rects, OCCUPIED), (unknown_rects, UNKNOWN)):
-        for x0, y0, x1, y1 in rects:
-            st[(c[..., 0] >= x0) & (c[..., 0] < x1) & (c[..., 1] >= y0) & (c[..., 1] < y1)] = val
-    g.set_states(st)
-    return g
+    """The test room ``ROOM``: rects painted free, then walls, then unknown."""
+    return rect_grid(ROOM[0], ROOM[1], free_rects, wall_rects, unknown_rects, margin_m=8.0, resolution_m=RES)
 
 
 T = 0.1
@@ -414,8 +407,7 @@ def _occupancy_from_scene(scene) -> OccupancyGrid:
     gt = scene.ground_truth()
     g = OccupancyGrid(resolution=RES, extent_m=16.0, center_xy=(4.0, 2.5))
     h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    c = g.cell_to_world(yy, xx).reshape(-1, 2)
+    c = cell_centres(g).reshape(-1, 2)
     ij = gt.world_to_cell(c)
     ok = gt.in_grid(ij)
     st = np.full(c.shape[0], UNKNOWN, dtype=np.int8)

@@ -7,6 +7,7 @@ import pytest
 
 from center.mapping import FREE, OCCUPIED, OccupancyGrid
 from center.planning import PlanningGrid
+from tests.center.grids import cell_centres
 
 RES = 0.05
 
@@ -14,11 +15,9 @@ RES = 0.05
 def multi_room() -> OccupancyGrid:
     """12 m x 8 m flat: 2 x 3 rooms behind 0.1 m walls with 1 m doors, plus one sealed room (x > 12)."""
     g = OccupancyGrid(resolution=RES, extent_m=20.0, center_xy=(7.0, 4.0))
-    h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    c = g.cell_to_world(yy, xx)
+    c = cell_centres(g)
     x, y = c[..., 0], c[..., 1]
-    st = np.full((h, w), FREE, dtype=np.int8)
+    st = np.full(g.shape, FREE, dtype=np.int8)
     outside = (x < 0) | (x > 14) | (y < 0) | (y > 8)
     st[outside] = OCCUPIED
 

@@ -8,28 +8,14 @@ import pytest
 import center.planning.grid_paths as gp
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid, densify_trail
+from tests.center.grids import cell_centres, rect_grid
 
 RES = 0.05
 
 
 def make_grid(width: float, height: float, free_rects, wall_rects, unknown_rects=()) -> OccupancyGrid:
     """World [0,width]x[0,height]; rects are (x0, y0, x1, y1); later lists override earlier."""
-    g = OccupancyGrid(resolution=RES, extent_m=max(width, height) + 6.0, center_xy=(width / 2, height / 2))
-    h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    c = g.cell_to_world(yy, xx)
-    st = np.full((h, w), UNKNOWN, dtype=np.int8)
-
-    def paint(rects, val):
-        for x0, y0, x1, y1 in rects:
-            m = (c[..., 0] >= x0) & (c[..., 0] < x1) & (c[..., 1] >= y0) & (c[..., 1] < y1)
-            st[m] = val
-
-    paint(free_rects, FREE)
-    paint(wall_rects, OCCUPIED)
-    paint(unknown_rects, UNKNOWN)
-    g.set_states(st)
-    return g
+    return rect_grid(width, height, free_rects, wall_rects, unknown_rects, margin_m=6.0, resolution_m=RES)
 
 
 def box_walls(x0, y0, x1, y1, t=0.1):
@@ -224,11 +210,9 @@ def test_a_robot_in_a_pocket_the_trail_left_snaps_out_of_it() -> None:
 def _diagonal_corridor(width: float) -> OccupancyGrid:
     """A 45 degree corridor ``width`` m wide (across) from (0, 0) to (8, 8), walls on both sides."""
     g = OccupancyGrid(resolution=RES, extent_m=14.0, center_xy=(4.0, 4.0))
-    h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    c = g.cell_to_world(yy, xx)
+    c = cell_centres(g)
     inside = (c[..., 0] > 0) & (c[..., 0] < 8) & (c[..., 1] > 0) & (c[..., 1] < 8)
-    st = np.full((h, w), UNKNOWN, dtype=np.int8)
+    st = np.full(g.shape, UNKNOWN, dtype=np.int8)
     st[inside] = OCCUPIED
     st[inside & (np.abs(c[..., 1] - c[..., 0]) <= width / 2 * np.sqrt(2))] = FREE
     g.set_states(st)
