@@ -1,4 +1,5 @@
-"""Everything a suite writes from its run records: Tables 1-3, the fleet table, the orderings, the figures.
+"""Everything a suite writes from its run records: Tables 1-3, the fleet table, the orderings, where the robot
+time went (``timeshare``), the figures.
 
 ``write_bench_report`` only reads ``runs.jsonl`` and ``runs/*.json.gz``, so it can be re-run on a folder
 (e.g. after more methods landed and the suite resumed) without running anything.
@@ -10,13 +11,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import figures, stats, tables
+from . import figures, stats, tables, timeshare
 from .suite import METHOD_LABELS, Suite, available_methods, load_detail, suite_scene
 
 
 def write_bench_report(out_dir: Path, suite: Suite, records: Sequence[dict[str, Any]],
                        available: Sequence[str] | None = None, draw: bool = True) -> list[Path]:
-    """Write the tables (Markdown + CSV), ``orderings.md`` and the figures into ``out_dir``."""
+    """Write the tables (Markdown + CSV), ``timeshare``, ``orderings.md`` and the figures into ``out_dir``."""
     out_dir = Path(out_dir)
     available = tuple(available if available is not None else available_methods())
     robots = suite.main_robots
@@ -26,6 +27,11 @@ def write_bench_report(out_dir: Path, suite: Suite, records: Sequence[dict[str, 
     written += tables.table2(records, sizes, robots, available).write(out_dir, "table2")
     written += tables.table3(records, sizes, robots, available).write(out_dir, "table3")
     written += tables.runs_table(records).write(out_dir, "runs")
+    ran = {r["method"] for r in records}
+    order = [m for m in dict.fromkeys(tables.TABLE1 + tables.TABLE2 + tables.TABLE3) if m in ran]
+    order += sorted(ran - set(order))
+    written += timeshare.timeshare_table(records, lambda r: load_detail(out_dir, r), order, sizes,
+                                         robots).write(out_dir, "timeshare")
     if suite.has_fleet:
         fleet_counts = sorted(set(suite.fleet_robots))
         written += tables.fleet_table(records, suite.fleet_methods, suite.fleet_size, fleet_counts,

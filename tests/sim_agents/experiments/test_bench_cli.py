@@ -44,7 +44,7 @@ def test_smoke_suite_writes_everything_and_resumes(tmp_path, capsys: pytest.Capt
     first = _bench("--suite", "smoke", "--out", str(out), "--jobs", "2", "--no-progress")
     assert first.returncode == 0, first.stderr[-2000:]
     assert "4 runs ok, 0 failed, 4 run now, 0 resumed" in first.stdout
-    for name in ("table1", "table2", "table3", "runs"):
+    for name in ("table1", "table2", "table3", "runs", "timeshare"):
         assert (out / f"{name}.md").read_text().startswith("# ")
         assert (out / f"{name}.csv").read_text().count("\n") >= 2
     assert "ttest_rel" in (out / "orderings.md").read_text()
@@ -57,6 +57,8 @@ def test_smoke_suite_writes_everything_and_resumes(tmp_path, capsys: pytest.Capt
     assert figures == ["gantt_ours_noflow_fixture_s0.png", "paths_fixture_s0.png"]
     table3 = (out / "table3.md").read_text()
     assert "| fixture | NoFlow |" in table3 and "not run in this suite" in table3  # smoke runs 2 methods
+    timeshare = (out / "timeshare.md").read_text()
+    assert "| fixture | Ours |" in timeshare and "| fixture | NoFlow |" in timeshare and "driving" in timeshare
 
     assert main(["bench", "--suite", "smoke", "--out", str(out), "--no-progress"]) == 0  # in-process: no pool
     assert "0 run now, 4 resumed" in capsys.readouterr().out

@@ -1,0 +1,176 @@
+"""Where the robots' time went in a run: per task kind, driving against standing at the viewpoint, and waiting.
+
+Why: T-C says which planner finished first, not why. Broken down, Ours' exploration on ten seeds took 10 %
+more robot time than Dong's (26 % more tasks at the same ~7 s each at the viewpoint), and reconstruction was
+a fifth of Ours' robot time: Ours was faster only because Dong's robots wait for each other (BENCHMARKS.md,
+session 15). Every suite writes this table (``timeshare.md`` / ``.csv``) next to Tables 1-3.
+
+A robot's time between two of its task ends (done or failed) belongs to the later task, less the spans it
+reported idle; of that, driving is the time its trail's length takes at the speed of the robot's mode
+(``mode_switched`` events; the mission's default speeds), at most the time between the samples, and the rest
+is standing (turning on the spot, sweeping the head, switching modes, scanning). The trail gets a sample only
+when the robot has moved, so one segment between two samples may hold a stand and then a drive. Time after a robot's last task end that it was not
+idle is counted as ``other``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from center.core.params import MissionParams
+
+from .suite import METHOD_LABELS
+from .tables import Table
+
+__all__ = ["KindTime", "TimeShare", "time_share", "timeshare_table"]
+
+_DEFAULTS = MissionParams()
+
+KINDS = ("exploration", "reconstruction", "turnaround")
+
+
+@dataclass
+class KindTime:
+    """Robot-seconds spent on the tasks of one kind."""
+
+    tasks: int = 0
+    failed: int = 0
+    seconds: float = 0.0
+    driving_s: float = 0.0
+
+    @property
+    def standing_s(self) -> float:
+        return self.seconds - self.driving_s
+
+
+@dataclass
+class TimeShare:
+    """One run: robot-seconds (robots x mission time), the share per task kind, waiting and the rest."""
+
+    robot_s: float
+    waiting_s: float = 0.0
+    other_s: float = 0.0
+    kinds: dict[str, KindTime] = field(default_factory=dict)
+
+
+def _idle_spans(events: Sequence[dict[str, Any]], t_end: float) -> dict[str, list[tuple[float, float]]]:
+    spans: dict[str, list[tuple[float, float]]] = {}
+    since: dict[str, float] = {}
+    for e in events:
+        if e.get("type") == "robot_idle":
+            since.setdefault(e["robot"], float(e["t"]))
+        elif e.get("type") == "robot_busy" and e["robot"] in since:
+            spans.setdefault(e["robot"], []).append((since.pop(e["robot"]), float(e["t"])))
+    for rid, t in since.items():
+        spans.setdefault(rid, []).append((t, t_end))
+    return spans
+
+
+def _overlap(spans: list[tuple[float, float]], a: float, b: float) -> float:
+    return sum(max(0.0, min(y, b) - max(x, a)) for x, y in spans)
+
+
+def _mode_speeds(events: Sequence[dict[str, Any]], robot: str, times: np.ndarray, explorer_speed: float,
+                 reconstructor_speed: float) -> np.ndarray:
+    """The speed of the robot's mode at each of ``times`` (explorer before its first switch, unless that
+    switch says it was a reconstructor)."""
+    switches = [e for e in events if e.get("type") == "mode_switched" and e.get("robot") == robot]
+    first = switches[0].get("previous", "explorer") if switches else "explorer"
+    at = np.array([float(e["t"]) for e in switches])
+    modes = [first] + [str(e.get("mode", "explorer")) for e in switches]
+    speed = {"explorer": explorer_speed, "reconstructor": reconstructor_speed}
+    idx = np.searchsorted(at, times, side="left") if len(at) else np.zeros(len(times), dtype=np.int64)
+    return np.array([speed.get(modes[i], explorer_speed) for i in idx], dtype=np.float64)
+
+
+def time_share(detail: dict[str, Any], t_end: float, explorer_speed: float = _DEFAULTS.explorer_speed,
+               reconstructor_speed: float = _DEFAULTS.reconstructor_speed) -> TimeShare:
+    """The breakdown of one run from its saved events and trails (``runs/*.json.gz``); ``t_end`` the mission's
+    end in simulated seconds (T-C)."""
+    events = detail.get("events") or []
+    trails = detail.get("trails") or {}
+    robots = sorted(set(trails) | {e["robot"] for e in events if e.get("type") == "robot_joined"})
+    idle = _idle_spans(events, t_end)
+    ends: dict[str, list[tuple[float, str, bool]]] = {}
+    for e in events:
+        if e.get("type") in ("task_done", "task_failed"):
+            ends.setdefault(e["robot"], []).append((float(e["t"]), str(e.get("task_kind", "other")),
+                                                    e["type"] == "task_done"))
+    out = TimeShare(robot_s=len(robots) * t_end)
+    for rid in robots:
+        spans = idle.get(rid, [])
+        out.waiting_s += _overlap(spans, 0.0, t_end)
+        trail = np.asarray(trails.get(rid) or np.zeros((0, 3)), dtype=np.float64).reshape(-1, 3)
+        dt = np.diff(trail[:, 0])
+        dist = np.hypot(*np.diff(trail[:, 1:3], axis=0).T)
+        seg_end = trail[1:, 0]
+        drive = np.minimum(dt, dist / _mode_speeds(events, rid, seg_end, explorer_speed, reconstructor_speed))
+        prev = 0.0
+        for t, kind, ok in sorted(ends.get(rid, [])):
+            k = out.kinds.setdefault(kind, KindTime())
+            k.tasks += ok
+            k.failed += not ok
+            k.seconds += max(0.0, t - prev - _overlap(spans, prev, t))
+            inside = (seg_end > prev) & (seg_end <= t)
+            k.driving_s += float(drive[inside].sum())
+            prev = t
+        out.other_s += max(0.0, t_end - prev - _overlap(spans, prev, t_end))
+    return out
+
+
+def _cell(k: KindTime, runs: int) -> str:
+    if not k.tasks and not k.failed:
+        return "–"
+    per = k.seconds / max(k.tasks + k.failed, 1)
+    drive = k.driving_s / max(k.tasks + k.failed, 1)
+    return f"{(k.tasks + k.failed) / runs:.1f} × {per:.1f} s ({drive:.1f} driving + {per - drive:.1f} standing)"
+
+
+def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str, Any]], dict[str, Any] | None],
+                    methods: Sequence[str], sizes: Sequence[str], robots: int) -> Table:
+    """Per method and size class, over the runs whose details are saved: tasks per run of each kind with the
+    seconds each took (driving + standing), and the share of the robot time each kind, waiting and the rest
+    took (pooled over the runs)."""
+    header = ["Scenes", "Method", "Exploration: tasks/run × s", "Reconstruction: tasks/run × s",
+              "Share: exploration / reconstruction / turnaround / waiting / other", "n"]
+    table = Table("Where the robot time goes, by method and size class", header)
+    for size in sizes:
+        for method in methods:
+            shares = []
+            for r in records:
+                if r.get("status") != "ok" or r["method"] != method or r["size"] != size or r["robots"] != robots:
+                    continue
+                detail = load(r)
+                if detail is not None:
+                    shares.append(time_share(detail, float(r["metrics"]["t_c_min"]) * 60.0))
+            if not shares:
+                continue
+            total = sum(s.robot_s for s in shares) or 1.0
+            kinds = {k: KindTime() for k in KINDS}
+            for s in shares:
+                for name, k in s.kinds.items():
+                    agg = kinds.setdefault(name, KindTime())
+                    agg.tasks += k.tasks
+                    agg.failed += k.failed
+                    agg.seconds += k.seconds
+                    agg.driving_s += k.driving_s
+            waiting, other = sum(s.waiting_s for s in shares), sum(s.other_s for s in shares)
+            parts = [kinds[k].seconds for k in KINDS] + [waiting, other]
+            table.rows.append([size, METHOD_LABELS.get(method, method), _cell(kinds["exploration"], len(shares)),
+                               _cell(kinds["reconstruction"], len(shares)),
+                               " / ".join(f"{100 * p / total:.0f} %" for p in parts), str(len(shares))])
+            row: dict[str, Any] = {"scenes": size, "method": method, "robots": robots, "n": len(shares),
+                                   "robot_s": total, "waiting_s": waiting, "other_s": other}
+            for name, k in kinds.items():
+                row.update({f"{name}_tasks": k.tasks, f"{name}_failed": k.failed, f"{name}_s": k.seconds,
+                            f"{name}_driving_s": k.driving_s})
+            table.csv_rows.append(row)
+    table.notes = [f"{robots} robots. Tasks per run count done and failed ones. A robot's time between two of its "
+                   "task ends belongs to the later task, less the spans it was idle; driving = the length of its "
+                   "trail over its mode's speed, standing = the rest (turning, head sweeps, mode switches, scans). "
+                   "Shares are of robots × T-C, pooled over the runs; other = not idle after a robot's last task."]
+    return table
