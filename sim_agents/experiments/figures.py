@@ -265,6 +265,55 @@ def fleet_plot(series: dict[str, tuple[list[int], list[float], list[float]]], pa
     return _save(fig, path)
 
 
+TIME_PARTS = (("exploration_driving", "exploration: driving", "#d62728", None),
+              ("exploration_standing", "exploration: at the viewpoint", "#f4a3a3", None),
+              ("reconstruction_driving", "reconstruction: driving", "#1f77b4", None),
+              ("reconstruction_standing", "reconstruction: at the viewpoint", "#9ecae9", None),
+              ("turnaround", "turn-around", "#7f7f7f", None),
+              ("waiting", "waiting", "white", "///"),
+              ("other", "other", "#dddddd", None))
+"""The parts of a time-share bar: (key, legend, colour, hatch); explorer red and reconstructor blue as in Fig. 9."""
+
+
+def timeshare_plot(rows: Sequence[dict[str, Any]], path: Path, robots: int) -> Path:
+    """One horizontal bar per (size class, method) from ``timeshare.csv`` rows: the robot-seconds of a run on
+    average, split as ``TIME_PARTS`` (the bar's length is robots x T-C)."""
+    from .suite import METHOD_LABELS
+
+    fig, ax = plt.subplots(figsize=(8.0, 0.9 + 0.42 * max(len(rows), 1)))
+    labels = []
+    for i, row in enumerate(rows):
+        n = max(int(row.get("n", 1)), 1)
+        value = {
+            "exploration_driving": row.get("exploration_driving_s", 0.0),
+            "exploration_standing": row.get("exploration_s", 0.0) - row.get("exploration_driving_s", 0.0),
+            "reconstruction_driving": row.get("reconstruction_driving_s", 0.0),
+            "reconstruction_standing": row.get("reconstruction_s", 0.0) - row.get("reconstruction_driving_s", 0.0),
+            "turnaround": row.get("turnaround_s", 0.0),
+            "waiting": row.get("waiting_s", 0.0),
+            "other": row.get("other_s", 0.0),
+        }
+        left = 0.0
+        for key, _, colour, hatch in TIME_PARTS:
+            width = max(float(value[key]), 0.0) / n
+            ax.barh(i, width, left=left, color=colour, hatch=hatch, edgecolor="#444444", linewidth=0.4)
+            left += width
+        labels.append(f"{row['scenes']} · {METHOD_LABELS.get(row['method'], row['method'])}")
+    if rows:
+        ax.set_yticks(range(len(rows)), labels)
+        ax.invert_yaxis()
+    else:
+        ax.text(0.5, 0.5, "no runs with details", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel(f"robot-seconds per run ({robots} robots × T-C)")
+    ax.set_title("Where the robot time goes (mean over the runs)", fontsize=10)
+    ax.legend(handles=[Patch(facecolor=c, hatch=h, edgecolor="#444444", label=lab) for _, lab, c, h in TIME_PARTS],
+              fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.06), ncol=4, frameon=False)
+    ax.grid(axis="x", alpha=0.3)
+    ax.margins(x=0.03)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def _save(fig: Any, path: Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

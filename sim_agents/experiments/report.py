@@ -30,8 +30,8 @@ def write_bench_report(out_dir: Path, suite: Suite, records: Sequence[dict[str, 
     ran = {r["method"] for r in records}
     order = [m for m in dict.fromkeys(tables.TABLE1 + tables.TABLE2 + tables.TABLE3) if m in ran]
     order += sorted(ran - set(order))
-    written += timeshare.timeshare_table(records, lambda r: load_detail(out_dir, r), order, sizes,
-                                         robots).write(out_dir, "timeshare")
+    shares = timeshare.timeshare_table(records, lambda r: load_detail(out_dir, r), order, sizes, robots)
+    written += shares.write(out_dir, "timeshare")
     if suite.has_fleet:
         fleet_counts = sorted(set(suite.fleet_robots))
         written += tables.fleet_table(records, suite.fleet_methods, suite.fleet_size, fleet_counts,
@@ -40,6 +40,7 @@ def write_bench_report(out_dir: Path, suite: Suite, records: Sequence[dict[str, 
     written += stats.write_orderings(reports, out_dir, robots)
     if draw:
         written += _figures(out_dir, suite, records)
+        written.append(figures.timeshare_plot(shares.csv_rows, out_dir / "figures" / "timeshare.png", robots))
     return written
 
 

@@ -54,7 +54,7 @@ def test_smoke_suite_writes_everything_and_resumes(tmp_path, capsys: pytest.Capt
     assert all(r["status"] == "ok" and r["metrics"]["terminated"] and r["wall_s"] > 0 for r in records)
     assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(f"{r['key']}.json.gz" for r in records)
     figures = sorted(p.name for p in (out / "figures").iterdir())
-    assert figures == ["gantt_ours_noflow_fixture_s0.png", "paths_fixture_s0.png"]
+    assert figures == ["gantt_ours_noflow_fixture_s0.png", "paths_fixture_s0.png", "timeshare.png"]
     table3 = (out / "table3.md").read_text()
     assert "| fixture | NoFlow |" in table3 and "not run in this suite" in table3  # smoke runs 2 methods
     timeshare = (out / "timeshare.md").read_text()
