@@ -49,7 +49,8 @@ class KindTime:
 
 @dataclass
 class TimeShare:
-    """One run: robot-seconds (robots x mission time), the share per task kind, waiting and the rest."""
+    """One run: robot-seconds (each robot from its joining to the mission's end), the share per task kind,
+    waiting and the rest."""
 
     robot_s: float
     waiting_s: float = 0.0
@@ -93,30 +94,36 @@ def time_share(detail: dict[str, Any], t_end: float, explorer_speed: float = _DE
     end in simulated seconds (T-C)."""
     events = detail.get("events") or []
     trails = detail.get("trails") or {}
-    robots = sorted(set(trails) | {e["robot"] for e in events if e.get("type") == "robot_joined"})
+    joined: dict[str, float] = {}
+    for e in events:
+        if e.get("type") == "robot_joined":
+            joined.setdefault(e["robot"], float(e["t"]))
+    robots = sorted(set(trails) | set(joined))
     idle = _idle_spans(events, t_end)
     ends: dict[str, list[tuple[float, str, bool]]] = {}
     for e in events:
         if e.get("type") in ("task_done", "task_failed"):
             ends.setdefault(e["robot"], []).append((float(e["t"]), str(e.get("task_kind", "other")),
                                                     e["type"] == "task_done"))
-    out = TimeShare(robot_s=len(robots) * t_end)
+    start = {rid: min(joined.get(rid, 0.0), t_end) for rid in robots}
+    out = TimeShare(robot_s=sum(t_end - start[rid] for rid in robots))
     for rid in robots:
         spans = idle.get(rid, [])
-        out.waiting_s += _overlap(spans, 0.0, t_end)
+        out.waiting_s += _overlap(spans, start[rid], t_end)
         trail = np.asarray(trails.get(rid) or np.zeros((0, 3)), dtype=np.float64).reshape(-1, 3)
         dt = np.diff(trail[:, 0])
         dist = np.hypot(*np.diff(trail[:, 1:3], axis=0).T)
         seg_end = trail[1:, 0]
         drive = np.minimum(dt, dist / _mode_speeds(events, rid, seg_end, explorer_speed, reconstructor_speed))
-        prev = 0.0
+        prev = start[rid]
         for t, kind, ok in sorted(ends.get(rid, [])):
             k = out.kinds.setdefault(kind, KindTime())
             k.tasks += ok
             k.failed += not ok
-            k.seconds += max(0.0, t - prev - _overlap(spans, prev, t))
+            busy = max(0.0, t - prev - _overlap(spans, prev, t))
             inside = (seg_end > prev) & (seg_end <= t)
-            k.driving_s += float(drive[inside].sum())
+            k.seconds += busy
+            k.driving_s += min(float(drive[inside].sum()), busy)  # moving aside while idle is no task's
             prev = t
         out.other_s += max(0.0, t_end - prev - _overlap(spans, prev, t_end))
     return out

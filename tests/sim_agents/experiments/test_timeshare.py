@@ -60,3 +60,15 @@ def test_the_table_pools_runs_per_method_and_size_and_skips_runs_without_details
     row = table.csv_rows[0]
     assert row["n"] == 2 and row["robot_s"] == pytest.approx(80.0) and row["reconstruction_tasks"] == 2
     assert table.markdown().startswith("# Where the robot time goes")
+
+
+def test_a_robot_that_joins_late_counts_from_its_joining() -> None:
+    detail = {"events": [_ev(0.0, "robot_joined", "r0"), _ev(8.0, "robot_joined", "r1"),
+                         _ev(10.0, "task_done", "r0", task_kind="exploration"),
+                         _ev(12.0, "task_done", "r1", task_kind="exploration")],
+              "trails": {"r0": [[0.0, 0.0, 0.0]], "r1": [[8.0, 0.0, 0.0], [9.0, 0.6, 0.0]]}}
+    share = time_share(detail, 12.0, explorer_speed=0.6, reconstructor_speed=0.2)
+    assert share.robot_s == pytest.approx(12.0 + 4.0)
+    assert share.kinds["exploration"].seconds == pytest.approx(10.0 + 4.0)
+    assert share.kinds["exploration"].driving_s == pytest.approx(1.0)
+    assert share.other_s == pytest.approx(2.0)  # r0 after its task
