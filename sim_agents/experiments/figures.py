@@ -304,7 +304,7 @@ def timeshare_plot(rows: Sequence[dict[str, Any]], path: Path, robots: int) -> P
         ax.invert_yaxis()
     else:
         ax.text(0.5, 0.5, "no runs with details", ha="center", va="center", transform=ax.transAxes)
-    ax.set_xlabel(f"robot-seconds per run ({robots} robots × T-C)")
+    ax.set_xlabel(f"robot-seconds per run ({robots} robots × T-C; NBO×1: its one robot's mission)")
     ax.set_title("Where the robot time goes (mean over the runs)", fontsize=10)
     ax.legend(handles=[Patch(facecolor=c, hatch=h, edgecolor="#444444", label=lab) for _, lab, c, h in TIME_PARTS],
               fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.06), ncol=4, frameon=False)

@@ -26,7 +26,7 @@ from center.core.params import MissionParams
 from .suite import METHOD_LABELS
 from .tables import Table
 
-__all__ = ["KindTime", "TimeShare", "time_share", "timeshare_table"]
+__all__ = ["KindTime", "TimeShare", "mission_end", "time_share", "timeshare_table"]
 
 _DEFAULTS = MissionParams()
 
@@ -129,6 +129,13 @@ def time_share(detail: dict[str, Any], t_end: float, explorer_speed: float = _DE
     return out
 
 
+def mission_end(detail: dict[str, Any], t_c_s: float) -> float:
+    """When the run's robots stopped, in simulated seconds: its last ``mission_finished`` event (NBO x1 reports a
+    T-C divided by the robot count, as the paper does; NBO x4's regions each end by themselves), else T-C."""
+    ends = [float(e["t"]) for e in detail.get("events") or [] if e.get("type") == "mission_finished"]
+    return max(ends) if ends else t_c_s
+
+
 def _cell(k: KindTime, runs: int) -> str:
     if not k.tasks and not k.failed:
         return "–"
@@ -153,7 +160,7 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                     continue
                 detail = load(r)
                 if detail is not None:
-                    shares.append(time_share(detail, float(r["metrics"]["t_c_min"]) * 60.0))
+                    shares.append(time_share(detail, mission_end(detail, float(r["metrics"]["t_c_min"]) * 60.0)))
             if not shares:
                 continue
             total = sum(s.robot_s for s in shares) or 1.0
@@ -179,5 +186,6 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
     table.notes = [f"{robots} robots. Tasks per run count done and failed ones. A robot's time between two of its "
                    "task ends belongs to the later task, less the spans it was idle; driving = the length of its "
                    "trail over its mode's speed, standing = the rest (turning, head sweeps, mode switches, scans). "
-                   "Shares are of robots × T-C, pooled over the runs; other = not idle after a robot's last task."]
+                   "Shares are of the robots' time from joining to the mission's end (robots × T-C, but NBO×1's "
+                   "one robot's whole mission), pooled over the runs; other = not idle after a robot's last task."]
     return table

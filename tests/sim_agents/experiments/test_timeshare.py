@@ -72,3 +72,11 @@ def test_a_robot_that_joins_late_counts_from_its_joining() -> None:
     assert share.kinds["exploration"].seconds == pytest.approx(10.0 + 4.0)
     assert share.kinds["exploration"].driving_s == pytest.approx(1.0)
     assert share.other_s == pytest.approx(2.0)  # r0 after its task
+
+
+def test_the_mission_end_is_its_last_finish_event_not_a_scaled_t_c() -> None:
+    from sim_agents.experiments.timeshare import mission_end
+
+    detail = {"events": [{"t": 30.0, "type": "mission_finished"}, {"t": 50.0, "type": "mission_finished"}]}
+    assert mission_end(detail, 12.5) == 50.0  # NBO x4: regions end apart; NBO x1: T-C is divided by the fleet
+    assert mission_end({"events": []}, 12.5) == 12.5
