@@ -277,7 +277,7 @@ TIME_PARTS = (("exploration_driving", "exploration: driving", "#d62728", None),
 
 def timeshare_plot(rows: Sequence[dict[str, Any]], path: Path, robots: int) -> Path:
     """One horizontal bar per (size class, method) from ``timeshare.csv`` rows: the robot-seconds of a run on
-    average, split as ``TIME_PARTS`` (the bar's length is robots x T-C)."""
+    average, split as ``TIME_PARTS`` (the bar's length is robots x T-C; NBO x1's is its one robot's mission)."""
     from .suite import METHOD_LABELS
 
     fig, ax = plt.subplots(figsize=(8.0, 0.9 + 0.42 * max(len(rows), 1)))
