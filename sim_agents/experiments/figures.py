@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,92 +19,18 @@ import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
+from .timeline import robot_order, timeline  # noqa: E402
+
 MODE_COLOURS = {"explorer": "#d62728", "reconstructor": "#1f77b4"}
 """As in the paper's Figure 9: explorer red, reconstructor blue."""
 ROBOT_COLOURS = plt.get_cmap("tab10").colors + plt.get_cmap("Dark2").colors
 TASK_MARKERS = {"exploration": "^", "reconstruction": "s", "turnaround": "o"}
 
 
-# ---------------------------------------------------------------------------- timelines from events
-@dataclass
-class RobotTimeline:
-    """One robot's modes and idle spans over the mission (simulated seconds)."""
-
-    robot: str
-    modes: list[tuple[float, float, str]] = field(default_factory=list)
-    idle: list[tuple[float, float]] = field(default_factory=list)
-    switches: list[float] = field(default_factory=list)
-
-
-@dataclass
-class Timeline:
-    start: float
-    end: float
-    robots: dict[str, RobotTimeline]
-    planning: list[float]
-
-
+# ---------------------------------------------------------------------------- shared helpers
 def _kind(value: Any) -> str:
     """'TaskKind.EXPLORATION' / 'exploration' -> 'exploration'."""
     return str(value).rsplit(".", 1)[-1].lower()
-
-
-def timeline(events: Sequence[dict[str, Any]], initial_mode: str = "explorer") -> Timeline:
-    """Modes, idle spans and planning rounds from a run's events.
-
-    A robot's first mode is the ``mode`` of its ``robot_joined`` event if any, else the ``previous`` of its
-    first ``mode_switched``, else ``initial_mode``. A robot is idle from ``robot_idle`` to its next
-    ``robot_busy`` (or the mission's end).
-    """
-    events = sorted(events, key=lambda e: float(e.get("t", 0.0)))
-    start = next((float(e["t"]) for e in events if e["type"] == "mission_started"),
-                 float(events[0]["t"]) if events else 0.0)
-    end = next((float(e["t"]) for e in reversed(events) if e["type"] == "mission_finished"),
-               float(events[-1]["t"]) if events else 0.0)
-    first_mode: dict[str, str] = {}
-    joined: dict[str, float] = {}
-    for e in events:
-        r = e.get("robot")
-        if e["type"] == "robot_joined" and r is not None:
-            joined.setdefault(r, float(e["t"]))
-            if e.get("mode"):
-                first_mode.setdefault(r, str(e["mode"]))
-        elif e["type"] == "mode_switched" and r is not None and e.get("previous"):
-            first_mode.setdefault(r, str(e["previous"]))
-    robots = sorted({e["robot"] for e in events if isinstance(e.get("robot"), str)}, key=_robot_order)
-    out = {r: RobotTimeline(r) for r in robots}
-    mode = {r: first_mode.get(r, initial_mode) for r in robots}
-    since = {r: joined.get(r, start) for r in robots}
-    idle_since: dict[str, float] = {}
-    planning = []
-    for e in events:
-        t, r, kind = float(e["t"]), e.get("robot"), e["type"]
-        if kind == "planning_round":
-            planning.append(t)
-        if r not in out:
-            continue
-        if kind == "mode_switched":
-            if t > since[r]:
-                out[r].modes.append((since[r], t, mode[r]))
-            mode[r], since[r] = str(e.get("mode", mode[r])), t
-            out[r].switches.append(t)
-        elif kind == "robot_idle":
-            idle_since.setdefault(r, t)
-        elif kind == "robot_busy" and r in idle_since:
-            t0 = idle_since.pop(r)
-            if t > t0:
-                out[r].idle.append((t0, t))
-    for r in robots:
-        if end > since[r]:
-            out[r].modes.append((since[r], end, mode[r]))
-        if r in idle_since and end > idle_since[r]:
-            out[r].idle.append((idle_since[r], end))
-    return Timeline(start, end, out, planning)
-
-
-def _robot_order(rid: str) -> tuple[int, str]:
-    digits = "".join(c for c in rid if c.isdigit())
-    return (int(digits) if digits else 0, rid)
 
 
 # ---------------------------------------------------------------------------- Gantt chart (Fig. 9)
@@ -194,10 +119,10 @@ def path_plot(panels: Sequence[tuple[str, dict[str, Any]]], scene: Any, path: Pa
         draw_floor(ax, scene)
         trails = detail.get("trails") or {}
         tasks = detail.get("tasks") or []
-        ids = sorted(set(trails) | {t["robot"] for t in tasks}, key=_robot_order)
+        ids = sorted(set(trails) | {t["robot"] for t in tasks}, key=robot_order)
         robot_ids = ids if len(ids) > len(robot_ids) else robot_ids
         for rid in ids:
-            colour = ROBOT_COLOURS[_robot_order(rid)[0] % len(ROBOT_COLOURS)]
+            colour = ROBOT_COLOURS[robot_order(rid)[0] % len(ROBOT_COLOURS)]
             trail = np.asarray([(p[1], p[2]) for p in trails.get(rid, [])], dtype=float).reshape(-1, 2)
             if len(trail):
                 ax.plot(trail[:, 0], trail[:, 1], "-", color=colour, lw=1.5, alpha=0.9, zorder=3)
@@ -221,7 +146,7 @@ def path_plot(panels: Sequence[tuple[str, dict[str, Any]]], scene: Any, path: Pa
         ax.tick_params(labelsize=7)
     for ax in axes.ravel()[len(panels):]:
         ax.axis("off")
-    handles = [Line2D([], [], color=ROBOT_COLOURS[_robot_order(r)[0] % len(ROBOT_COLOURS)], lw=2, label=r)
+    handles = [Line2D([], [], color=ROBOT_COLOURS[robot_order(r)[0] % len(ROBOT_COLOURS)], lw=2, label=r)
                for r in robot_ids]
     handles += [Line2D([], [], marker="^", ls="", color="k", mfc="k", label="exploration task (done)"),
                 Line2D([], [], marker="s", ls="", color="k", mfc="k", label="reconstruction task (done)"),
@@ -286,9 +211,9 @@ def timeshare_plot(rows: Sequence[dict[str, Any]], path: Path, robots: int) -> P
         n = max(int(row.get("n", 1)), 1)
         value = {
             "exploration_driving": row.get("exploration_driving_s", 0.0),
-            "exploration_standing": row.get("exploration_s", 0.0) - row.get("exploration_driving_s", 0.0),
+            "exploration_standing": row.get("exploration_standing_s", 0.0),
             "reconstruction_driving": row.get("reconstruction_driving_s", 0.0),
-            "reconstruction_standing": row.get("reconstruction_s", 0.0) - row.get("reconstruction_driving_s", 0.0),
+            "reconstruction_standing": row.get("reconstruction_standing_s", 0.0),
             "turnaround": row.get("turnaround_s", 0.0),
             "waiting": row.get("waiting_s", 0.0),
             "other": row.get("other_s", 0.0),

@@ -7,10 +7,10 @@ session 15). Every suite writes this table (``timeshare.md`` / ``.csv``) next to
 
 A robot's time between two of its task ends (done or failed) belongs to the later task, less the spans it
 reported idle; of that, driving is the time its trail's length takes at the speed of the robot's mode
-(``mode_switched`` events; the mission's default speeds), at most the time between the samples, and the rest
-is standing (turning on the spot, sweeping the head, switching modes, scanning). The trail gets a sample only
-when the robot has moved, so one segment between two samples may hold a stand and then a drive. Time after a robot's last task end that it was not
-idle is counted as ``other``.
+(its modes from the run's timeline; the mission's default speeds), at most the time between the samples, and
+the rest is standing (turning on the spot, sweeping the head, switching modes, scanning). The trail gets a
+sample only when the robot has moved, so one segment between two samples may hold a stand and then a drive.
+Time after a robot's last task end that it was not idle is counted as ``other``.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from center.core.params import MissionParams
 
 from .suite import METHOD_LABELS
 from .tables import Table
+from .timeline import RobotTimeline, timeline
 
 __all__ = ["KindTime", "TimeShare", "mission_end", "time_share", "timeshare_table"]
 
@@ -46,6 +47,12 @@ class KindTime:
     def standing_s(self) -> float:
         return self.seconds - self.driving_s
 
+    def add(self, other: KindTime) -> None:
+        self.tasks += other.tasks
+        self.failed += other.failed
+        self.seconds += other.seconds
+        self.driving_s += other.driving_s
+
 
 @dataclass
 class TimeShare:
@@ -58,75 +65,19 @@ class TimeShare:
     kinds: dict[str, KindTime] = field(default_factory=dict)
 
 
-def _idle_spans(events: Sequence[dict[str, Any]], t_end: float) -> dict[str, list[tuple[float, float]]]:
-    spans: dict[str, list[tuple[float, float]]] = {}
-    since: dict[str, float] = {}
-    for e in events:
-        if e.get("type") == "robot_idle":
-            since.setdefault(e["robot"], float(e["t"]))
-        elif e.get("type") == "robot_busy" and e["robot"] in since:
-            spans.setdefault(e["robot"], []).append((since.pop(e["robot"]), float(e["t"])))
-    for rid, t in since.items():
-        spans.setdefault(rid, []).append((t, t_end))
-    return spans
-
-
 def _overlap(spans: list[tuple[float, float]], a: float, b: float) -> float:
     return sum(max(0.0, min(y, b) - max(x, a)) for x, y in spans)
 
 
-def _mode_speeds(events: Sequence[dict[str, Any]], robot: str, times: np.ndarray, explorer_speed: float,
+def _mode_speeds(line: RobotTimeline | None, times: np.ndarray, explorer_speed: float,
                  reconstructor_speed: float) -> np.ndarray:
-    """The speed of the robot's mode at each of ``times`` (explorer before its first switch, unless that
-    switch says it was a reconstructor)."""
-    switches = [e for e in events if e.get("type") == "mode_switched" and e.get("robot") == robot]
-    first = switches[0].get("previous", "explorer") if switches else "explorer"
-    at = np.array([float(e["t"]) for e in switches])
-    modes = [first] + [str(e.get("mode", "explorer")) for e in switches]
+    """The speed of the robot's mode at each of ``times`` (a switch at that very time not yet made)."""
+    if line is None or not line.modes:
+        return np.full(len(times), explorer_speed)
+    starts = np.array([t0 for t0, _, _ in line.modes])
     speed = {"explorer": explorer_speed, "reconstructor": reconstructor_speed}
-    idx = np.searchsorted(at, times, side="left") if len(at) else np.zeros(len(times), dtype=np.int64)
-    return np.array([speed.get(modes[i], explorer_speed) for i in idx], dtype=np.float64)
-
-
-def time_share(detail: dict[str, Any], t_end: float, explorer_speed: float = _DEFAULTS.explorer_speed,
-               reconstructor_speed: float = _DEFAULTS.reconstructor_speed) -> TimeShare:
-    """The breakdown of one run from its saved events and trails (``runs/*.json.gz``); ``t_end`` the mission's
-    end in simulated seconds (T-C)."""
-    events = detail.get("events") or []
-    trails = detail.get("trails") or {}
-    joined: dict[str, float] = {}
-    for e in events:
-        if e.get("type") == "robot_joined":
-            joined.setdefault(e["robot"], float(e["t"]))
-    robots = sorted(set(trails) | set(joined))
-    idle = _idle_spans(events, t_end)
-    ends: dict[str, list[tuple[float, str, bool]]] = {}
-    for e in events:
-        if e.get("type") in ("task_done", "task_failed"):
-            ends.setdefault(e["robot"], []).append((float(e["t"]), str(e.get("task_kind", "other")),
-                                                    e["type"] == "task_done"))
-    start = {rid: min(joined.get(rid, 0.0), t_end) for rid in robots}
-    out = TimeShare(robot_s=sum(t_end - start[rid] for rid in robots))
-    for rid in robots:
-        spans = idle.get(rid, [])
-        out.waiting_s += _overlap(spans, start[rid], t_end)
-        trail = np.asarray(trails.get(rid) or np.zeros((0, 3)), dtype=np.float64).reshape(-1, 3)
-        dt = np.diff(trail[:, 0])
-        dist = np.hypot(*np.diff(trail[:, 1:3], axis=0).T)
-        seg_end = trail[1:, 0]
-        drive = np.minimum(dt, dist / _mode_speeds(events, rid, seg_end, explorer_speed, reconstructor_speed))
-        prev = start[rid]
-        for t, kind, ok in sorted(ends.get(rid, [])):
-            k = out.kinds.setdefault(kind, KindTime())
-            k.tasks += ok
-            k.failed += not ok
-            busy = max(0.0, t - prev - _overlap(spans, prev, t))
-            inside = (seg_end > prev) & (seg_end <= t)
-            k.seconds += busy
-            k.driving_s += min(float(drive[inside].sum()), busy)  # moving aside while idle is no task's
-            prev = t
-        out.other_s += max(0.0, t_end - prev - _overlap(spans, prev, t_end))
-    return out
+    idx = np.clip(np.searchsorted(starts, times, side="left") - 1, 0, len(starts) - 1)
+    return np.array([speed.get(line.modes[i][2], explorer_speed) for i in idx], dtype=np.float64)
 
 
 def mission_end(detail: dict[str, Any], t_c_s: float) -> float:
@@ -134,6 +85,43 @@ def mission_end(detail: dict[str, Any], t_c_s: float) -> float:
     T-C divided by the robot count, as the paper does; NBO x4's regions each end by themselves), else T-C."""
     ends = [float(e["t"]) for e in detail.get("events") or [] if e.get("type") == "mission_finished"]
     return max(ends) if ends else t_c_s
+
+
+def time_share(detail: dict[str, Any], t_c_s: float, explorer_speed: float = _DEFAULTS.explorer_speed,
+               reconstructor_speed: float = _DEFAULTS.reconstructor_speed) -> TimeShare:
+    """The breakdown of one run from its saved events and trails (``runs/*.json.gz``); ``t_c_s`` its T-C in
+    simulated seconds, the end when no ``mission_finished`` event says otherwise (:func:`mission_end`).
+    Modes, idle spans and joining come from the run's :func:`~.timeline.timeline`."""
+    t_end = mission_end(detail, t_c_s)
+    events = detail.get("events") or []
+    trails = detail.get("trails") or {}
+    lines = timeline(events, end=t_end).robots
+    ends: dict[str, list[tuple[float, str, bool]]] = {}
+    for e in events:
+        if e.get("type") in ("task_done", "task_failed"):
+            ends.setdefault(e["robot"], []).append((float(e["t"]), str(e.get("task_kind", "other")),
+                                                    e["type"] == "task_done"))
+    robots = sorted(set(trails) | set(lines))
+    start = {rid: min(lines[rid].joined if rid in lines else 0.0, t_end) for rid in robots}
+    out = TimeShare(robot_s=sum(t_end - start[rid] for rid in robots))
+    for rid in robots:
+        spans = lines[rid].idle if rid in lines else []
+        out.waiting_s += _overlap(spans, start[rid], t_end)
+        trail = np.asarray(trails.get(rid) or np.zeros((0, 3)), dtype=np.float64).reshape(-1, 3)
+        dt = np.diff(trail[:, 0])
+        dist = np.hypot(*np.diff(trail[:, 1:3], axis=0).T)
+        seg_end = trail[1:, 0]
+        drive = np.minimum(dt, dist / _mode_speeds(lines.get(rid), seg_end, explorer_speed, reconstructor_speed))
+        prev = start[rid]
+        for t, kind, ok in sorted(ends.get(rid, [])):
+            k = out.kinds.setdefault(kind, KindTime())
+            busy = max(0.0, t - prev - _overlap(spans, prev, t))
+            inside = (seg_end > prev) & (seg_end <= t)
+            # moving aside while idle is no task's
+            k.add(KindTime(int(ok), int(not ok), busy, min(float(drive[inside].sum()), busy)))
+            prev = t
+        out.other_s += max(0.0, t_end - prev - _overlap(spans, prev, t_end))
+    return out
 
 
 def _cell(k: KindTime, runs: int) -> str:
@@ -160,18 +148,14 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                     continue
                 detail = load(r)
                 if detail is not None:
-                    shares.append(time_share(detail, mission_end(detail, float(r["metrics"]["t_c_min"]) * 60.0)))
+                    shares.append(time_share(detail, float(r["metrics"]["t_c_min"]) * 60.0))
             if not shares:
                 continue
             total = sum(s.robot_s for s in shares) or 1.0
             kinds = {k: KindTime() for k in KINDS}
             for s in shares:
                 for name, k in s.kinds.items():
-                    agg = kinds.setdefault(name, KindTime())
-                    agg.tasks += k.tasks
-                    agg.failed += k.failed
-                    agg.seconds += k.seconds
-                    agg.driving_s += k.driving_s
+                    kinds.setdefault(name, KindTime()).add(k)
             waiting, other = sum(s.waiting_s for s in shares), sum(s.other_s for s in shares)
             parts = [kinds[k].seconds for k in KINDS] + [waiting, other]
             table.rows.append([size, METHOD_LABELS.get(method, method), _cell(kinds["exploration"], len(shares)),
@@ -181,7 +165,7 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                                    "robot_s": total, "waiting_s": waiting, "other_s": other}
             for name, k in kinds.items():
                 row.update({f"{name}_tasks": k.tasks, f"{name}_failed": k.failed, f"{name}_s": k.seconds,
-                            f"{name}_driving_s": k.driving_s})
+                            f"{name}_driving_s": k.driving_s, f"{name}_standing_s": k.standing_s})
             table.csv_rows.append(row)
     table.notes = [f"{robots} robots. Tasks per run count done and failed ones. A robot's time between two of its "
                    "task ends belongs to the later task, less the spans it was idle; driving = the length of its "

@@ -74,7 +74,8 @@ def test_fleet_plot_png(tmp_path) -> None:
 
 def test_timeshare_plot_png(tmp_path) -> None:
     row = {"scenes": "small", "method": "ours", "n": 2, "robot_s": 80.0, "exploration_s": 22.0,
-           "exploration_driving_s": 4.0, "reconstruction_s": 20.0, "reconstruction_driving_s": 4.0,
+           "exploration_driving_s": 4.0, "exploration_standing_s": 18.0, "reconstruction_s": 20.0,
+           "reconstruction_driving_s": 4.0, "reconstruction_standing_s": 16.0,
            "turnaround_s": 0.0, "waiting_s": 8.0, "other_s": 30.0}
     assert _png(figures.timeshare_plot([row, {**row, "method": "dong"}], tmp_path / "share.png", robots=2))
     assert _png(figures.timeshare_plot([], tmp_path / "none.png", robots=4))  # a suite with no saved details
