@@ -142,6 +142,7 @@ class MissionCore:
         self.planning = PlanningStats()
         self._task_seq = 0
         self._task_targets: dict[str, np.ndarray] = {}  # exploration task id -> frontier points it covers
+        self._fill_ids: set[str] = set()  # fill views that give way to work and hold no end (recon_fill_yields)
         self._attempts: list[np.ndarray] = []  # frontier points targeted by finished tasks
         self.bumps = Bumps(ttl_s=self._bump_ttl())  # contacts with obstacles no sensor mapped (center/core/bumps.py)
         self._last_plan_time = -math.inf
@@ -265,8 +266,9 @@ class MissionCore:
             self.objects.integrate(scan, exclude)
         self._count(scan.robot_id, nbytes)
         self.counters.scans += 1
-        self._scans_since_plan += 1
-        self._last_scan_time = max(self._last_scan_time, self.now)
+        if not self._on_fill(robot):  # a fill view's scans change no frontier worth a round, nor the end
+            self._scans_since_plan += 1
+            self._last_scan_time = max(self._last_scan_time, self.now)
         return True
 
     def handle_liveliness(self, robot_id: str, alive: bool) -> None:
@@ -370,8 +372,7 @@ class MissionCore:
         if self._empty_rounds >= self.params.max_empty_rounds and self._quiet_and_idle(active) \
                 and self._enough_robots():
             # tasks keep being generated that no robot can reach (and the maps no longer change)
-            self._finish(f"no task any robot can reach in {self._empty_rounds} rounds, all paths done")
-            return updates
+            return updates + self._finish(f"no task any robot can reach in {self._empty_rounds} rounds, all paths done")
         self._off_route |= self._standing_off_route(active)
         if self._off_route:
             updates += self._reroute_off_route(active)
@@ -380,7 +381,7 @@ class MissionCore:
             paths, generated = self._plan_round(active)
             updates += paths
             if generated == 0 and (self._last_frontiers > 0 or self._attempts) \
-                    and any(r.remaining == 0 and self._hungry(r) for r in active):
+                    and any(self._work_left_count(r) == 0 and (self._hungry(r) or self._on_fill(r)) for r in active):
                 # an idle robot and nothing to give it, with frontiers on the map or given up: plan as the end
                 # check would now, not only once every robot has run dry (three robots once waited 25 s for
                 # the fourth with 14 frontiers on the map, which the end check then turned into tasks)
@@ -392,12 +393,12 @@ class MissionCore:
                 updates += outcome_updates
                 self._end_check_done_at = self.now
                 if generated == 0 and self._enough_robots():
-                    self._finish("no task left to generate and all paths done")
+                    updates += self._finish("no task left to generate and all paths done")
             elif self._empty_rounds > 0 and self._enough_robots():
                 # every robot idle, nothing new scanned, and the last rounds' tasks went to no one: no later
                 # round can differ (it would see the same maps), so waiting would only run out the clock
-                self._finish(f"no task any robot can take ({self._empty_rounds} empty rounds) and the maps "
-                             "no longer change")
+                updates += self._finish(f"no task any robot can take ({self._empty_rounds} empty rounds) and the "
+                                        "maps no longer change")
         return updates
 
     def _enough_robots(self) -> bool:
@@ -405,11 +406,64 @@ class MissionCore:
             return True
         return self._first_join is not None and self.now - self._first_join > self.params.join_timeout_s
 
-    def _finish(self, reason: str) -> None:
+    def _finish(self, reason: str) -> list[TaskPath]:
+        """The mission is done; the paths of robots still on a fill view, which ends with it (cut)."""
         self.state = MissionState.FINISHED
         self.finished_at = self.now
         self.end_reason = reason
         self.events.emit(self.now, "mission_finished", reason=reason)
+        updates = []
+        for robot in self.robots.values():
+            if self._on_fill(robot):
+                self._drop_fills(robot, "fill_cut")
+                robot.revision += 1
+                updates.append(self._path_message(robot))
+        return updates
+
+    def _work_left_count(self, robot: RobotRecord) -> int:
+        """Unfinished tasks on the robot's path that are the mission's work (a yielding fill view is not)."""
+        if not self._fill_ids:
+            return robot.remaining
+        return sum(1 for t in robot.path[robot.task_index :] if t.id not in self._fill_ids)
+
+    def _on_fill(self, robot: RobotRecord) -> bool:
+        """Its only unfinished task is a yielding fill view (``recon_fill_yields``): idle, as the mission sees it."""
+        return bool(self._fill_ids) and robot.remaining > 0 and self._work_left_count(robot) == 0
+
+    def _drop_fills(self, robot: RobotRecord, event: str) -> None:
+        """Cut the robot's path before its fill view (in progress or not): the agent stops it."""
+        dropped = [t for t in robot.path[robot.task_index :] if t.id in self._fill_ids]
+        robot.path = robot.path[: robot.task_index]
+        for task in dropped:
+            self._fill_ids.discard(task.id)
+            self.objects.task_withdrawn(task.id)
+        self.events.emit(self.now, event, robot=robot.id, tasks=[t.id for t in dropped])
+
+    def _strip_fills(self, active: list[RobotRecord]) -> dict[str, list[Task]]:
+        """For a planning round: robots on a fill view stand with nothing to do (their paths without it), so that
+        the round, a steal or a take-over may give them work. Returns their whole paths, by robot id."""
+        saved = {}
+        for robot in active:
+            if self._on_fill(robot):
+                saved[robot.id] = robot.path
+                robot.path = robot.path[: robot.task_index]
+        return saved
+
+    def _restore_fills(self, saved: dict[str, list[Task]]) -> set[str]:
+        """After the round: a robot that got work gives its fill view up (returned: its path changed); one that
+        got nothing keeps its fill view going."""
+        changed = set()
+        for rid, path in saved.items():
+            robot = self.robots[rid]
+            if robot.remaining > 0:
+                got = robot.path
+                robot.path = path
+                self._drop_fills(robot, "fill_yielded")
+                robot.path = got
+                changed.add(rid)
+            else:
+                robot.path = path
+        return changed
 
     def role_of(self, robot_id: str) -> Mode | None:
         """The frozen mode of a robot (``fixed``: NoSw; ``reconstructor``: NoEx), None when it switches.
@@ -434,11 +488,12 @@ class MissionCore:
     def _hungry(self, robot: RobotRecord) -> bool:
         if robot.lost or robot.acked_revision < robot.revision:
             return False
-        if robot.remaining == 0:
+        left = self._work_left_count(robot)
+        if left == 0:
             return True
         # the initial turn-around is not "about to finish": there is no map to plan on yet
         only_turn = robot.task_index == 0 and robot.path and robot.path[0].kind is TaskKind.TURNAROUND
-        return robot.remaining <= self.params.trigger_remaining and not only_turn
+        return left <= self.params.trigger_remaining and not only_turn
 
     def _should_plan(self, active: list[RobotRecord]) -> bool:
         if self.params.synchronous:
@@ -449,7 +504,7 @@ class MissionCore:
         for robot in active:
             if self._hungry(robot) and robot.planned_key != (robot.revision, robot.task_index):
                 return True
-        if any(r.remaining == 0 and self._hungry(r) for r in active):
+        if any(self._work_left_count(r) == 0 and self._hungry(r) for r in active):
             return self._may_replan_idle()
         return False
 
@@ -458,12 +513,14 @@ class MissionCore:
 
     def _quiet_and_idle(self, active: list[RobotRecord]) -> bool:
         """Every robot idle, and nothing of theirs still on the way: each one's scans are all in (by the
-        numbers their statuses give), or, for robots that do not say, none arrived for ``end_quiet_s``."""
-        if not all(r.is_idle() for r in active):
+        numbers their statuses give), or, for robots that do not say, none arrived for ``end_quiet_s``. A robot
+        on a yielding fill view counts as idle (its view ends with the mission)."""
+        waiting = [r for r in active if not self._on_fill(r)]
+        if not all(r.is_idle() for r in waiting):
             return False
-        if all(r.scans_in() for r in active):
+        if all(r.scans_in() for r in waiting):
             return True
-        since = max(max(r.idle_since or self.now for r in active), self._last_scan_time)
+        since = max(max(r.idle_since or self.now for r in waiting), self._last_scan_time)
         return self.now - since >= self.params.end_quiet_s
 
     # ------------------------------------------------------------------ planning
@@ -524,6 +581,7 @@ class MissionCore:
         self.events.emit(self.now, "task_done" if ok else "task_failed", robot=robot.id, task=task.id,
                          task_kind=str(task.kind), x=round(task.x, 3), y=round(task.y, 3))
         targets = self._task_targets.pop(task.id, None)
+        self._fill_ids.discard(task.id)
         if targets is not None and len(targets):
             self._attempts.append(targets)
         if task.kind is TaskKind.RECONSTRUCTION:
@@ -582,6 +640,7 @@ class MissionCore:
             for robot in active:
                 if self._prune_stale(robot, snapshot):
                     changed.add(robot.id)
+        yielding = self._strip_fills(active)
         hungry = {r.id for r in active if self._hungry(r)}
         spare = 0
         if self.params.recon_spare_views and self._last_exploration == 0:
@@ -622,8 +681,9 @@ class MissionCore:
             changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
         explorations = sum(1 for t in outcome.tasks if t.kind is TaskKind.EXPLORATION)
         if self.params.recon_fill_idle and self.params.reconstruction and not self.params.synchronous \
-                and explorations == 0:
-            changed |= self._fill_idle(active, hungry, snapshot, changed | set(outcome.appended))
+                and (explorations == 0 or self.params.recon_fill_yields):
+            changed |= self._fill_idle(active, hungry, snapshot, changed | set(outcome.appended) | set(yielding))
+        changed |= self._restore_fills(yielding)
         out = []
         for rid in sorted(changed):
             robot = self.robots[rid]
@@ -638,7 +698,7 @@ class MissionCore:
                          relaxed=relaxed, robots=sorted(hungry))
         self._last_frontiers = outcome.frontier_count
         self._last_exploration = explorations
-        idle = all(r.remaining == 0 for r in active)
+        idle = all(self._work_left_count(r) == 0 for r in active)
         if not relaxed:
             self._empty_rounds = self._empty_rounds + 1 if assigned == 0 and idle else 0
         elif assigned:
@@ -683,12 +743,14 @@ class MissionCore:
         idle = [r for r in sorted(active, key=lambda r: r.id)
                 if r.id in hungry and r.remaining == 0 and r.id not in served and r.failed_at <= calm
                 and self.role_of(r.id) is not Mode.EXPLORER]
-        busy = [d for d in active if not d.lost and d.remaining > 0]
+        busy = [d for d in active if not d.lost and self._work_left_count(d) > 0]
         if not idle or not busy:
             return set()
+        yields = self.params.recon_fill_yields
         horizon = max(self._work_left(d) for d in busy)
-        budget = min(self.params.recon_fill_share * horizon, self.params.recon_fill_max_s)
-        if horizon < self.params.recon_fill_min_s:
+        budget = self.params.recon_fill_max_s if yields else \
+            min(self.params.recon_fill_share * horizon, self.params.recon_fill_max_s)
+        if not yields and horizon < self.params.recon_fill_min_s:
             return set()
         plans = self.objects.fill_plans(snapshot.planning, snapshot.grid, max(self.params.recon_objects_per_round,
                                                                              2 * len(idle)))
@@ -713,6 +775,8 @@ class MissionCore:
             task = routed.model_copy(update={"id": self._new_task_id()})
             self.objects.task_created(task)
             robot.path.append(task)
+            if yields:
+                self._fill_ids.add(task.id)
             plans = [p for p in plans if p.instance != plan.instance]
             changed.add(robot.id)
             self.planning.tasks_filled += 1
@@ -1134,6 +1198,7 @@ class MissionCore:
                          "tasks_stolen": p.tasks_stolen, "tasks_filled": p.tasks_filled},
             "objects": self.objects.bookkeeping(),
             "bumps": self.bumps.to_json(),
+            "fill_ids": sorted(self._fill_ids),
         }
 
     def restore(self, data: dict[str, Any], targets: dict[str, np.ndarray], now: float) -> None:
@@ -1164,6 +1229,8 @@ class MissionCore:
             setattr(self.planning, name, int(pl.get(name, 0)))
         self.objects.restore(data.get("objects", {}))
         self.bumps = Bumps(data.get("bumps") or None, ttl_s=self._bump_ttl(), now=self.now)
+        unfinished = {t.id for r in self.robots.values() for t in r.path[r.task_index :]}
+        self._fill_ids = {str(t) for t in data.get("fill_ids", []) if t in unfinished}
         for robot in self.robots.values():
             for i, task in enumerate(robot.path):
                 pts = targets.get(task.id)

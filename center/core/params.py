@@ -123,19 +123,25 @@ class MissionParams:
     objects being reconstructed (up to one more outstanding view per such robot, the pending ones counted as
     taken) instead of waiting for those objects' next assessment (``ObjectReconstruction.plan``)."""
     recon_fill_idle: bool = True
-    """When a round finds no exploration task, a robot left with nothing to do while another still works gets
-    a view of one of the least complete objects with none pending, complete or not, if it would be done
-    within ``recon_fill_share`` of the time the busiest robot still needs (task-flow, robots that may
-    reconstruct; ``MissionCore._fill_idle``)."""
+    """A robot left with nothing to do while another still works gets a view of one of the least complete
+    objects with none pending, complete or not (task-flow, robots that may reconstruct;
+    ``MissionCore._fill_idle``). With ``recon_fill_yields`` in any round; without it only in a round that found
+    no exploration task, and only a view done within ``recon_fill_share`` of the busiest robot's remaining work."""
     recon_fill_share: float = 0.8
-    """A fill view (drive, mode switches, scan) must end within this share of the busiest robot's remaining
-    work, so that it does not outlast the mission: the estimates are rough."""
+    """Without ``recon_fill_yields``: a fill view (drive, mode switches, scan) must end within this share of the
+    busiest robot's remaining work, so that it does not outlast the mission: the estimates are rough."""
     recon_fill_min_s: float = 15.0
-    """No fill view when the busiest robot's remaining work is shorter than this (no view fits)."""
+    """Without ``recon_fill_yields``: no fill view when the busiest robot's remaining work is shorter than this."""
     recon_fill_max_s: float = 30.0
     """A fill view takes at most this long (a view near the robot): a round with no exploration task also
     comes mid-mission, when every frontier is being driven to, and the robot must be back on call when the
     next frontiers come (large seed 4, without it: two robots sent on 75 s and 106 s views at 190 s, T-C +23 %)."""
+    recon_fill_yields: bool = True
+    """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
+    the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts
+    a robot on a fill view as idle; the view is cut when the mission ends). So a fill may come in any round and
+    its length is bounded only by ``recon_fill_max_s``: ``recon_fill_share``, ``recon_fill_min_s`` and the
+    rounds without exploration tasks guarded a view that held the end or kept its robot from new frontiers."""
     recon_transit: bool = True
     """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""

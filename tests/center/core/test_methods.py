@@ -238,9 +238,10 @@ def test_a_robot_whose_task_just_failed_takes_no_other_robots_tasks() -> None:
 
 
 def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypatch) -> None:
-    """While r0 still has 30 m to drive, idle r1 gets the fill view it finishes within ``recon_fill_share`` of
-    r0's remaining work and ``recon_fill_max_s`` with the most coverage per second (not the richer ones 8 m
-    and 30 m away); nothing when r0 is nearly done, and nothing for a robot frozen to exploration."""
+    """Fill views that hold the mission's end (``recon_fill_yields`` off): while r0 still has 30 m to drive,
+    idle r1 gets the fill view it finishes within ``recon_fill_share`` of r0's remaining work and
+    ``recon_fill_max_s`` with the most coverage per second (not the richer ones 8 m and 30 m away); nothing when
+    r0 is nearly done, and nothing for a robot frozen to exploration."""
     from center.core.objects import ReconPlan
     from protocol import Task
 
@@ -254,7 +255,7 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
         return [far, errand, near]
 
     snap = SimpleNamespace(planning=None, grid=None)
-    core = _core_with_queue(0)
+    core = _core_with_queue(0, recon_fill_yields=False)
     monkeypatch.setattr(core.objects, "fill_plans", fill_plans)
     r0, r1 = core.robots["r0"], core.robots["r1"]
     r0.path = [Task(id="t0", kind=TaskKind.EXPLORATION, x=-5.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-5.0, 0.0)])]
@@ -268,26 +269,111 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
     assert core.objects.states[11].pending == {task.id} and core.planning.tasks_filled == 1
     assert any(e["type"] == "idle_filled" and e["instance"] == 11 for e in core.events.recent)
 
-    frozen = _core_with_queue(0, mode_policy="fixed", explorer_share=1.0)
+    frozen = _core_with_queue(0, mode_policy="fixed", explorer_share=1.0, recon_fill_yields=False)
     monkeypatch.setattr(frozen.objects, "fill_plans", fill_plans)
     f0, f1 = frozen.robots["r0"], frozen.robots["r1"]
     f0.path = list(r0.path)
     assert frozen._fill_idle([f0, f1], {"r1"}, snap, set()) == set()
 
-    longer = _core_with_queue(0, recon_fill_max_s=40.0)
+    longer = _core_with_queue(0, recon_fill_max_s=40.0, recon_fill_yields=False)
     monkeypatch.setattr(longer.objects, "fill_plans", fill_plans)
     l0, l1 = longer.robots["r0"], longer.robots["r1"]
     l0.path = list(r0.path)
     assert longer._fill_idle([l0, l1], {"r1"}, snap, set()) == {"r1"} and l1.path[-1].target_instance == 13
 
 
-def test_the_wait_is_filled_only_in_rounds_that_found_no_exploration_task(monkeypatch) -> None:
-    """Mid-mission a robot away on a fill view is missing when the next frontiers come: a round that generated
-    an exploration task (even one no robot got) fills nothing."""
+def _on_a_fill_view(monkeypatch, **params):
+    """r0 drives its last 5 m (13 s of work), idle r1 takes a fill view of object 11 (yielding fill views, the
+    default: the view may outlast r0's work)."""
+    from center.core.objects import ReconPlan
+    from protocol import RobotState, Task
+
+    near = ReconPlan(11, 12.0, 0.0, 0.0, (12.3, 0.0, 0.8, 0.0, -0.3), (12.8, 0.0, 0.5), 2.0)
+    core = _core_with_queue(0, **params)
+    monkeypatch.setattr(core.objects, "fill_plans", lambda *_a: [near])
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    r0.path = [Task(id="t0", kind=TaskKind.EXPLORATION, x=-5.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-5.0, 0.0)])]
+    r0.state = RobotState.MOVING
+    assert core._fill_idle([r0, r1], {"r1"}, SimpleNamespace(planning=None, grid=None), set()) == {"r1"}
+    r1.state, r1.acked_revision = RobotState.MOVING, r1.revision
+    return core, r0, r1, r1.path[-1]
+
+
+def test_a_fill_view_is_spare_time_and_the_mission_ends_without_it(monkeypatch) -> None:
+    """A robot on a yielding fill view asks for work like an idle one, its scans call for no round, and once every
+    other robot is done the end check finds the mission quiet: it ends at once and the view is cut (the agent
+    gets a path without it), its object's view no longer pending."""
+    from protocol import LidarScan, Pose2D, RobotState
+
+    core, r0, r1, fill = _on_a_fill_view(monkeypatch)
+    assert fill.id in core._fill_ids and core._on_fill(r1) and not core._on_fill(r0)
+    assert core._hungry(r1) and core._work_left_count(r1) == 0 and r1.remaining == 1
+    scan = LidarScan(mission_id="m", robot_id="r1", seq=2, sim_time=1.0, pose=Pose2D(x=10, y=0, theta=0),
+                     angles=np.zeros(4, dtype=np.float32), ranges=np.full(4, np.inf, dtype=np.float32), max_range=5.0)
+    before = core._scans_since_plan
+    assert core.handle_scan(scan) and core._scans_since_plan == before  # r1's fill scans are fused, not counted
+    assert not core._quiet_and_idle([r0, r1])  # r0 still drives
+    r0.task_index, r0.state, r0.idle_since = 1, RobotState.IDLE, 1.0
+    core.now = 10.0
+    assert core._quiet_and_idle([r0, r1])  # r1 is on its fill view: that is idle, as the end sees it
+    updates = core._finish("done")
+    assert [u.robot_id for u in updates] == ["r1"] and updates[0].tasks == [] and r1.remaining == 0
+    assert not core._fill_ids and core.objects.states[11].pending == set()
+    assert any(e["type"] == "fill_cut" and e["tasks"] == [fill.id] for e in core.events.recent)
+
+
+def test_a_fill_view_gives_way_to_work_a_round_has_for_its_robot(monkeypatch) -> None:
+    """A round that gives the robot on a fill view a task drops the view (in progress or not): the new task
+    takes its place on the path, routed from where the robot stands. A round with nothing for it leaves the
+    view going, its path unchanged (no new revision)."""
+    from center.core.planner import PlannedTask, PlanOutcome
+
+    core, r0, r1, fill = _on_a_fill_view(monkeypatch, prune_stale_tasks=False)
+    monkeypatch.setattr(core, "_planning_snapshot", lambda *_a, **_k: SimpleNamespace(planning=None, grid=None))
+    monkeypatch.setattr(core.objects, "plan", lambda *_a, **_k: [])
+    seen: list[tuple[int, tuple[float, float]]] = []
+    outcomes = [PlanOutcome([], {}, 1)]
+
+    def plan(_snap, robots, *_a, **_k):
+        seen.append((robots[1].remaining, tuple(robots[1].end_point()[0])))
+        return outcomes.pop(0)
+
+    monkeypatch.setattr(core.planner, "plan", plan, raising=False)
+    revision = r1.revision
+    paths, _ = core._plan_round([r0, r1])
+    assert seen == [(0, (10.0, 0.0))]  # the round sees r1 with nothing to do, where it stands
+    assert r1.path[r1.task_index].id == fill.id and r1.revision == revision and "r1" not in {p.robot_id for p in paths}
+    frontier = PlannedTask(TaskKind.EXPLORATION, 20.0, 0.0, 0.0, np.array([[10.0, 0.0], [20.0, 0.0]]),
+                           np.array([[21.0, 0.0]]))
+    outcomes.append(PlanOutcome([frontier], {"r1": [frontier]}, 1))
+    paths, _ = core._plan_round([r0, r1])
+    task = r1.path[r1.task_index]
+    assert task.kind is TaskKind.EXPLORATION and task.route[0] == (10.0, 0.0) and r1.remaining == 1
+    assert "r1" in {p.robot_id for p in paths} and fill.id not in core._fill_ids and not core._on_fill(r1)
+    assert core.objects.states[11].pending == set()
+    assert any(e["type"] == "fill_yielded" and e["tasks"] == [fill.id] for e in core.events.recent)
+
+
+def test_fill_views_persist_with_the_mission(monkeypatch) -> None:
+    """A restarted center knows which unfinished task is a fill view (``bookkeeping`` / ``restore``)."""
+    core, _r0, r1, fill = _on_a_fill_view(monkeypatch)
+    data = core.bookkeeping()
+    assert data["fill_ids"] == [fill.id]
+    again, _a0, a1, _ = _on_a_fill_view(monkeypatch)
+    again._fill_ids = set()
+    again.restore(data, {}, 5.0)
+    assert again._fill_ids == {fill.id} and again._on_fill(a1)
+
+
+@pytest.mark.parametrize("yields", [False, True])
+def test_the_wait_is_filled_only_in_rounds_that_found_no_exploration_task(monkeypatch, yields: bool) -> None:
+    """Mid-mission a robot away on a fill view that holds the mission is missing when the next frontiers come:
+    a round that generated an exploration task (even one no robot got) fills nothing. A yielding fill view
+    (``recon_fill_yields``) gives way to them: any round may fill."""
     from center.core.planner import PlannedTask, PlanOutcome
     from protocol import Task
 
-    core = _core_with_queue(0, prune_stale_tasks=False)
+    core = _core_with_queue(0, prune_stale_tasks=False, recon_fill_yields=yields)
     r0, r1 = core.robots["r0"], core.robots["r1"]
     r0.path = [Task(id="t0", kind=TaskKind.EXPLORATION, x=-30.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-30.0, 0.0)])]
     frontier = PlannedTask(TaskKind.EXPLORATION, 50.0, 0.0, 0.0, np.zeros((0, 2)), np.zeros((0, 2)))
@@ -298,9 +384,9 @@ def test_the_wait_is_filled_only_in_rounds_that_found_no_exploration_task(monkey
     monkeypatch.setattr(core.planner, "plan", lambda *_a, **_k: outcomes.pop(0), raising=False)
     monkeypatch.setattr(core, "_fill_idle", lambda *_a: filled.append(core.now) or set())
     core._plan_round([r0, r1])
-    assert filled == [] and core._last_exploration == 1
+    assert len(filled) == (1 if yields else 0) and core._last_exploration == 1
     core._plan_round([r0, r1])
-    assert len(filled) == 1 and core._last_exploration == 0
+    assert len(filled) == (2 if yields else 1) and core._last_exploration == 0
 
 
 def test_only_the_rounds_that_try_harder_cut_corners(monkeypatch) -> None:
