@@ -103,10 +103,14 @@ class LockstepWorld:
                 self.service.tick()
 
     def run_until_done(self, max_sim_s: float, progress: Progress | None = None) -> None:
+        """Step until the mission is over; then the agents take the paths the center sent as it ended (a fill
+        view cut by the end, ``MissionParams.recon_fill_yields``), the center no longer running."""
         while not self.core.done and self.t < max_sim_s:
             self.step()
             if progress is not None and self.steps % 25 == 0:
                 progress(self.core)
+        if self.core.done:
+            self.step(center=False)
 
     def close(self) -> None:
         for node in self.nodes:
