@@ -681,7 +681,7 @@ class MissionCore:
             changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
         explorations = sum(1 for t in outcome.tasks if t.kind is TaskKind.EXPLORATION)
         if self.params.recon_fill_idle and self.params.reconstruction and not self.params.synchronous \
-                and (explorations == 0 or self.params.recon_fill_yields):
+                and explorations == 0:
             changed |= self._fill_idle(active, hungry, snapshot, changed | set(outcome.appended) | set(yielding))
         changed |= self._restore_fills(yielding)
         out = []

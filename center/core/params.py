@@ -123,10 +123,10 @@ class MissionParams:
     objects being reconstructed (up to one more outstanding view per such robot, the pending ones counted as
     taken) instead of waiting for those objects' next assessment (``ObjectReconstruction.plan``)."""
     recon_fill_idle: bool = True
-    """A robot left with nothing to do while another still works gets a view of one of the least complete
-    objects with none pending, complete or not (task-flow, robots that may reconstruct;
-    ``MissionCore._fill_idle``). With ``recon_fill_yields`` in any round; without it only in a round that found
-    no exploration task, and only a view done within ``recon_fill_share`` of the busiest robot's remaining work."""
+    """When a round finds no exploration task, a robot left with nothing to do while another still works gets
+    a view of one of the least complete objects with none pending, complete or not (task-flow, robots that may
+    reconstruct; ``MissionCore._fill_idle``); without ``recon_fill_yields`` only a view done within
+    ``recon_fill_share`` of the busiest robot's remaining work."""
     recon_fill_share: float = 0.8
     """Without ``recon_fill_yields``: a fill view (drive, mode switches, scan) must end within this share of the
     busiest robot's remaining work, so that it does not outlast the mission: the estimates are rough."""
@@ -139,9 +139,11 @@ class MissionParams:
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts
-    a robot on a fill view as idle; the view is cut when the mission ends). So a fill may come in any round and
-    its length is bounded only by ``recon_fill_max_s``: ``recon_fill_share``, ``recon_fill_min_s`` and the
-    rounds without exploration tasks guarded a view that held the end or kept its robot from new frontiers."""
+    a robot on a fill view as idle; the view is cut when the mission ends). Its length is then bounded only by
+    ``recon_fill_max_s``: ``recon_fill_share`` and ``recon_fill_min_s`` guarded a view that held the end. Fill
+    views still come only in rounds without exploration tasks: in any round, small scenes took 7 % longer over
+    ten seeds (more reconstruction views, robots switched to the reconstructor when frontiers came;
+    BENCHMARKS.md, session 16)."""
     recon_transit: bool = True
     """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""

@@ -367,9 +367,9 @@ def test_fill_views_persist_with_the_mission(monkeypatch) -> None:
 
 @pytest.mark.parametrize("yields", [False, True])
 def test_the_wait_is_filled_only_in_rounds_that_found_no_exploration_task(monkeypatch, yields: bool) -> None:
-    """Mid-mission a robot away on a fill view that holds the mission is missing when the next frontiers come:
-    a round that generated an exploration task (even one no robot got) fills nothing. A yielding fill view
-    (``recon_fill_yields``) gives way to them: any round may fill."""
+    """Mid-mission a robot away on a fill view is missing when the next frontiers come (or, when the view gives
+    way, it comes back in the reconstructor's mode): a round that generated an exploration task (even one no
+    robot got) fills nothing, yielding fill views or not."""
     from center.core.planner import PlannedTask, PlanOutcome
     from protocol import Task
 
@@ -384,9 +384,9 @@ def test_the_wait_is_filled_only_in_rounds_that_found_no_exploration_task(monkey
     monkeypatch.setattr(core.planner, "plan", lambda *_a, **_k: outcomes.pop(0), raising=False)
     monkeypatch.setattr(core, "_fill_idle", lambda *_a: filled.append(core.now) or set())
     core._plan_round([r0, r1])
-    assert len(filled) == (1 if yields else 0) and core._last_exploration == 1
+    assert filled == [] and core._last_exploration == 1
     core._plan_round([r0, r1])
-    assert len(filled) == (2 if yields else 1) and core._last_exploration == 0
+    assert len(filled) == 1 and core._last_exploration == 0
 
 
 def test_only_the_rounds_that_try_harder_cut_corners(monkeypatch) -> None:
