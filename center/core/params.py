@@ -142,8 +142,7 @@ class MissionParams:
     a robot on a fill view as idle; the view is cut when the mission ends). Its length is then bounded only by
     ``recon_fill_max_s``: ``recon_fill_share`` and ``recon_fill_min_s`` guarded a view that held the end. Fill
     views still come only in rounds without exploration tasks: in any round, small scenes took 7 % longer over
-    ten seeds (more reconstruction views, robots switched to the reconstructor when frontiers came;
-    BENCHMARKS.md, session 16)."""
+    ten seeds against 5 % this way (BENCHMARKS.md, session 16)."""
     recon_transit: bool = True
     """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""
