@@ -415,7 +415,8 @@ class MissionCore:
         updates = []
         for robot in self.robots.values():
             if self._on_fill(robot):
-                self._drop_fills(robot, "fill_cut")
+                self._release_fills(robot, robot.path[robot.task_index :], "fill_cut")
+                robot.path = robot.path[: robot.task_index]  # the agent stops the view
                 robot.revision += 1
                 updates.append(self._path_message(robot))
         return updates
@@ -430,10 +431,9 @@ class MissionCore:
         """Its only unfinished task is a yielding fill view (``recon_fill_yields``): idle, as the mission sees it."""
         return bool(self._fill_ids) and robot.remaining > 0 and self._work_left_count(robot) == 0
 
-    def _drop_fills(self, robot: RobotRecord, event: str) -> None:
-        """Cut the robot's path before its fill view (in progress or not): the agent stops it."""
-        dropped = [t for t in robot.path[robot.task_index :] if t.id in self._fill_ids]
-        robot.path = robot.path[: robot.task_index]
+    def _release_fills(self, robot: RobotRecord, tasks: list[Task], event: str) -> None:
+        """The fill views among ``tasks`` (cut from the robot's path) are no longer pending on their objects."""
+        dropped = [t for t in tasks if t.id in self._fill_ids]
         for task in dropped:
             self._fill_ids.discard(task.id)
             self.objects.task_withdrawn(task.id)
@@ -456,10 +456,7 @@ class MissionCore:
         for rid, path in saved.items():
             robot = self.robots[rid]
             if robot.remaining > 0:
-                got = robot.path
-                robot.path = path
-                self._drop_fills(robot, "fill_yielded")
-                robot.path = got
+                self._release_fills(robot, path[robot.task_index :], "fill_yielded")
                 changed.add(rid)
             else:
                 robot.path = path
