@@ -60,6 +60,7 @@ class PlanningOut(BaseModel):
     tasks_pruned: int = 0
     tasks_stolen: int = 0
     tasks_filled: int = 0
+    tasks_rebalanced: int = 0
 
 
 class MessagesOut(BaseModel):

@@ -45,6 +45,7 @@ from .make_way import make_way_spot
 from .objects import ObjectReconstruction, ReconPlan
 from .params import MissionParams
 from .planner import ExplorationPlanner, PlanOutcome
+from .rebalance import Legs, TailProblem, run_mode_is_recon, solve_tail
 from .robots import RobotRecord
 from .transit import drive_seconds, route_length, route_remaining, with_transits
 from .world_map import WorldMap
@@ -57,6 +58,7 @@ _TAKE_OVER_SHARE = 0.7
 _VIEW_SCAN_S = 10.0
 """Rough seconds of a reconstruction view at its viewpoint (arm out, the hand camera's scan): 2-17 s measured."""
 _TAKE_OVER_MARGIN_S = 10.0
+_REBALANCE_MAX_TASKS = 32  # more unstarted tasks than this: not a mission's end (and the search grows as T^2)
 """An idle robot takes over a task another robot is driving to only when it gets there this much sooner."""
 _TRAIL_CODE_BASE = 1 << 20  # cell code = iy * base + ix (planning cells from the map's origin)
 _ROBOT_CONTACT_MARGIN_M = 0.15
@@ -100,6 +102,8 @@ class PlanningStats:
     tasks_stolen: int = 0
     tasks_filled: int = 0
     """Views given to robots that would otherwise have waited (``MissionCore._fill_idle``)."""
+    tasks_rebalanced: int = 0
+    """Tasks moved to another robot when the work left was assigned again (``MissionCore._rebalance``)."""
 
     def summary(self) -> dict[str, Any]:
         lat = np.asarray(self.latencies_ms, dtype=float)
@@ -113,6 +117,7 @@ class PlanningStats:
             "tasks_pruned": self.tasks_pruned,
             "tasks_stolen": self.tasks_stolen,
             "tasks_filled": self.tasks_filled,
+            "tasks_rebalanced": self.tasks_rebalanced,
         }
 
 
@@ -677,6 +682,9 @@ class MissionCore:
         if self.params.work_stealing and not self.params.synchronous:
             changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
         explorations = sum(1 for t in outcome.tasks if t.kind is TaskKind.EXPLORATION)
+        if self.params.tail_rebalance and explorations == 0 and not self.params.synchronous \
+                and self.params.mode_policy != "fixed":
+            changed |= self._rebalance(active, snapshot)
         if self.params.recon_fill_idle and self.params.reconstruction and not self.params.synchronous \
                 and explorations == 0:
             changed |= self._fill_idle(active, hungry, snapshot, changed | set(outcome.appended) | set(yielding))
@@ -780,6 +788,76 @@ class MissionCore:
             self.events.emit(self.now, "idle_filled", robot=robot.id, task=task.id, instance=plan.instance,
                              budget_s=round(budget, 1))
         return changed
+
+    def _rebalance(self, active: list[RobotRecord], snapshot: Any) -> set[str]:
+        """Assign every robot's unstarted tasks again for the earliest finish (``tail_rebalance``).
+
+        Each robot keeps its task in progress and is free at its end (or where it stands when idle); the
+        solver (``center/core/rebalance.py``) weighs drives by graph distance at the mode's speed, transits and
+        mode switches, and each view at ``_TASK_OVERHEAD_S`` / ``_VIEW_SCAN_S``. The new paths are taken only
+        when the estimated finish is ``tail_rebalance_min_gain_s`` (and ``tail_rebalance_min_share``) sooner
+        and every moved task still has a route. Robots whose latest path is not acknowledged are left out (the
+        center does not know where on it they are). Returns the robots whose paths changed."""
+        p = self.params
+        robots = [r for r in sorted(active, key=lambda r: r.id) if not r.lost and r.acked_revision >= r.revision]
+        if len(robots) < 2:
+            return set()
+        starts, start_s, start_recon, tasks, current = [], [], [], [], []
+        for robot in robots:
+            if robot.remaining > 0:
+                doing = robot.path[robot.task_index]
+                starts.append((doing.x, doing.y))
+                start_s.append(self._drive_left(robot, robot.task_index) + self._task_seconds(doing))
+                start_recon.append(doing.run_mode is Mode.RECONSTRUCTOR)
+                queue = robot.path[robot.task_index + 1 :]
+            else:
+                starts.append((robot.x, robot.y))
+                start_s.append(0.0)
+                start_recon.append(robot.mode is Mode.RECONSTRUCTOR)
+                queue = []
+            current.append(list(range(len(tasks), len(tasks) + len(queue))))
+            tasks.extend(queue)
+        if not tasks or len(tasks) > _REBALANCE_MAX_TASKS or any(t.kind is TaskKind.TURNAROUND for t in tasks):
+            return set()
+        nodes = np.vstack([np.asarray(starts, dtype=np.float64), np.array([[t.x, t.y] for t in tasks])])
+        modes = run_mode_is_recon([t.run_mode for t in tasks])
+        problem = TailProblem(snapshot.planning.cost_matrix(nodes), np.asarray(start_s, dtype=np.float64),
+                              np.asarray(start_recon, dtype=bool), modes,
+                              np.array([self._task_seconds(t) for t in tasks], dtype=np.float64), current)
+        legs = Legs(p.explorer_speed, p.reconstructor_speed, p.mode_switch_estimate_s,
+                    p.recon_approach_m if p.recon_transit and p.mode_policy == "switch" else None)
+        before, after = solve_tail(problem, legs)
+        gain = before.makespan - after.makespan
+        if not math.isfinite(before.makespan) or gain < max(p.tail_rebalance_min_gain_s,
+                                                            p.tail_rebalance_min_share * before.makespan):
+            return set()
+        new_paths: dict[str, tuple[list[Task], list[Task]]] = {}
+        for k, robot in enumerate(robots):
+            if after.tours[k] == current[k]:
+                continue
+            order = [tasks[j] for j in after.tours[k]]
+            doing_now = robot.path[robot.task_index] if robot.remaining > 0 else None
+            keep = robot.path[: robot.task_index + (1 if doing_now is not None else 0)]
+            routed = self.planner.reroute(snapshot, robot, doing_now, order)
+            if len(routed) != len(order):
+                return set()  # a task lost its route: leave every path as it is
+            new_paths[robot.id] = (keep, routed)
+        moved = 0
+        for rid, (keep, routed) in new_paths.items():
+            robot = self.robots[rid]
+            before_ids = {t.id for t in robot.path[len(keep) :]}
+            moved += sum(1 for t in routed if t.id not in before_ids)
+            robot.path = keep + routed
+            self._set_transits(robot, len(keep))
+        self.planning.tasks_rebalanced += moved
+        self.events.emit(self.now, "tasks_rebalanced", robots=sorted(new_paths), moved=moved,
+                         finish_s=round(before.makespan, 1), new_finish_s=round(after.makespan, 1))
+        return set(new_paths)
+
+    @staticmethod
+    def _task_seconds(task: Task) -> float:
+        """Rough seconds of work at a task's viewpoint (the steal's and the fill's estimates)."""
+        return _VIEW_SCAN_S if task.kind is TaskKind.RECONSTRUCTION else _TASK_OVERHEAD_S
 
     def _work_left(self, robot: RobotRecord) -> float:
         """Rough seconds before ``robot`` is done with its path: what is left of the route in progress, the
@@ -1192,7 +1270,8 @@ class MissionCore:
                          "bytes_by_robot": dict(c.bytes_by_robot)},
             "planning": {"latencies_ms": list(p.latencies_ms), "tasks_generated": p.tasks_generated,
                          "tasks_assigned": p.tasks_assigned, "tasks_pruned": p.tasks_pruned,
-                         "tasks_stolen": p.tasks_stolen, "tasks_filled": p.tasks_filled},
+                         "tasks_stolen": p.tasks_stolen, "tasks_filled": p.tasks_filled,
+                         "tasks_rebalanced": p.tasks_rebalanced},
             "objects": self.objects.bookkeeping(),
             "bumps": self.bumps.to_json(),
             "fill_ids": sorted(self._fill_ids),
@@ -1222,7 +1301,8 @@ class MissionCore:
                 setattr(self.counters, name, Counter({k: int(v) for k, v in c[name].items()}))
         pl = data.get("planning", {})
         self.planning.latencies_ms = [float(v) for v in pl.get("latencies_ms", [])]
-        for name in ("tasks_generated", "tasks_assigned", "tasks_pruned", "tasks_stolen", "tasks_filled"):
+        for name in ("tasks_generated", "tasks_assigned", "tasks_pruned", "tasks_stolen", "tasks_filled",
+                     "tasks_rebalanced"):
             setattr(self.planning, name, int(pl.get(name, 0)))
         self.objects.restore(data.get("objects", {}))
         self.bumps = Bumps(data.get("bumps") or None, ttl_s=self._bump_ttl(), now=self.now)

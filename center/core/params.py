@@ -143,6 +143,15 @@ class MissionParams:
     ``recon_fill_max_s``: ``recon_fill_share`` and ``recon_fill_min_s`` guarded a view that held the end. Fill
     views still come only in rounds without exploration tasks: in any round, small scenes took 7 % longer over
     ten seeds against 5 % this way (BENCHMARKS.md, session 16)."""
+    tail_rebalance: bool = True
+    """When a round finds no exploration task, the unstarted tasks of every robot are assigned again for the
+    earliest finish (``center/core/rebalance.py``), each robot free at the end of its task in progress: the
+    task-flow only appends, and the tail steal moves work one idle robot and one half queue at a time. Only in
+    task-flow missions whose robots switch modes (not synchronous, not frozen roles)."""
+    tail_rebalance_min_gain_s: float = 5.0
+    """The re-assignment is adopted only when its estimated finish is this much sooner (and at least
+    ``tail_rebalance_min_share`` of the current one): the estimates are rough, and every change resends paths."""
+    tail_rebalance_min_share: float = 0.05
     recon_transit: bool = True
     """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""

@@ -409,3 +409,80 @@ def test_only_the_rounds_that_try_harder_cut_corners(monkeypatch) -> None:
     core.params = MissionParams(mission_id="m", relaxed_corner_cut=False)
     core._plan_round([r0, r1], relaxed=True)
     assert seen[-1] is False
+
+
+class _Euclidean:
+    """A planning grid's cost matrix for an open floor: straight-line metres."""
+
+    @staticmethod
+    def cost_matrix(nodes):
+        nodes = np.asarray(nodes, dtype=np.float64)
+        return np.linalg.norm(nodes[:, None, :] - nodes[None, :, :], axis=2)
+
+
+def _core_with_a_split_queue(**params) -> MissionCore:
+    """r0 (x = 0) is on t0 with t1, t2 (x = 1, 2) and t3..t6 (x = 10..13) queued; r1 stands idle at x = 10."""
+    from protocol import Task
+
+    core = _core_with_queue(0, **params)
+    r0 = core.robots["r0"]
+    xs = [0.0, 1.0, 2.0, 10.0, 11.0, 12.0, 13.0]
+    r0.path = [Task(id=f"t{k}", kind=TaskKind.EXPLORATION, x=x, y=0.0, theta=0.0) for k, x in enumerate(xs)]
+    return core
+
+
+def test_the_work_left_is_shared_for_the_earliest_finish() -> None:
+    """The far half of r0's queue sits next to idle r1: re-assigned, r1 does it from where it stands and r0 keeps
+    its task in progress and the near half; counted, and said in an event with both estimated finishes."""
+    core = _core_with_a_split_queue()
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    snap = SimpleNamespace(planning=_Euclidean(), grid=None)
+    assert core._rebalance([r0, r1], snap) == {"r0", "r1"}
+    assert [t.id for t in r0.path] == ["t0", "t1", "t2"]
+    assert [t.id for t in r1.path] == ["t3", "t4", "t5", "t6"]
+    assert r1.path[0].route[0] == (10.0, 0.0) and r0.path[1].route[0] == (0.0, 0.0)
+    assert core.planning.tasks_rebalanced == 4
+    event = [e for e in core.events.recent if e["type"] == "tasks_rebalanced"][-1]
+    assert event["moved"] == 4 and event["new_finish_s"] < event["finish_s"]
+    assert core._rebalance([r0, r1], snap) == set()  # nothing better left: no new paths
+
+
+def test_the_work_left_stays_where_it_is_unless_the_finish_is_clearly_sooner() -> None:
+    from protocol import Task
+
+    snap = SimpleNamespace(planning=_Euclidean(), grid=None)
+    core = _core_with_a_split_queue(tail_rebalance_min_gain_s=1000.0)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    assert core._rebalance([r0, r1], snap) == set() and len(r0.path) == 7 and r1.path == []
+    core = _core_with_a_split_queue()
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    r1.revision += 1  # r1 has not seen its latest path: where it is on it is unknown, it is left out
+    assert core._rebalance([r0, r1], snap) == set() and len(r0.path) == 7
+    core = _core_with_a_split_queue()
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    r0.path.append(Task(id="t7", kind=TaskKind.EXPLORATION, x=50.0, y=50.0, theta=0.0))
+    lost = _StraightPlanner()
+    lost.reroute = lambda snapshot, robot, start, rest: _StraightPlanner().reroute(snapshot, robot, start, rest)[:-1]
+    core.planner = lost  # a moved task without a route: every path stays as it is
+    assert core._rebalance([r0, r1], snap) == set() and len(r0.path) == 8 and r1.path == []
+
+
+@pytest.mark.parametrize("params", [{}, {"tail_rebalance": False}, {"synchronous": True},
+                                    {"mode_policy": "fixed", "explorer_share": 0.5, "robot_ids": ("r0", "r1")}])
+def test_only_task_flow_rounds_without_exploration_tasks_share_the_work_left(monkeypatch, params) -> None:
+    """A round that generated an exploration task does not re-assign (the work left is not known yet), nor do
+    synchronous missions, frozen roles or the option off."""
+    from center.core.planner import PlannedTask, PlanOutcome
+
+    core = _core_with_a_split_queue(prune_stale_tasks=False, recon_fill_idle=False, work_stealing=False, **params)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    frontier = PlannedTask(TaskKind.EXPLORATION, 50.0, 0.0, 0.0, np.zeros((0, 2)), np.zeros((0, 2)))
+    outcomes = [PlanOutcome([frontier], {}, 1), PlanOutcome([], {}, 1)]
+    monkeypatch.setattr(core, "_planning_snapshot", lambda *_a, **_k: SimpleNamespace(planning=_Euclidean(), grid=None))
+    monkeypatch.setattr(core.objects, "plan", lambda *_a, **_k: [])
+    monkeypatch.setattr(core.planner, "plan", lambda *_a, **_k: outcomes.pop(0), raising=False)
+    core._plan_round([r0, r1])
+    assert len(r0.path) == 7 and r1.path == []
+    core._plan_round([r0, r1])
+    shared = not params
+    assert (len(r1.path) == 4) is shared and (len(r0.path) == 3) is shared

@@ -1,0 +1,250 @@
+"""Re-share the work left near a mission's end: every robot's unstarted tasks, re-assigned for the earliest finish.
+
+Why: the task-flow only appends. A round gives its new tasks to the robots that asked, at the ends of
+their paths, and never revisits what it gave before; near a mission's end one robot can hold a long queue
+while the others run dry. The tail steal (``MissionCore._steal_tail``) then moves half of the longest queue
+to a robot once it stands idle, one robot and one half at a time. On one large scene (seed 1) a
+reconstructor was given eleven views in one round, four of them in a corner 22 m from the rest; as the
+others ran dry they stole them piecemeal, and all four robots drove across the scene to that corner for
+the last minute of the mission. Once a round finds no exploration task the work left is known: the
+unstarted tasks of all robots, each robot free at the end of its task in progress. This module assigns
+them for the least makespan (the time the last robot is done), then the least total time, by local search
+from the current assignment (and from a greedy insertion), with the same rough per-task seconds the
+mission's steal and fill estimates use. The mission adopts the result only when it finishes clearly
+sooner (``MissionParams.tail_rebalance_min_gain_s``).
+
+Pure NumPy and no transport: the mission builds the problem from its robots and the planning grid's
+graph distances (``center/core/mission.py``: ``_rebalance``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from protocol import Mode
+
+
+@dataclass(frozen=True)
+class Legs:
+    """How long driving between two places takes, per mode, and what a mode switch costs."""
+
+    explorer_speed: float
+    reconstructor_speed: float
+    switch_s: float
+    approach_m: float | None = None
+    """A reconstructor's transit (``center/core/transit.py``): far routes driven arm tucked at explorer speed
+    but for the last ``approach_m``; None: never."""
+
+    def seconds(self, metres: np.ndarray, arriving_as: np.ndarray, mode: np.ndarray) -> np.ndarray:
+        """Seconds to drive ``metres`` to a task run in ``mode`` (bool array: True = reconstructor) for a robot
+        arriving in ``arriving_as`` (same encoding), switches included; arrays broadcast."""
+        d = np.asarray(metres, dtype=np.float64)
+        recon = np.asarray(mode, dtype=bool)
+        arriving = np.asarray(arriving_as, dtype=bool)
+        speed = np.where(recon, self.reconstructor_speed, self.explorer_speed)
+        plain = d / speed + np.where(recon != arriving, self.switch_s, 0.0)
+        if self.approach_m is None or self.explorer_speed <= self.reconstructor_speed:
+            return plain
+        fast = (np.maximum(d - self.approach_m, 0.0) / self.explorer_speed
+                + np.minimum(d, self.approach_m) / self.reconstructor_speed
+                + np.where(arriving, 2.0, 1.0) * self.switch_s)
+        return np.where(recon, np.minimum(plain, fast), plain)
+
+
+@dataclass(frozen=True)
+class TailProblem:
+    """The work left: ``R`` robots, ``T`` unstarted tasks.
+
+    ``cost`` is (R+T, R+T) metres, each robot's start first (where its task in progress ends, or where it
+    stands), then the tasks; ``np.inf`` = unreachable. ``start_s``: seconds before each robot is free
+    there. ``current``: the tasks each robot holds now, in order (every task in exactly one list)."""
+
+    cost: np.ndarray
+    start_s: np.ndarray
+    start_recon: np.ndarray
+    """(R,) bool: the robot is a reconstructor when free."""
+    task_recon: np.ndarray
+    """(T,) bool: the task runs in reconstructor mode."""
+    work_s: np.ndarray
+    """(T,) seconds at each task's viewpoint."""
+    current: list[list[int]]
+
+    @property
+    def robots(self) -> int:
+        return len(self.start_s)
+
+    @property
+    def tasks(self) -> int:
+        return len(self.work_s)
+
+
+@dataclass(frozen=True)
+class TailPlan:
+    """Tasks per robot in order, with the finishing time of each robot (seconds from now)."""
+
+    tours: list[list[int]]
+    finish_s: np.ndarray
+
+    @property
+    def makespan(self) -> float:
+        return float(self.finish_s.max()) if len(self.finish_s) else 0.0
+
+    @property
+    def total(self) -> float:
+        return float(self.finish_s.sum())
+
+
+_TOTAL_WEIGHT = 0.05
+"""How much the robots' summed finishing times count against the makespan: ties in the makespan go to the
+plan that frees the other robots sooner (for what the next rounds may bring), without trading makespan."""
+
+
+def leg_matrix(problem: TailProblem, legs: Legs) -> np.ndarray:
+    """(R+T, T) seconds from each node (a robot's start, then each task) to the start of each task's work."""
+    r = problem.robots
+    arriving = np.concatenate([problem.start_recon, problem.task_recon]).astype(bool)
+    metres = np.asarray(problem.cost, dtype=np.float64)[:, r:]
+    return legs.seconds(metres, arriving[:, None], problem.task_recon[None, :])
+
+
+def tour_seconds(problem: TailProblem, leg: np.ndarray, robot: int, tour: list[int]) -> float:
+    """When ``robot`` would be done with ``tour``, in seconds from now."""
+    r = problem.robots
+    total, prev = float(problem.start_s[robot]), robot
+    for j in tour:
+        total += leg[prev, j] + problem.work_s[j]
+        prev = r + j
+    return total
+
+
+def evaluate(problem: TailProblem, leg: np.ndarray, tours: list[list[int]]) -> TailPlan:
+    return TailPlan([list(t) for t in tours],
+                    np.array([tour_seconds(problem, leg, i, t) for i, t in enumerate(tours)], dtype=np.float64))
+
+
+def _score(finish: list[float]) -> float:
+    return max(finish) + _TOTAL_WEIGHT * sum(finish)
+
+
+def _others_max(finish: list[float], a: int, b: int) -> float:
+    return max((f for i, f in enumerate(finish) if i != a and i != b), default=-np.inf)
+
+
+def greedy_insertion(problem: TailProblem, leg: np.ndarray) -> list[list[int]]:
+    """Tasks inserted one by one where they raise the score least, the farthest from every robot first."""
+    r = problem.robots
+    L = leg.tolist()
+    work = problem.work_s.tolist()
+    tours: list[list[int]] = [[] for _ in range(r)]
+    finish = [float(x) for x in problem.start_s]
+    nearest = np.min(leg[:r], axis=0) if r else np.zeros(problem.tasks)
+    order = np.argsort(-np.where(np.isfinite(nearest), nearest, -1.0), kind="stable")
+    for j in map(int, order):
+        best: tuple[float, int, int, float] | None = None
+        for i in range(r):
+            rest_max = _others_max(finish, i, i)
+            rest_sum = sum(finish) - finish[i]
+            for pos, delta in _insertion_deltas(L, work, r, i, tours[i], j):
+                f = finish[i] + delta
+                s = max(rest_max, f) + _TOTAL_WEIGHT * (rest_sum + f)
+                if s < np.inf and (best is None or s < best[0]):
+                    best = (s, i, pos, delta)
+        if best is None:
+            return [list(t) for t in problem.current]  # a task no robot reaches: keep things as they are
+        _, i, pos, delta = best
+        tours[i].insert(pos, j)
+        finish[i] += delta
+    return tours
+
+
+def _insertion_deltas(L: list[list[float]], work: list[float], r: int, robot: int, tour: list[int],
+                      j: int) -> list[tuple[int, float]]:
+    """(position, added seconds) for inserting task ``j`` at each position of ``robot``'s ``tour``."""
+    out = []
+    u = robot
+    w = work[j]
+    row_j = L[r + j]
+    for pos in range(len(tour) + 1):
+        added = L[u][j] + w
+        if pos < len(tour):
+            v = tour[pos]
+            added += row_j[v] - L[u][v]
+            u_next = r + v
+        out.append((pos, added))
+        if pos < len(tour):
+            u = u_next
+    return out
+
+
+def _removal_delta(L: list[list[float]], work: list[float], r: int, robot: int, tour: list[int], pos: int) -> float:
+    """Seconds saved by taking the task at ``pos`` out of ``robot``'s ``tour``."""
+    j = tour[pos]
+    u = robot if pos == 0 else r + tour[pos - 1]
+    saved = L[u][j] + work[j]
+    if pos + 1 < len(tour):
+        v = tour[pos + 1]
+        saved += L[r + j][v] - L[u][v]
+    return saved
+
+
+def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_moves: int = 200) -> list[list[int]]:
+    """Best-improvement local search: move one task anywhere (another robot, or another place in its own
+    tour) while that lowers the score (makespan, then a little of the total)."""
+    r = problem.robots
+    L = leg.tolist()
+    work = problem.work_s.tolist()
+    tours = [list(t) for t in tours]
+    finish = [tour_seconds(problem, leg, i, t) for i, t in enumerate(tours)]
+    score = _score(finish)
+    for _ in range(max_moves):
+        best: tuple[float, int, int, int, int] | None = None
+        total = sum(finish)
+        for a, tour_a in enumerate(tours):
+            for p in range(len(tour_a)):
+                j = tour_a[p]
+                fa = finish[a] - _removal_delta(L, work, r, a, tour_a, p)
+                rest = tour_a[:p] + tour_a[p + 1 :]
+                for b in range(r):
+                    if b == a:
+                        others = _others_max(finish, a, a)
+                        for q, added in _insertion_deltas(L, work, r, a, rest, j):
+                            if q == p:
+                                continue
+                            f = fa + added
+                            s = max(others, f) + _TOTAL_WEIGHT * (total - finish[a] + f)
+                            if s < score - 1e-6 and (best is None or s < best[0]):
+                                best = (s, a, p, b, q)
+                        continue
+                    others = _others_max(finish, a, b)
+                    base = total - finish[a] - finish[b] + fa
+                    for q, added in _insertion_deltas(L, work, r, b, tours[b], j):
+                        fb = finish[b] + added
+                        s = max(others, fa, fb) + _TOTAL_WEIGHT * (base + fb)
+                        if s < score - 1e-6 and (best is None or s < best[0]):
+                            best = (s, a, p, b, q)
+        if best is None:
+            break
+        _, a, p, b, q = best
+        j = tours[a].pop(p)
+        tours[b].insert(q, j)
+        finish[a] = tour_seconds(problem, leg, a, tours[a])
+        finish[b] = tour_seconds(problem, leg, b, tours[b])
+        score = _score(finish)
+    return tours
+
+
+def solve_tail(problem: TailProblem, legs: Legs) -> tuple[TailPlan, TailPlan]:
+    """(the current plan, the best plan found); the best is never worse than the current one."""
+    leg = leg_matrix(problem, legs)
+    current = evaluate(problem, leg, problem.current)
+    candidates = [improve(problem, leg, problem.current), improve(problem, leg, greedy_insertion(problem, leg))]
+    plans = [evaluate(problem, leg, t) for t in candidates]
+    fair = [p for p in plans if p.makespan <= current.makespan] + [current]
+    best = min(fair, key=lambda p: (_score(p.finish_s.tolist()), p.makespan))
+    return current, best
+
+
+def run_mode_is_recon(modes: list[Mode]) -> np.ndarray:
+    return np.array([m is Mode.RECONSTRUCTOR for m in modes], dtype=bool)
