@@ -146,12 +146,13 @@ class MissionParams:
     tail_rebalance: bool = True
     """When a round finds no exploration task, the unstarted tasks of every robot are assigned again for the
     earliest finish (``center/core/rebalance.py``), each robot free at the end of its task in progress: the
-    task-flow only appends, and the tail steal moves work one idle robot and one half queue at a time. Only in
-    task-flow missions whose robots switch modes (not synchronous, not frozen roles)."""
+    task-flow only appends, and the tail steal moves work one idle robot and one half queue at a time. Task-flow
+    missions only (not synchronous ones), and not with frozen roles (NoSw), whose robots trade only within a role."""
     tail_rebalance_min_gain_s: float = 5.0
     """The re-assignment is adopted only when its estimated finish is this much sooner (and at least
     ``tail_rebalance_min_share`` of the current one): the estimates are rough, and every change resends paths."""
     tail_rebalance_min_share: float = 0.05
+    """See ``tail_rebalance_min_gain_s``: the share of the current estimated finish it must gain."""
     recon_transit: bool = True
     """Drive a far reconstruction viewpoint's route arm tucked at explorer speed and switch to the
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""
@@ -206,6 +207,9 @@ class MissionParams:
             raise ValueError("need 0 < map_resolution_m <= planning_resolution_m")
         if not 1 <= self.path_window_tasks <= 4000:
             raise ValueError(f"path_window_tasks must be in [1, 4000], got {self.path_window_tasks}")
+        if self.tail_rebalance_min_share >= 1.0:
+            raise ValueError(f"tail_rebalance_min_share must be below 1 (a share of the finish), got "
+                             f"{self.tail_rebalance_min_share}")
         if not 0.0 < self.recon_fill_share <= 1.0:
             raise ValueError(f"recon_fill_share must be in (0, 1], got {self.recon_fill_share}")
         if self.recon_give_up_after < 1:

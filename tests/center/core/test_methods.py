@@ -66,6 +66,7 @@ def test_switching_policy_has_no_roles() -> None:
     {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (0, 1.5)},
     {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (3, 3), "region_index": 0},
     {"recon_fill_share": 0.0}, {"recon_fill_share": 1.5}, {"recon_fill_max_s": -1.0},
+    {"tail_rebalance_min_share": 1.0}, {"tail_rebalance_min_gain_s": float("nan")},
 ])
 def test_bad_method_parameters_are_refused(bad: dict) -> None:
     with pytest.raises(ValueError):
