@@ -208,10 +208,11 @@ WHY: dict[str, str] = {
                "reconstruction tasks (compare NoRe, the same exploration without them, and Ours' O-Comp gain)",
     "dong-tc25": "see 'Ours below Dong in T-C': the two do different amounts of work",
     "dong-tlb": "Ours' idle time is mostly the tail of the mission, when the last robots finish tasks the "
-                "idle ones could not reach sooner (work stealing moves a queued task only then)",
-    "ours-tlb": "the remaining idle time is the mission's tail: the last robots finish single tasks the others "
-                "cannot share, often within 10-15 s of each other, too little for the reconstruction view an "
-                "idle robot gets when one fits (recon_fill_idle), and every robot waits for the end check",
+                "idle ones could not reach sooner (the work queued behind them is shared out again: "
+                "work_stealing, tail_rebalance)",
+    "ours-tlb": "the remaining idle time is the mission's last tenth: the last robots finish the tasks they are on, "
+                "which no idle robot would reach sooner (what is queued behind them is shared out again, "
+                "tail_rebalance), and a robot far from every object left gets no fill view (recon_fill_idle)",
     "dong-ocomp": "the head camera sees most of each object from the many exploration viewpoints, and the "
                   "paper's completeness test (mean max-normalised score < 0.2) passes most objects after "
                   "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
