@@ -58,8 +58,8 @@ _TAKE_OVER_SHARE = 0.7
 _VIEW_SCAN_S = 10.0
 """Rough seconds of a reconstruction view at its viewpoint (arm out, the hand camera's scan): 2-17 s measured."""
 _TAKE_OVER_MARGIN_S = 10.0
-_REBALANCE_MAX_TASKS = 32  # more unstarted tasks than this: not a mission's end (and the search grows as T^2)
 """An idle robot takes over a task another robot is driving to only when it gets there this much sooner."""
+_REBALANCE_MAX_TASKS = 32  # more unstarted tasks than this: not a mission's end (and the search grows as T^2)
 _TRAIL_CODE_BASE = 1 << 20  # cell code = iy * base + ix (planning cells from the map's origin)
 _ROBOT_CONTACT_MARGIN_M = 0.15
 """A failed route's contact spot this close to another robot's body (beyond the radii) was that robot."""
