@@ -874,8 +874,7 @@ class MissionCore:
             if i > robot.task_index:  # the task in progress has had its switches
                 total += self._switches(mode, task) * self.params.mode_switch_estimate_s
             mode = task.run_mode
-            total += self._drive_left(robot, i) + (_VIEW_SCAN_S if task.kind is TaskKind.RECONSTRUCTION
-                                                   else _TASK_OVERHEAD_S)
+            total += self._drive_left(robot, i) + self._task_seconds(task)
         return total
 
     def _drive_left(self, robot: RobotRecord, index: int) -> float:

@@ -99,10 +99,6 @@ class TailPlan:
     def makespan(self) -> float:
         return float(self.finish_s.max()) if len(self.finish_s) else 0.0
 
-    @property
-    def total(self) -> float:
-        return float(self.finish_s.sum())
-
 
 _TOTAL_WEIGHT = 0.05
 """How much the robots' summed finishing times count against the makespan: ties in the makespan go to the
@@ -173,19 +169,14 @@ def greedy_insertion(problem: TailProblem, leg: np.ndarray) -> list[list[int]]:
 def _insertion_deltas(L: list[list[float]], work: list[float], r: int, robot: int, tour: list[int],
                       j: int) -> list[tuple[int, float]]:
     """(position, added seconds) for inserting task ``j`` at each position of ``robot``'s ``tour``."""
-    out = []
-    u = robot
-    w = work[j]
+    nodes = [robot] + [r + t for t in tour]  # the node before each position
     row_j = L[r + j]
-    for pos in range(len(tour) + 1):
-        added = L[u][j] + w
-        if pos < len(tour):
-            v = tour[pos]
-            added += row_j[v] - L[u][v]
-            u_next = r + v
+    out = []
+    for pos, u in enumerate(nodes):
+        added = L[u][j] + work[j]
+        if pos < len(tour):  # j goes between u and the task now at pos
+            added += row_j[tour[pos]] - L[u][tour[pos]]
         out.append((pos, added))
-        if pos < len(tour):
-            u = u_next
     return out
 
 
@@ -221,21 +212,18 @@ def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_m
                 for b in range(r):
                     if b != a and allowed[b] is not None and j not in allowed[b]:
                         continue
+                    # b's tour before the insertion, when it starts, and the finish of everyone but b
                     if b == a:
-                        others = _others_max(finish, a, a)
-                        for q, added in _insertion_deltas(L, work, r, a, rest, j):
-                            if q == p:
-                                continue
-                            f = fa + added
-                            s = max(others, f) + _TOTAL_WEIGHT * (total - finish[a] + f)
-                            if s < score - 1e-6 and (best is None or s < best[0]):
-                                best = (s, a, p, b, q)
-                        continue
-                    others = _others_max(finish, a, b)
-                    base = total - finish[a] - finish[b] + fa
-                    for q, added in _insertion_deltas(L, work, r, b, tours[b], j):
-                        fb = finish[b] + added
-                        s = max(others, fa, fb) + _TOTAL_WEIGHT * (base + fb)
+                        target, start, others, base = rest, fa, _others_max(finish, a, a), total - finish[a]
+                    else:
+                        target, start = tours[b], finish[b]
+                        others = max(_others_max(finish, a, b), fa)
+                        base = total - finish[a] - finish[b] + fa
+                    for q, added in _insertion_deltas(L, work, r, b, target, j):
+                        if b == a and q == p:
+                            continue  # back where it was
+                        fb = start + added
+                        s = max(others, fb) + _TOTAL_WEIGHT * (base + fb)
                         if s < score - 1e-6 and (best is None or s < best[0]):
                             best = (s, a, p, b, q)
         if best is None:
