@@ -757,8 +757,9 @@ class MissionCore:
             min(self.params.recon_fill_share * horizon, self.params.recon_fill_max_s)
         if not yields and horizon < self.params.recon_fill_min_s:
             return set()
-        plans = self.objects.fill_plans(snapshot.planning, snapshot.grid, max(self.params.recon_objects_per_round,
-                                                                             2 * len(idle)))
+        plans = self.objects.fill_plans(snapshot.planning, snapshot.grid,
+                                        max(self.params.recon_objects_per_round, 2 * len(idle)),
+                                        np.array([(r.x, r.y) for r in idle]), self.params.recon_fill_nearest)
         changed: set[str] = set()
         for robot in idle:
             best: tuple[float, Task, ReconPlan] | None = None

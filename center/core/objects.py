@@ -221,11 +221,14 @@ class ObjectReconstruction:
             plans.append(ReconPlan.of(t))
         return released + plans
 
-    def fill_plans(self, planning: Any, occupancy: Any, objects: int) -> list[ReconPlan]:
+    def fill_plans(self, planning: Any, occupancy: Any, objects: int, near: np.ndarray | None = None,
+                   nearest: int = 0) -> list[ReconPlan]:
         """Views for robots that would otherwise wait until the mission's end: the ``objects`` least complete
         objects with no view pending and assessed since their last view, judged complete or not (the
         completeness test left out; the viewpoint history -- which that assessment fed --, task budget and
-        coverage thresholds kept).
+        coverage thresholds kept), and besides them the ``nearest`` such objects to each point of ``near``
+        (the waiting robots, (N, 2); by the centroid of the object's points), whose views a robot can reach
+        within a fill view's time when the least complete ones lie across the scene.
 
         Why: near a mission's end one robot is still driving to the last frontiers while the others have
         nothing to do (three quarters of the waiting time came after a robot's last task). An object that
@@ -242,6 +245,12 @@ class ObjectReconstruction:
                   and self._budget_left(s) > 0 and not self.history.no_more_tasks(s.instance)]
         scored.sort(key=lambda s: (-(s.mean_score or 0.0), s.instance))
         chosen = scored[:objects]
+        if nearest > 0 and near is not None and len(near) and len(scored) > objects:
+            rest = scored[objects:]
+            centres = np.array([self.map.points(s.instance)[:, :2].mean(axis=0) for s in rest])
+            gaps = np.linalg.norm(centres[None, :, :] - np.asarray(near, dtype=float)[:, None, :2], axis=2)
+            picked = np.unique(np.argsort(gaps, axis=1, kind="stable")[:, :nearest])
+            chosen += [rest[i] for i in picked]
         growth = self.params.recon_reassess_growth
         stale = [s for s in chosen if s.instance not in self._fill
                  or s.points > (1.0 + growth) * max(self._fill[s.instance][0], 1)]

@@ -17,6 +17,9 @@ from ..params_mapping import params_from_mapping
 MODE_POLICIES = ("switch", "fixed", "reconstructor")
 
 
+_SCALAR_TYPES: dict[str, type | tuple[type, ...]] = {"int": int, "float": (int, float), "bool": bool, "str": str}
+"""What a config file's value must be for each scalar field type (an int field given 2.5 slices nothing)."""
+
 REGION_FIELDS: tuple[str, ...] = ("region_points", "region_labels", "region_index")
 """The fields that make a mission one region of a pre-split scene (NBO x4, set by the experiment harness)."""
 
@@ -136,6 +139,11 @@ class MissionParams:
     """A fill view takes at most this long (a view near the robot): a round with no exploration task also
     comes mid-mission, when every frontier is being driven to, and the robot must be back on call when the
     next frontiers come (large seed 4, without it: two robots sent on 75 s and 106 s views at 190 s, T-C +23 %)."""
+    recon_fill_nearest: int = 3
+    """Besides the least complete objects, each waiting robot's nearest this many objects with no view pending
+    offer fill views (``ObjectReconstruction.fill_plans``): the least complete ones often lie across the scene,
+    beyond ``recon_fill_max_s``, and the robot waited to the end (large seed 18: three robots for 35-47 s, the
+    nearest of 24 such views 40 s away)."""
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts
@@ -199,6 +207,9 @@ class MissionParams:
             keys.check_id(rid, "robot id")
         for f in fields(self):
             value = getattr(self, f.name)
+            wanted = _SCALAR_TYPES.get(str(f.type))
+            if wanted is not None and (not isinstance(value, wanted) or (f.type != "bool" and isinstance(value, bool))):
+                raise ValueError(f"MissionParams.{f.name} must be {f.type}, got {value!r}")
             if isinstance(value, bool | str | tuple):
                 continue
             if not math.isfinite(value) or value < 0:

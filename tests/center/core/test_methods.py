@@ -67,6 +67,8 @@ def test_switching_policy_has_no_roles() -> None:
     {"region_points": (0.0, 0.0, 1.0, 1.0), "region_labels": (3, 3), "region_index": 0},
     {"recon_fill_share": 0.0}, {"recon_fill_share": 1.5}, {"recon_fill_max_s": -1.0},
     {"tail_rebalance_min_share": 1.0}, {"tail_rebalance_min_gain_s": float("nan")},
+    {"recon_fill_nearest": -1}, {"recon_fill_nearest": 2.5}, {"recon_fill_nearest": "3"},
+    {"reconstruction": 1}, {"explorer_speed": True}, {"segmenter": 3},
 ])
 def test_bad_method_parameters_are_refused(bad: dict) -> None:
     with pytest.raises(ValueError):
@@ -251,8 +253,9 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
     errand = ReconPlan(13, 10.0, 8.0, 0.0, (10.3, 8.0, 0.8, 0.0, -0.3), (10.8, 8.0, 0.5), 20.0)  # 33 s: over 30
     asked: list[int] = []
 
-    def fill_plans(_planning, _grid, objects):
+    def fill_plans(_planning, _grid, objects, waiting, nearest):
         asked.append(objects)
+        assert waiting.tolist() == [[10.0, 0.0]] and nearest == 3  # the waiting robot asks for its nearest objects
         return [far, errand, near]
 
     snap = SimpleNamespace(planning=None, grid=None)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 import center.core.objects as objects_module
@@ -178,3 +179,29 @@ def test_fill_views_come_from_the_least_complete_objects_with_none_pending(monke
     comp.task_created(_task("t2", plans[1]))  # object 5 got a view: pending now, out of the fill
     assert [p.instance for p in comp.fill_plans(None, None, objects=2)] == [6, 7]
     assert calls[-1][0] == [7]
+
+
+def test_fill_views_also_come_from_the_objects_nearest_each_waiting_robot(monkeypatch) -> None:
+    """Besides the least complete objects, the ``nearest`` objects to each waiting robot (by their points'
+    centroid) offer fill views: the least complete ones may lie across the scene, beyond a fill view's time."""
+    seen: list[list[int]] = []
+
+    def generator(observations, *_args, **_kw):
+        seen.append([o.instance for o in observations])
+        tasks = [SimpleNamespace(instance=o.instance, base_x=0.0, base_y=0.0, base_theta=0.0,
+                                 viewpoint=(0.0, 0.0, 0.8, 0.0, -0.3), target=(0.5, 0.0, 0.5), coverage=1.0)
+                 for o in observations]
+        return SimpleNamespace(objects=[], tasks=tasks)
+
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
+    centres = {5: (20.0, 20.0), 6: (1.0, 0.0), 7: (9.0, 0.0), 8: (0.0, 2.5), 9: (19.0, 0.0)}
+    monkeypatch.setattr(comp.map, "points", lambda i: np.array([[*centres[i], 0.4], [*centres[i], 0.6]]))
+    for instance, score in ((5, 0.9), (6, 0.1), (7, 0.2), (8, 0.3), (9, 0.15)):
+        comp.states[instance] = ObjectState(instance, "chair", points=3000, mean_score=score, dirty=False)
+    assert [p.instance for p in comp.fill_plans(None, None, 1)] == [5]  # no robot given: the least complete
+    robots = np.array([[0.0, 0.0], [20.0, 0.0]])
+    got = [p.instance for p in comp.fill_plans(None, None, 1, robots, nearest=1)]
+    assert got == [5, 9, 6]  # the least complete, then robot 1's nearest (9) and robot 0's (6), by mean score
+    assert sorted(p.instance for p in comp.fill_plans(None, None, 1, robots[:1], nearest=2)) == [5, 6, 8]
+    assert [p.instance for p in comp.fill_plans(None, None, 1, robots, nearest=0)] == [5]
