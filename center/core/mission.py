@@ -739,7 +739,8 @@ class MissionCore:
         when the round found no exploration task (mid-mission, a robot busy with a fill view was missing when
         the next frontiers came: one small scene took 73 % longer). Each idle robot that got nothing this
         round (no task, nothing to steal) takes the reconstruction view, among those of the least complete
-        objects with none pending (``ObjectReconstruction.fill_plans``), with the most coverage per second
+        objects with none pending and of the ``recon_fill_nearest`` such objects nearest each waiting robot
+        (``ObjectReconstruction.fill_plans``), with the most coverage per second
         that it would finish (drive, mode switches and scan: ``_view_seconds``) within ``recon_fill_share`` of
         the busiest robot's remaining work (``_work_left``) and within ``recon_fill_max_s``. One view per
         robot and round, one per object at a time; a robot frozen to exploration (NoSw) takes none. Returns

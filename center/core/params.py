@@ -127,7 +127,7 @@ class MissionParams:
     taken) instead of waiting for those objects' next assessment (``ObjectReconstruction.plan``)."""
     recon_fill_idle: bool = True
     """When a round finds no exploration task, a robot left with nothing to do while another still works gets
-    a view of one of the least complete objects with none pending, complete or not (task-flow, robots that may
+    a view of one of the least complete objects with none pending, or of those nearest it, complete or not (task-flow, robots that may
     reconstruct; ``MissionCore._fill_idle``); without ``recon_fill_yields`` only a view done within
     ``recon_fill_share`` of the busiest robot's remaining work."""
     recon_fill_share: float = 0.8
