@@ -933,6 +933,7 @@ class MissionCore:
             return set()
         robot.path = taken
         donor.path = donor.path[:keep_to]
+        self._hand_back(donor, tail, moved)  # what the thief cannot reach is free to plan or offer again
         self.planning.tasks_stolen += len(moved)
         self.events.emit(self.now, "tasks_stolen", robot=robot.id, donor=donor.id,
                          tasks=[t.id for t in moved])

@@ -161,6 +161,27 @@ def test_an_idle_robot_takes_the_tail_of_the_longest_queue() -> None:
     assert any(e["type"] == "tasks_stolen" for e in core.events.recent)
 
 
+def test_a_stolen_task_the_thief_cannot_reach_is_handed_back(monkeypatch) -> None:
+    """The tail's tasks with no route from the idle robot leave the donor too: their frontiers are free to plan
+    again and a reconstruction viewpoint among them is offered to the others, not left pending for ever."""
+    from protocol import Task
+
+    core = _core_with_queue(5)
+    r0, r1 = core.robots["r0"], core.robots["r1"]
+    r0.path[4] = Task(id="t4", kind=TaskKind.RECONSTRUCTION, x=4.0, y=0.0, theta=0.0, target_instance=7)
+    for task in r0.path:
+        core._task_targets[task.id] = (task.x, task.y)
+    released: list[str] = []
+    monkeypatch.setattr(core.objects, "task_released", lambda task: released.append(task.id))
+    straight = core.planner.reroute
+    monkeypatch.setattr(core.planner, "reroute", lambda snap, robot, start, rest: straight(
+        snap, robot, start, [t for t in rest if robot.id != "r1" or t.id not in ("t4", "t5")]))
+    assert core._steal_for_idle([r0, r1], {"r1"}, None, set()) == {"r0", "r1"}
+    assert [t.id for t in r0.path] == ["t0", "t1", "t2"] and [t.id for t in r1.path] == ["t3"]
+    assert released == ["t4"] and "t5" not in core._task_targets and "t3" in core._task_targets
+    assert core.planning.tasks_stolen == 1
+
+
 def test_a_single_queued_task_moves_only_when_the_idle_robot_gets_there_first() -> None:
     from protocol import Task
 
