@@ -583,12 +583,11 @@ class MissionCore:
         self.events.emit(self.now, "task_done" if ok else "task_failed", robot=robot.id, task=task.id,
                          task_kind=str(task.kind), x=round(task.x, 3), y=round(task.y, 3))
         targets = self._task_targets.pop(task.id, None)
-        spare = task.id in self._fill_ids and self.params.recon_fill_spare_scans
         self._fill_ids.discard(task.id)
         if targets is not None and len(targets):
             self._attempts.append(targets)
         if task.kind is TaskKind.RECONSTRUCTION:
-            self.objects.task_finished(task, ok, spare)
+            self.objects.task_finished(task, ok)
         if not ok:
             robot.failed_at = self.now
             self._remember_bump(robot, task)

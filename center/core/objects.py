@@ -332,11 +332,7 @@ class ObjectReconstruction:
         before = float(state.points) if self.params.recon_history_gain == "surface" else state.completeness
         self._task_info[task.id] = (task.target_instance, task.viewpoint, before)
 
-    def task_finished(self, task: Task, ok: bool, spare: bool = False) -> None:
-        """A reconstruction task ended: its object is assessed again in the next round -- unless the task was
-        ``spare`` (a fill view, ``recon_fill_spare_scans``): then what it scanned is taken as assessed, so that
-        the robots' spare time makes no work for the mission (its object's fill views are still generated
-        again from the grown scan)."""
+    def task_finished(self, task: Task, ok: bool) -> None:
         info = self._task_info.pop(task.id, None)
         if info is None:
             return
@@ -344,10 +340,7 @@ class ObjectReconstruction:
         state = self.states.get(instance)
         if state is not None:
             state.pending.discard(task.id)
-            if spare and not state.dirty and instance in self.map.instance_ids():
-                state.points = state.assessed_points = len(self.map.points(instance))
-            else:
-                state.dirty = True
+            state.dirty = True
         if ok:
             self._awaiting.append((instance, viewpoint, before))
 

@@ -150,11 +150,6 @@ class MissionParams:
     offer fill views (``ObjectReconstruction.fill_plans``): the least complete ones often lie across the scene,
     beyond ``recon_fill_max_s``, and the robot waited to the end (large seed 18: three robots for 35-47 s, the
     nearest of 24 such views 40 s away)."""
-    recon_fill_spare_scans: bool = True
-    """What a yielding fill view scanned is taken as its object's assessment (no re-assessment, so no new
-    reconstruction tasks, follows from it; ``ObjectReconstruction.task_finished``): spare time makes no work for
-    the mission. Without it, fill views from the nearest objects (twelve large seeds) left T-LB at half but made
-    T-C 7 % longer: their objects, re-assessed, called for 11-15 more reconstruction tasks in three runs."""
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts

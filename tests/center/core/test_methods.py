@@ -410,18 +410,6 @@ def test_fill_views_persist_with_the_mission(monkeypatch) -> None:
     assert again._fill_ids == {fill.id} and again._on_fill(a1)
 
 
-@pytest.mark.parametrize("spare", [True, False])
-def test_a_finished_fill_view_tells_its_object_it_was_spare(monkeypatch, spare: bool) -> None:
-    """The fill view's end reaches the object as spare time (``recon_fill_spare_scans``): no re-assessment and
-    so no new reconstruction tasks follow from it; a mission's own reconstruction task is not spare."""
-    core, _r0, r1, fill = _on_a_fill_view(monkeypatch, recon_fill_spare_scans=spare)
-    told: list[tuple[str, bool, bool]] = []
-    monkeypatch.setattr(core.objects, "task_finished", lambda task, ok, spare=False: told.append((task.id, ok, spare)))
-    core._task_finished(r1, fill)
-    core._task_finished(r1, fill.model_copy(update={"id": "t99"}))
-    assert told == [(fill.id, True, spare), ("t99", True, False)] and not core._fill_ids
-
-
 @pytest.mark.parametrize("yields", [False, True])
 def test_the_wait_is_filled_only_in_rounds_that_found_no_exploration_task(monkeypatch, yields: bool) -> None:
     """Mid-mission a robot away on a fill view is missing when the next frontiers come (or, when the view gives

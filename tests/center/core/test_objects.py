@@ -205,22 +205,3 @@ def test_fill_views_also_come_from_the_objects_nearest_each_waiting_robot(monkey
     assert got == [5, 9, 6]  # the least complete, then robot 1's nearest (9) and robot 0's (6), by mean score
     assert sorted(p.instance for p in comp.fill_plans(None, None, 1, robots[:1], nearest=2)) == [5, 6, 8]
     assert [p.instance for p in comp.fill_plans(None, None, 1, robots, nearest=0)] == [5]
-
-
-def test_a_spare_view_makes_no_work_for_the_mission(monkeypatch) -> None:
-    """A finished task calls for its object's re-assessment (new reconstruction tasks may follow); a spare one
-    (a fill view) does not: what it scanned counts as assessed, and a later growth is measured from there."""
-    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
-    monkeypatch.setattr(comp.map, "instance_ids", lambda: [5, 6])
-    monkeypatch.setattr(comp.map, "points", lambda _i: np.zeros((3400, 3)))
-    plan = ReconPlan(5, 1.0, 0.0, 0.0, (1.2, 0.0, 0.8, 0.0, -0.3), (1.8, 0.0, 0.5), 2.0)
-    for instance, spare in ((5, True), (6, False)):
-        comp.states[instance] = ObjectState(instance, "chair", points=3000, assessed_points=3000, mean_score=0.1,
-                                            dirty=False)
-        task = _task(f"f{instance}", ReconPlan(instance, *[getattr(plan, f) for f in ("x", "y", "theta")],
-                                               plan.viewpoint, plan.target, 2.0))
-        comp.task_created(task)
-        comp.task_finished(task, ok=True, spare=spare)
-        assert not comp.states[instance].pending
-    assert not comp.states[5].dirty and comp.states[5].assessed_points == 3400
-    assert comp.states[6].dirty and comp.states[6].assessed_points == 3000
