@@ -145,11 +145,13 @@ class MissionParams:
     """A fill view takes at most this long (a view near the robot): a round with no exploration task also
     comes mid-mission, when every frontier is being driven to, and the robot must be back on call when the
     next frontiers come (large seed 4, without it: two robots sent on 75 s and 106 s views at 190 s, T-C +23 %)."""
-    recon_fill_nearest: int = 3
+    recon_fill_nearest: int = 0
     """Besides the least complete objects, each waiting robot's nearest this many objects with no view pending
     offer fill views (``ObjectReconstruction.fill_plans``): the least complete ones often lie across the scene,
     beyond ``recon_fill_max_s``, and the robot waited to the end (large seed 18: three robots for 35-47 s, the
-    nearest of 24 such views 40 s away)."""
+    nearest of 24 such views 40 s away). A trade, off by default: at 3, ten seeds of medium and large scenes
+    (session 18, BENCHMARKS.md) had T-LB 0.047 -> 0.021 and O-Comp +1.1 points, but T-C +7 % (p 0.017): robots
+    away on these views, in the reconstructor's mode, are elsewhere when the next frontiers come."""
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts

@@ -293,14 +293,16 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
     far = ReconPlan(12, 10.0, 30.0, 0.0, (10.3, 30.0, 0.8, 0.0, -0.3), (10.8, 30.0, 0.5), 9.0)
     errand = ReconPlan(13, 10.0, 8.0, 0.0, (10.3, 8.0, 0.8, 0.0, -0.3), (10.8, 8.0, 0.5), 20.0)  # 33 s: over 30
     asked: list[int] = []
+    nearests: list[int] = []
 
     def fill_plans(_planning, _grid, objects, waiting, nearest):
         asked.append(objects)
-        assert waiting.tolist() == [[10.0, 0.0]] and nearest == 3  # the waiting robot asks for its nearest objects
+        assert waiting.tolist() == [[10.0, 0.0]]  # the waiting robot, for the objects nearest it
+        nearests.append(nearest)
         return [far, errand, near]
 
     snap = SimpleNamespace(planning=None, grid=None)
-    core = _core_with_queue(0, recon_fill_yields=False)
+    core = _core_with_queue(0, recon_fill_yields=False, recon_fill_nearest=2)
     monkeypatch.setattr(core.objects, "fill_plans", fill_plans)
     r0, r1 = core.robots["r0"], core.robots["r1"]
     r0.path = [Task(id="t0", kind=TaskKind.EXPLORATION, x=-5.0, y=0.0, theta=0.0, route=[(0.0, 0.0), (-5.0, 0.0)])]
@@ -313,6 +315,7 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
     assert task.transit_m is not None  # routed like any reconstruction task: arm tucked until near the view
     assert core.objects.states[11].pending == {task.id} and core.planning.tasks_filled == 1
     assert any(e["type"] == "idle_filled" and e["instance"] == 11 for e in core.events.recent)
+    assert nearests == [2]  # recon_fill_nearest reaches the object side
 
     frozen = _core_with_queue(0, mode_policy="fixed", explorer_share=1.0, recon_fill_yields=False)
     monkeypatch.setattr(frozen.objects, "fill_plans", fill_plans)
