@@ -133,9 +133,10 @@ class MissionParams:
     taken) instead of waiting for those objects' next assessment (``ObjectReconstruction.plan``)."""
     recon_fill_idle: bool = True
     """When a round finds no exploration task, a robot left with nothing to do while another still works gets
-    a view of one of the least complete objects with none pending, or of those nearest it, complete or not (task-flow, robots that may
-    reconstruct; ``MissionCore._fill_idle``); without ``recon_fill_yields`` only a view done within
-    ``recon_fill_share`` of the busiest robot's remaining work."""
+    a view of one of the least complete objects with none pending (or of those nearest it,
+    ``recon_fill_nearest``), complete or not (task-flow, robots that may reconstruct; ``MissionCore._fill_idle``);
+    without ``recon_fill_yields`` only a view done within ``recon_fill_share`` of the busiest robot's remaining
+    work."""
     recon_fill_share: float = 0.8
     """Without ``recon_fill_yields``: a fill view (drive, mode switches, scan) must end within this share of the
     busiest robot's remaining work, so that it does not outlast the mission: the estimates are rough."""
@@ -149,9 +150,9 @@ class MissionParams:
     """Besides the least complete objects, each waiting robot's nearest this many objects with no view pending
     offer fill views (``ObjectReconstruction.fill_plans``): the least complete ones often lie across the scene,
     beyond ``recon_fill_max_s``, and the robot waited to the end (large seed 18: three robots for 35-47 s, the
-    nearest of 24 such views 40 s away). A trade, off by default: at 3, ten seeds of medium and large scenes
-    (session 18, BENCHMARKS.md) had T-LB 0.047 -> 0.021 and O-Comp +1.1 points, but T-C +7 % (p 0.017): robots
-    away on these views, in the reconstructor's mode, are elsewhere when the next frontiers come."""
+    nearest of 24 such views 40 s away). A trade, off by default: at 3, ten seeds of each size class (session 18,
+    BENCHMARKS.md) had T-LB 0.048 -> 0.020 and O-Comp +1.0 point, but T-C +6.6 % (p 0.010): robots away on these
+    views, in the reconstructor's mode, are elsewhere when the next frontiers come."""
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts
