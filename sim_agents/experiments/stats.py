@@ -212,7 +212,8 @@ WHY: dict[str, str] = {
                 "work_stealing, tail_rebalance)",
     "ours-tlb": "the remaining idle time is the mission's last tenth: the last robots finish the tasks they are on, "
                 "which no idle robot would reach sooner (what is queued behind them is shared out again, "
-                "tail_rebalance), and a robot far from every object left gets no fill view (recon_fill_idle)",
+                "tail_rebalance), and a robot far from the least complete objects gets no fill view (recon_fill_idle; "
+                "recon_fill_nearest offers the objects near it: T-LB 0.048 -> 0.020 over 30 runs, but T-C +6.6 %)",
     "dong-ocomp": "the head camera sees most of each object from the many exploration viewpoints, and the "
                   "paper's completeness test (mean max-normalised score < 0.2) passes most objects after "
                   "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
