@@ -680,8 +680,7 @@ class MissionCore:
                      if t.kind is TaskKind.RECONSTRUCTION}
             self.objects.plans_unassigned([p for p in recon if (p.instance, p.viewpoint) not in given])
         if self.params.work_stealing and not self.params.synchronous:
-            changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended},
-                                            narrow=final_check or relaxed)
+            changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
         explorations = sum(1 for t in outcome.tasks if t.kind is TaskKind.EXPLORATION)
         if self.params.tail_rebalance and explorations == 0 and not self.params.synchronous \
                 and self.params.mode_policy != "fixed":
@@ -712,7 +711,7 @@ class MissionCore:
         return out, generated
 
     def _steal_for_idle(self, active: list[RobotRecord], hungry: set[str], snapshot: Any,
-                        served: set[str], narrow: bool = False) -> set[str]:
+                        served: set[str]) -> set[str]:
         """An idle robot that got nothing this round takes the tail of the longest queue.
 
         The task-flow only appends, so near the end of a mission one robot can hold a long queue
@@ -722,25 +721,14 @@ class MissionCore:
         would reach the first stolen task sooner than the donor would (a single queued task far from
         the idle robot stays where it is). Frozen roles (NoSw) only trade within a role. A robot whose own
         task failed in the last ``steal_after_failure_s`` takes nothing: it may be wedged where it stands,
-        and what it took would fail with it. A robot with no route to the tail on the round's map (``narrow``:
-        that map already cuts corners) tries the map whose diagonal steps may cut corners
-        (``steal_corner_cut``). Returns the robots whose paths changed.
+        and what it took would fail with it. Returns the robots whose paths changed.
         """
         changed: set[str] = set()
         calm = self.now - self.params.steal_after_failure_s
         idle = [r for r in sorted(active, key=lambda r: r.id)
                 if r.id in hungry and r.remaining == 0 and r.id not in served and r.failed_at <= calm]
-        built: list[Any] = []
-
-        def corner_cut() -> Any:
-            if not built:
-                built.append(self._planning_snapshot(active, narrow=True))
-            return built[0]
-
-        fallback = corner_cut if self.params.steal_corner_cut and self.params.relaxed_corner_cut and not narrow \
-            else None
         for robot in idle:
-            changed |= self._steal_tail(robot, active, snapshot, fallback) or self._take_over(robot, active, snapshot)
+            changed |= self._steal_tail(robot, active, snapshot) or self._take_over(robot, active, snapshot)
         return changed
 
     def _fill_idle(self, active: list[RobotRecord], hungry: set[str], snapshot: Any, served: set[str]) -> set[str]:
@@ -924,8 +912,7 @@ class MissionCore:
         return [d for d in active if d.id != robot.id and not d.lost and d.acked_revision >= d.revision
                 and (role is None or self.role_of(d.id) is role)]
 
-    def _steal_tail(self, robot: RobotRecord, active: list[RobotRecord], snapshot: Any,
-                    corner_cut: Callable[[], Any] | None = None) -> set[str]:
+    def _steal_tail(self, robot: RobotRecord, active: list[RobotRecord], snapshot: Any) -> set[str]:
         donors = [d for d in self._peers(robot, active)
                   if len(d.path) - d.task_index - 1 >= self.params.steal_min_queue]
         if not donors:
@@ -939,8 +926,6 @@ class MissionCore:
         if np.hypot(*(np.array([tail[-1].x, tail[-1].y]) - here)) < np.hypot(*(np.array([tail[0].x, tail[0].y]) - here)):
             tail = tail[::-1]
         moved = self.planner.reroute(snapshot, robot, None, tail)
-        if not moved and corner_cut is not None:  # cut off on this map: the map the robot may have come by
-            moved = self.planner.reroute(corner_cut(), robot, None, tail)
         if not moved:
             return set()
         taken = self._transited(robot, robot.path + moved, len(robot.path))

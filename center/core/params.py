@@ -85,13 +85,6 @@ class MissionParams:
     """A robot takes no other robot's tasks until this long after a task of its own failed: a robot wedged
     where it stands fails the tasks it takes (session 8's quick suite, 15 missions: 7 of the 22 stolen tasks that
     robots which had failed within 10 s finished failed, against 14 of 206 for the other thieves)."""
-    steal_corner_cut: bool = False
-    """An idle robot with no route to the tail it would take, on a round's map, tries the map whose diagonal
-    steps may cut corners (``relaxed_corner_cut``; the relaxed round's): a robot that came into a region by such
-    a step is cut off from the rest on the strict map, and got nothing while the others' queues grew (large
-    seed 7, with ``recon_fill_nearest``: two robots for 30 s while two others held 20-50 tasks each). Off: at the
-    defaults otherwise it changed 3 of 19 runs, T-C -0.03 / +0.56 / -0.29 min and T-LB up in all three (session 18,
-    BENCHMARKS.md)."""
     synchronous: bool = False
     """NoFlow: plan only when every robot has finished its path (the synchronous baseline)."""
     depth_stride: int = 4

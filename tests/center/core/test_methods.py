@@ -182,26 +182,6 @@ def test_a_stolen_task_the_thief_cannot_reach_is_handed_back(monkeypatch) -> Non
     assert core.planning.tasks_stolen == 1
 
 
-@pytest.mark.parametrize("allowed", [True, False])
-def test_a_robot_cut_off_on_the_strict_map_steals_by_the_corner_cut_one(monkeypatch, allowed: bool) -> None:
-    """r1 has no route to r0's tail on the round's map (it came in by a diagonal step past a corner): the steal
-    tries the map that may cut corners (``steal_corner_cut``), built once; not in a round whose map already
-    does, nor when turned off."""
-    core = _core_with_queue(5, steal_corner_cut=allowed)
-    r0, r1 = core.robots["r0"], core.robots["r1"]
-    built: list[dict] = []
-    monkeypatch.setattr(core, "_planning_snapshot", lambda *_a, **k: built.append(k) or SimpleNamespace(narrow=True))
-    straight = core.planner.reroute
-    monkeypatch.setattr(core.planner, "reroute", lambda snap, robot, start, rest: straight(snap, robot, start, rest)
-                        if robot.id == "r0" or getattr(snap, "narrow", False) else [])
-    assert core._steal_for_idle([r0, r1], {"r1"}, None, set(), narrow=True) == set() and not built
-    got = core._steal_for_idle([r0, r1], {"r1"}, None, set())
-    if allowed:
-        assert got == {"r0", "r1"} and [t.id for t in r1.path] == ["t5", "t4", "t3"] and built == [{"narrow": True}]
-    else:
-        assert got == set() and not built and len(r0.path) == 6
-
-
 def test_a_single_queued_task_moves_only_when_the_idle_robot_gets_there_first() -> None:
     from protocol import Task
 
