@@ -26,7 +26,8 @@ that mode's robots, order each cluster as an open path from the robot's end poin
 Travel distances are the problem's cost matrix (graph distances); the centroid ω_r of a cluster is
 its weighted medoid (the member task minimising the summed distance to the others), since a mean
 point is not a graph node. Tasks unreachable (inf) from every robot are dropped up front; a task whose
-mode's robots all fail to reach it is dropped after the split. Deterministic for a seed: the SA runs a
+mode's robots all fail to reach it is dropped after the split, and the SA weighs each such task above any
+drive or load imbalance (``_Evaluator.drop_penalty``), so a split that reaches more tasks always wins. Deterministic for a seed: the SA runs a
 fixed number of steps; ``time_budget_s`` only stops it early on a slow machine.
 """
 
@@ -158,6 +159,12 @@ class _Evaluator:
             m: np.array([max(float(rb.speeds.get(m, 1.0)), 1e-6) for rb in problem.robots]) for m in Mode
         }
         self.robots = problem.robots
+        # a task left without an owner by a mode split (its mode's robots all fail to reach it) costs more
+        # than any drive and any load imbalance another split could bring: without it, the split that drops
+        # every task scored best (no drive, even loads) and three hungry robots got nothing for 4 s
+        slowest = min(float(v.min()) for v in self.speed.values())
+        n_total = float(self.task_idx.size + self.remaining.sum())
+        self.drop_penalty = self.p.w_distance * big / slowest + self.p.w_capacity * (2.0 * n_total + 1.0) + 1.0
         self.cache: dict[tuple[bool, ...], tuple[float, np.ndarray]] = {}
 
     def _medoids(self, weights: np.ndarray, tasks: np.ndarray) -> np.ndarray:
@@ -239,8 +246,9 @@ class _Evaluator:
             mode = Mode.EXPLORER if flags[rb] else Mode.RECONSTRUCTOR
             legs = np.append(self.d_tt_f[members, med], min(self.d_rt[rb, med], self.big))
             e_d += float(self.robots[int(rb)].travel_seconds(legs, mode).sum())
-        # tasks nobody can take count as unassigned: they leave E_c's loads
+        # tasks this split leaves without an owner leave E_c's loads and pay ``drop_penalty`` each
         e = self.p.w_distance * e_d + self.p.w_capacity * capacity_energy(counts, self.remaining)
+        e += self.drop_penalty * float((owner < 0).sum())
         self.cache[key] = (e, owner)
         return e, owner
 
@@ -305,7 +313,7 @@ class MDMTSPAssigner:
         sa_deadline = t0 + 0.6 * p.time_budget_s
         steps = 0
         if n_exp and n_rec and r >= 2:
-            temp = p.sa_t0_fraction * max(energy, 1e-9)
+            temp = p.sa_t0_fraction * max(energy - ev.drop_penalty * float((owner < 0).sum()), 1e-9)
             for _ in range(p.sa_iterations):
                 if time.perf_counter() >= sa_deadline:
                     break

@@ -113,6 +113,35 @@ def test_task_unreachable_by_its_mode_is_dropped() -> None:
     assert out.tours["a"] == [0] and out.tours["b"] == []
 
 
+def test_split_that_reaches_every_task_beats_one_that_drops_them() -> None:
+    """Found in a large-scene run: the planning map had two parts; the busy explorer's queue ended in the
+    part with the reconstruction tasks, the three hungry robots stood in the part with the frontiers. The
+    split with one explorer (the busy one) and three reconstructors reached no task and scored best (no
+    drive, even loads): a round generated 11 tasks and gave none. With every robot an explorer save the
+    busy one, every task has an owner."""
+    speeds = {Mode.EXPLORER: 0.5, Mode.RECONSTRUCTOR: 0.25}
+    robots = [RobotSlot("busy", np.array([0.0, 0.0]), Mode.EXPLORER, 8, False, speeds),
+              RobotSlot("r1", np.array([10.0, 0.0]), Mode.RECONSTRUCTOR, 0, True, speeds),
+              RobotSlot("r2", np.array([10.0, 1.0]), Mode.EXPLORER, 1, True, speeds),
+              RobotSlot("r3", np.array([10.0, 2.0]), Mode.EXPLORER, 0, True, speeds)]
+    exp_xy = [np.array([11.0, float(i)]) for i in range(4)]
+    rec_xy = [np.array([0.0, 1.0 + i]) for i in range(3)]
+    tasks = ([TaskSlot(TaskKind.EXPLORATION, xy) for xy in exp_xy]
+             + [TaskSlot(TaskKind.RECONSTRUCTION, xy) for xy in rec_xy])
+    xy = np.array([r.xy for r in robots] + exp_xy + rec_xy)
+    part = np.array([0, 1, 1, 1] + [1] * 4 + [0] * 3)  # which part of the map each node lies in
+    cost = np.linalg.norm(xy[:, None] - xy[None, :], axis=2)
+    cost[part[:, None] != part[None, :]] = np.inf
+    problem = AssignmentProblem(robots, tasks, cost)
+    for seed in range(5):
+        assigner = MDMTSPAssigner(MDMTSPParams(max_leg_m=np.inf), seed=seed)
+        out = assigner.assign(problem)
+        _check_valid(problem, out.tours)
+        assert out.assigned() == set(range(7)), (seed, out.tours)
+        assert set(out.tours["busy"]) == {4, 5, 6}  # the reconstruction tasks, in its part
+        assert assigner.last_stats["dropped_unreachable"] == 0
+
+
 def test_initial_modes_proportion_and_preference() -> None:
     rng = np.random.default_rng(0)
     modes = [Mode.EXPLORER, Mode.RECONSTRUCTOR, Mode.RECONSTRUCTOR, Mode.EXPLORER]

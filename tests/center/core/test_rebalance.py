@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -81,6 +83,23 @@ def test_unreachable_tasks_stay_with_the_robot_that_reaches_them() -> None:
     _, after = solve_tail(problem, LEGS)
     assert after.tours == [[0, 1, 2], []]
     assert np.isfinite(after.makespan)
+
+
+def test_a_current_plan_with_an_unroutable_leg_is_left_as_it_is() -> None:
+    # robot 0 holds a task it cannot reach: no finite makespan to improve on, and no search (inf - inf
+    # warnings in the local search before)
+    robots = np.array([[0.0, 0.0], [1.0, 0.0]])
+    tasks = np.array([[0.0, 3.0], [0.0, 4.0]])
+    problem = _problem(robots, tasks, [[0, 1], []])
+    cost = problem.cost.copy()
+    cost[0, 2] = cost[2, 0] = np.inf
+    problem = TailProblem(cost, problem.start_s, problem.start_recon, problem.task_recon, problem.work_s,
+                          problem.current)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        before, after = solve_tail(problem, LEGS)
+    assert not np.isfinite(before.makespan)
+    assert after.tours == [[0, 1], []]
 
 
 def test_mode_switches_weigh_in() -> None:
