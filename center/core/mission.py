@@ -780,7 +780,7 @@ class MissionCore:
                 continue
             _, routed, plan = best
             task = routed.model_copy(update={"id": self._new_task_id()})
-            self.objects.task_created(task, fill=True)
+            self.objects.task_created(task)
             robot.path.append(task)
             if yields:
                 self._fill_ids.add(task.id)
@@ -1318,7 +1318,7 @@ class MissionCore:
             for i, task in enumerate(robot.path):
                 pts = targets.get(task.id)
                 if task.kind is TaskKind.RECONSTRUCTION and i >= robot.task_index:
-                    self.objects.task_created(task, fill=task.id in self._fill_ids)
+                    self.objects.task_created(task)
                 elif pts is not None and i >= robot.task_index:
                     self._task_targets[task.id] = pts
                 elif pts is not None and len(pts):

@@ -71,8 +71,6 @@ class ObjectState:
     pending_key: tuple[frozenset[str], int] | None = None
     """The pending tasks and the outstanding cap of its last assessment (one for spare robots is not repeated
     while they stay the same)."""
-    absorb: bool = False
-    """A fill view of it ended while it was judged complete: the next refresh counts its growth as assessed."""
 
 
 @dataclass(frozen=True)
@@ -119,7 +117,6 @@ class ObjectReconstruction:
         self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []
         self._released: list[tuple[ReconPlan, int]] = []  # viewpoints of lost robots' tasks, offers left
         self._fill: dict[int, tuple[int, list[ReconPlan]]] = {}  # fill views per object: (its points then, plans)
-        self._fill_tasks: set[str] = set()  # the fill views among the pending tasks (``task_created(fill=True)``)
         self.frames = 0
         self.assessments = 0
 
@@ -152,9 +149,6 @@ class ObjectReconstruction:
             if state is None:
                 state = self.states[obj.instance_id] = ObjectState(obj.instance_id)
             state.category = obj.category
-            if state.absorb:
-                state.absorb = False
-                state.assessed_points = max(state.assessed_points, obj.n_points)
             if obj.n_points != state.points:
                 state.points = obj.n_points
                 grown = state.points - state.assessed_points
@@ -327,11 +321,8 @@ class ObjectReconstruction:
                 keep.append((instance, viewpoint, before))
         self._awaiting = keep
 
-    def task_created(self, task: Task, fill: bool = False) -> None:
-        """A reconstruction task of this object went to a robot; ``fill``: a fill view (``fill_plans``)."""
+    def task_created(self, task: Task) -> None:
         assert task.target_instance is not None and task.viewpoint is not None
-        if fill:
-            self._fill_tasks.add(task.id)
         state = self.states.setdefault(task.target_instance, ObjectState(task.target_instance))
         self._released = [(p, n) for p, n in self._released
                           if not (p.instance == task.target_instance and p.viewpoint == tuple(task.viewpoint))]
@@ -346,15 +337,10 @@ class ObjectReconstruction:
         if info is None:
             return
         instance, viewpoint, before = info
-        fill = task.id in self._fill_tasks
-        self._fill_tasks.discard(task.id)
         state = self.states.get(instance)
         if state is not None:
             state.pending.discard(task.id)
-            if fill and state.complete and not self.params.recon_fill_reopens:
-                state.absorb = True  # a spare view: its scan is kept, the object's verdict stands
-            else:
-                state.dirty = True
+            state.dirty = True
         if ok:
             self._awaiting.append((instance, viewpoint, before))
 
@@ -372,7 +358,6 @@ class ObjectReconstruction:
                           for inst, vp, before in data.get("awaiting", [])]
 
     def task_withdrawn(self, task_id: str) -> None:
-        self._fill_tasks.discard(task_id)
         info = self._task_info.pop(task_id, None)
         if info is not None and info[0] in self.states:
             self.states[info[0]].pending.discard(task_id)

@@ -147,12 +147,6 @@ class MissionParams:
     nearest of 24 such views 40 s away). A trade, off by default: at 3, ten seeds of each size class (session 18,
     BENCHMARKS.md) had T-LB 0.048 -> 0.020 and O-Comp +1.0 point, but T-C +6.6 % (p 0.010): robots away on these
     views, in the reconstructor's mode, are elsewhere when the next frontiers come."""
-    recon_fill_reopens: bool = True
-    """A finished fill view makes its object due for a fresh assessment, as any reconstruction view does, even
-    when the object was judged complete; False: an object judged complete keeps its verdict after a fill view
-    (the scan is kept, its growth counted as assessed). Why: a fill view is spare time, and a fresh assessment
-    of an object near the completeness threshold can reopen it for a round of views (large seed 7 with
-    ``recon_fill_nearest = 3``: 30 reconstruction views instead of 6, T-C +1.7 min)."""
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts

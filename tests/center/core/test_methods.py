@@ -294,7 +294,6 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
     assert task.kind is TaskKind.RECONSTRUCTION and task.target_instance == 11 and task.route[0] == (10.0, 0.0)
     assert task.transit_m is not None  # routed like any reconstruction task: arm tucked until near the view
     assert core.objects.states[11].pending == {task.id} and core.planning.tasks_filled == 1
-    assert core.objects._fill_tasks == {task.id}  # the object side knows it for a fill view (recon_fill_reopens)
     assert any(e["type"] == "idle_filled" and e["instance"] == 11 for e in core.events.recent)
     assert nearests == [2]  # recon_fill_nearest reaches the object side
 

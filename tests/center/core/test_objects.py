@@ -205,39 +205,3 @@ def test_fill_views_also_come_from_the_objects_nearest_each_waiting_robot(monkey
     assert got == [5, 9, 6]  # the least complete, then robot 1's nearest (9) and robot 0's (6), by mean score
     assert sorted(p.instance for p in comp.fill_plans(None, None, 1, robots[:1], nearest=2)) == [5, 6, 8]
     assert [p.instance for p in comp.fill_plans(None, None, 1, robots, nearest=0)] == [5]
-
-
-@pytest.mark.parametrize("reopens", [True, False])
-def test_a_fill_view_of_a_complete_object_reopens_it_only_when_asked(monkeypatch, reopens: bool) -> None:
-    """``recon_fill_reopens``: a finished fill view makes its object due for a fresh assessment (the default);
-    off, an object judged complete keeps its verdict, the fill view's scan counted as assessed. An object
-    not judged complete, and a view that was no fill view, make it due either way."""
-    comp = ObjectReconstruction(MissionParams(mission_id="m", recon_fill_reopens=reopens))
-    sizes = {5: 3000, 6: 3000}
-    monkeypatch.setattr(comp.map, "objects",
-                        lambda: [SimpleNamespace(instance_id=i, category="chair", n_points=n) for i, n in sizes.items()])
-    comp.refresh()
-    for i in sizes:
-        state = comp.states[i]
-        state.assessed_points, state.dirty, state.mean_score = 3000, False, 0.15
-    comp.states[5].complete = True
-    plan5 = ReconPlan(5, 1.0, 2.0, 0.0, (1.2, 2.0, 0.8, 0.0, -0.3), (1.8, 2.0, 0.5), 3.0)
-    plan6 = ReconPlan(6, 3.0, 2.0, 0.0, (3.2, 2.0, 0.8, 0.0, -0.3), (3.8, 2.0, 0.5), 3.0)
-    comp.task_created(_task("f5", plan5), fill=True)
-    comp.task_created(_task("f6", plan6), fill=True)
-    comp.task_finished(_task("f5", plan5), ok=True)
-    comp.task_finished(_task("f6", plan6), ok=True)
-    sizes.update({5: 4000, 6: 4000})  # the views' scans: +33 %, beyond recon_reassess_growth
-    comp.refresh()
-    assert comp.states[5].dirty is reopens
-    assert comp.states[5].assessed_points == (3000 if reopens else 4000)
-    assert comp.states[6].dirty  # not judged complete: due
-    # later growth from elsewhere (exploration) makes the complete object due again as usual
-    sizes[5] = 4700
-    comp.refresh()
-    assert comp.states[5].dirty
-    # a reconstruction task that is no fill view always makes its object due
-    comp.states[5].dirty = False
-    comp.task_created(_task("t7", plan5))
-    comp.task_finished(_task("t7", plan5), ok=True)
-    assert comp.states[5].dirty
