@@ -144,9 +144,10 @@ class MissionParams:
     """Besides the least complete objects, each waiting robot's nearest this many objects with no view pending
     offer fill views (``ObjectReconstruction.fill_plans``): the least complete ones often lie across the scene,
     beyond ``recon_fill_max_s``, and the robot waited to the end (large seed 18: three robots for 35-47 s, the
-    nearest of 24 such views 40 s away). A trade, off by default: at 3, ten seeds of each size class (session 18,
-    BENCHMARKS.md) had T-LB 0.048 -> 0.020 and O-Comp +1.0 point, but T-C +6.6 % (p 0.010): robots away on these
-    views, in the reconstructor's mode, are elsewhere when the next frontiers come."""
+    nearest of 24 such views 40 s away). Off by default: at 3, ten seeds of each size class (session 18,
+    BENCHMARKS.md) had T-LB 0.048 -> 0.020 and O-Comp +1.0 point, but T-C +6.6 % (p 0.010); after the MDMTSP's
+    mode split stopped giving tasks away (session 19), 25 runs (large seeds 0-4 only) had T-LB 0.052 -> 0.017,
+    O-Comp +0.8 and T-C +1.8 % (p 0.23), with large seed 7 still +30 %: the runs part at the first fill view."""
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts
