@@ -27,8 +27,9 @@ Travel distances are the problem's cost matrix (graph distances); the centroid Ï
 its weighted medoid (the member task minimising the summed distance to the others), since a mean
 point is not a graph node. Tasks unreachable (inf) from every robot are dropped up front; a task whose
 mode's robots all fail to reach it is dropped after the split, and the SA weighs each such task above any
-drive or load imbalance (``_Evaluator.drop_penalty``), so a split that reaches more tasks always wins. Deterministic for a seed: the SA runs a
-fixed number of steps; ``time_budget_s`` only stops it early on a slow machine.
+drive or load imbalance (``_Evaluator.drop_penalty``), so that it prefers the splits that reach more tasks.
+Deterministic for a seed: the SA runs a fixed number of steps; ``time_budget_s`` only stops it early on a
+slow machine.
 """
 
 from __future__ import annotations
