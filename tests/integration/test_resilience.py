@@ -146,7 +146,10 @@ def test_agent_and_center_killed_mid_mission(tmp_path: Path) -> None:
     late = {r: n for r, n in store.db.execute(
         "SELECT robot, COUNT(*) FROM scans WHERE sim_time BETWEEN ? AND ? GROUP BY robot", (down_from, down_from + 10))}
     store.close()
-    assert late.get("r0", 0) > 0 and late.get("r1", 0) > 0, f"scans buffered while the center was down: {late}"
+    # scans taken while the center was down reached the resumed center (and scans_missing above: none lost);
+    # not every robot need have taken one: a robot whose path ran out in those seconds cannot get another task
+    # without the center, and an idle robot scans nothing (a loaded CI run had r0 idle there)
+    assert sum(late.values()) > 0 and set(late) <= {"r0", "r1"}, f"scans buffered while the center was down: {late}"
     for robot in ("r0", "r1"):
         log = (logs / f"agent-{robot}.log").read_text()
         assert "center unreachable" in log and "buffer flushed" in log and "Traceback" not in log, log[-2000:]
