@@ -146,8 +146,8 @@ class MissionParams:
     beyond ``recon_fill_max_s``, and the robot waited to the end (large seed 18: three robots for 35-47 s, the
     nearest of 24 such views 40 s away). Off by default: at 3, ten seeds of each size class (session 18,
     BENCHMARKS.md) had T-LB 0.048 -> 0.020 and O-Comp +1.0 point, but T-C +6.6 % (p 0.010); after the MDMTSP's
-    mode split stopped giving tasks away (session 19), 25 runs (large seeds 0-4 only) had T-LB 0.052 -> 0.017,
-    O-Comp +0.8 and T-C +1.8 % (p 0.23), with large seed 7 still +30 %: the runs part at the first fill view."""
+    mode split stopped giving tasks away (session 19), the same thirty had T-LB 0.050 -> 0.016, O-Comp +0.8 and
+    T-C +3.3 % (p 0.067), mostly on large scenes (seed 7 +30 %): the runs part at the first fill view."""
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts

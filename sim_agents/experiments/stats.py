@@ -213,8 +213,8 @@ WHY: dict[str, str] = {
     "ours-tlb": "the remaining idle time is the mission's last tenth: the last robots finish the tasks they are on, "
                 "which no idle robot would reach sooner (what is queued behind them is shared out again, "
                 "tail_rebalance), and a robot far from the least complete objects gets no fill view (recon_fill_idle; "
-                "recon_fill_nearest offers the objects near it: T-LB 0.052 -> 0.017 over 25 runs, T-C +1.8 %, "
-                "p 0.23, one large run +30 %; off until measured on more large seeds)",
+                "recon_fill_nearest offers the objects near it: T-LB 0.050 -> 0.016 over 30 runs, but T-C +3.3 %, "
+                "p 0.067, mostly on large scenes)",
     "dong-ocomp": "the head camera sees most of each object from the many exploration viewpoints, and the "
                   "paper's completeness test (mean max-normalised score < 0.2) passes most objects after "
                   "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
