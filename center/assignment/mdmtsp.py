@@ -168,6 +168,10 @@ class _Evaluator:
         self.drop_penalty = self.p.w_distance * big / slowest + self.p.w_capacity * (2.0 * n_total + 1.0) + 1.0
         self.cache: dict[tuple[bool, ...], tuple[float, np.ndarray]] = {}
 
+    def dropped_cost(self, owner: np.ndarray) -> float:
+        """What a split pays for the tasks it leaves without an owner (``owner`` -1)."""
+        return self.drop_penalty * float((owner < 0).sum())
+
     def _medoids(self, weights: np.ndarray, tasks: np.ndarray) -> np.ndarray:
         """Weighted medoid per component: argmin_t' sum_t w[t, c] d(t, t') over member tasks."""
         sub = self.d_tt_f[np.ix_(tasks, tasks)]
@@ -249,7 +253,7 @@ class _Evaluator:
             e_d += float(self.robots[int(rb)].travel_seconds(legs, mode).sum())
         # tasks this split leaves without an owner leave E_c's loads and pay ``drop_penalty`` each
         e = self.p.w_distance * e_d + self.p.w_capacity * capacity_energy(counts, self.remaining)
-        e += self.drop_penalty * float((owner < 0).sum())
+        e += self.dropped_cost(owner)
         self.cache[key] = (e, owner)
         return e, owner
 
@@ -314,7 +318,7 @@ class MDMTSPAssigner:
         sa_deadline = t0 + 0.6 * p.time_budget_s
         steps = 0
         if n_exp and n_rec and r >= 2:
-            temp = p.sa_t0_fraction * max(energy - ev.drop_penalty * float((owner < 0).sum()), 1e-9)
+            temp = p.sa_t0_fraction * max(energy - ev.dropped_cost(owner), 1e-9)  # from E_d + E_c alone
             for _ in range(p.sa_iterations):
                 if time.perf_counter() >= sa_deadline:
                     break
