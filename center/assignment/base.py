@@ -15,6 +15,8 @@ import numpy as np
 
 from protocol import Mode, TaskKind
 
+from .travel import leg_seconds
+
 
 @dataclass(frozen=True)
 class RobotSlot:
@@ -32,18 +34,16 @@ class RobotSlot:
     scanning that object while it has views left."""
 
     def travel_seconds(self, metres: np.ndarray, mode: Mode) -> np.ndarray:
-        """Seconds to drive ``metres`` (any shape) in ``mode``: what assigners weigh instead of metres,
-        since a reconstructor's far route is mostly driven at explorer speed when it transits."""
-        d = np.asarray(metres, dtype=np.float64)
+        """Seconds to drive ``metres`` (any shape) in ``mode``, arriving in it: what assigners weigh instead of
+        metres, since a reconstructor's far route is mostly driven at explorer speed when it transits
+        (``travel.leg_seconds``; the switch into ``mode`` is the assigner's own term)."""
         v = max(float(self.speeds.get(mode, 1.0)), 1e-6)
-        t = d / v
-        if mode is Mode.RECONSTRUCTOR and self.transit is not None:
-            approach, switch_s = self.transit
-            v_fast = max(float(self.speeds.get(Mode.EXPLORER, v)), 1e-6)
-            if v_fast > v:
-                fast = np.maximum(d - approach, 0.0) / v_fast + np.minimum(d, approach) / v + 2.0 * switch_s
-                t = np.minimum(t, fast)
-        return t
+        recon = mode is Mode.RECONSTRUCTOR
+        if not recon or self.transit is None:
+            return np.asarray(metres, dtype=np.float64) / v
+        approach, switch_s = self.transit
+        v_fast = max(float(self.speeds.get(Mode.EXPLORER, v)), 1e-6)
+        return leg_seconds(metres, True, True, v_fast, v, switch_s, approach)
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,8 @@ import numpy as np
 
 from protocol import Mode
 
+from ..assignment.travel import leg_seconds
+
 
 @dataclass(frozen=True)
 class Legs:
@@ -40,17 +42,8 @@ class Legs:
     def seconds(self, metres: np.ndarray, arriving_as: np.ndarray, mode: np.ndarray) -> np.ndarray:
         """Seconds to drive ``metres`` to a task run in ``mode`` (bool array: True = reconstructor) for a robot
         arriving in ``arriving_as`` (same encoding), switches included; arrays broadcast."""
-        d = np.asarray(metres, dtype=np.float64)
-        recon = np.asarray(mode, dtype=bool)
-        arriving = np.asarray(arriving_as, dtype=bool)
-        speed = np.where(recon, self.reconstructor_speed, self.explorer_speed)
-        plain = d / speed + np.where(recon != arriving, self.switch_s, 0.0)
-        if self.approach_m is None or self.explorer_speed <= self.reconstructor_speed:
-            return plain
-        fast = (np.maximum(d - self.approach_m, 0.0) / self.explorer_speed
-                + np.minimum(d, self.approach_m) / self.reconstructor_speed
-                + np.where(arriving, 2.0, 1.0) * self.switch_s)
-        return np.where(recon, np.minimum(plain, fast), plain)
+        return leg_seconds(metres, arriving_as, mode, self.explorer_speed, self.reconstructor_speed,
+                             self.switch_s, self.approach_m)
 
 
 @dataclass(frozen=True)

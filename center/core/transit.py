@@ -6,7 +6,8 @@ whose route is long spends most of its time crawling past things it cannot scan.
 marks such a task with ``Task.transit_m``: the agent drives that much of the route in explorer mode (at
 explorer speed, streaming head-camera frames like any explorer) and switches to the reconstructor for
 the last ``approach_m`` metres. It pays only when the time saved beats the extra mode switches: none when
-the robot arrives as an explorer anyway, two (tuck, untuck) when it is already a reconstructor.
+the robot arrives as an explorer anyway, two (tuck, untuck) when it is already a reconstructor (the
+seconds: ``center/assignment/travel.py``, shared with the assigners and the tail re-assignment).
 
 The paper does not say how a reconstructor travels between viewpoints; this is our choice, used by every
 method whose robots switch modes (the NoSw/NoRe/NoEx ablations freeze modes and never transit).
@@ -18,6 +19,7 @@ import numpy as np
 
 from protocol import Mode, Task, TaskKind
 
+from ..assignment.travel import leg_seconds
 from ..planning.polylines import project_on_segments
 
 
@@ -43,11 +45,12 @@ def transit_metres(length: float, arriving_as: Mode, explorer_speed: float, reco
     """Metres of a reconstruction route worth driving as an explorer, or None (drive it all as a
     reconstructor)."""
     fast = length - approach_m
-    if fast <= 0.0 or explorer_speed <= reconstructor_speed:
+    if fast <= 0.0:
         return None
-    saved = fast * (1.0 / reconstructor_speed - 1.0 / explorer_speed)
-    extra_switches = 0 if arriving_as is Mode.EXPLORER else 2
-    return round(fast, 3) if saved > extra_switches * switch_s else None
+    arriving = arriving_as is Mode.RECONSTRUCTOR
+    speeds = (explorer_speed, reconstructor_speed, switch_s)
+    tucked = leg_seconds(length, arriving, True, *speeds, approach_m)
+    return round(fast, 3) if tucked < leg_seconds(length, arriving, True, *speeds, None) else None
 
 
 def with_transits(path: list[Task], start: int, mode_before: Mode, explorer_speed: float,
