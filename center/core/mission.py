@@ -651,8 +651,7 @@ class MissionCore:
                                   spare=spare)
         outcome: PlanOutcome = self.planner.plan(
             snapshot, active, hungry, self._attempt_points(final_check or relaxed), self._pending_points(active),
-            self.params.tasks_per_robot * (max(1, len(hungry)) if self.params.round_tasks_per_hungry else len(active)),
-            self.assigner, recon,
+            self.params.tasks_per_robot * len(active), self.assigner, recon,
             self._roles(active) if self.params.mode_policy == "fixed" else None,
         )
         generated = len(outcome.tasks)

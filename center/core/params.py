@@ -44,9 +44,6 @@ class MissionParams:
     """Task-flow: a robot with at most this many unfinished tasks asks for more."""
     tasks_per_robot: int = 2
     """Exploration viewpoints generated per planning round, per active robot."""
-    round_tasks_per_hungry: bool = False
-    """Count ``tasks_per_robot`` per robot that asked for work instead of per active robot: a round that one
-    robot triggers then commits fewer views to the ends of busy robots' queues."""
     min_replan_interval_s: float = 2.0
     """While a robot waits with nothing to do, replan at most this often (simulated seconds)."""
     max_frontier_attempts: int = 2
