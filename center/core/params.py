@@ -49,8 +49,6 @@ class MissionParams:
     max_frontier_attempts: int = 2
     """Finished tasks aimed at a frontier before it is given up as unreachable."""
     frontier_attempt_radius_m: float = 0.6
-    pending_target_radius_m: float = 0.6
-    """Frontier cells this close to a point a queued exploration task targets get no second task."""
     max_empty_rounds: int = 5
     """With every robot idle and no scan arriving, this many rounds in a row that assign nothing end the
     mission (tasks were generated that no robot can reach)."""

@@ -123,9 +123,8 @@ class ExplorationPlanner:
         only to reconstructors, as two assignment problems. Tasks outside the mission's region (NBO x4)
         are not generated.
         """
-        radii = (self.params.frontier_attempt_radius_m, self.params.pending_target_radius_m)
-        discs = [np.column_stack([p, np.full(len(p), r)]) for p, r in zip((attempts, pending), radii, strict=True)
-                 if len(p)]
+        r_blk = self.params.frontier_attempt_radius_m
+        discs = [np.column_stack([p, np.full(len(p), r_blk)]) for p in (attempts, pending) if len(p)]
         blocked = np.vstack(discs) if discs else None
         robot_xy = np.array([[r.x, r.y] for r in robots], dtype=np.float64).reshape(-1, 2)
         params = replace(self.exploration, max_tasks=max_tasks)

@@ -271,8 +271,7 @@ def generate_exploration_tasks(
     blocked_arr = None if blocked is None or len(blocked) == 0 else np.asarray(blocked, dtype=np.float64).reshape(-1, 3)
     empty2 = np.empty((0, 2))
 
-    cells = extract_frontier_cells(grid, p.frontier_min_length_m, blocked_arr, p.frontier_min_unknown_m2,
-                                   p.refilter_blocked)
+    cells = extract_frontier_cells(grid, p.frontier_min_length_m, blocked_arr, p.frontier_min_unknown_m2)
     if keep is not None and cells.shape[0]:
         cells = cells[np.asarray(keep(cells), dtype=bool)]
     start = robots.mean(axis=0) if robots.shape[0] else None

@@ -70,7 +70,6 @@ class ExplorationParams:
     strict_suppression: bool = False
     w_gain: float = 2.0
     gain_range_m: float = 5.0
-    refilter_blocked: bool = False
 
     def __post_init__(self) -> None:
         positive = {

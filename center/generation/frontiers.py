@@ -87,14 +87,12 @@ def extract_frontier_cells(
     min_length_m: float,
     blocked: np.ndarray | None = None,
     min_unknown_m2: float = 0.0,
-    refilter_blocked: bool = False,
 ) -> np.ndarray:
     """(F0, 2) world xy (cell centres) of frontier cells, in row-major scan order.
 
     Works on the known bounding box padded by one cell, so cost scales with explored
     area, not with the grid extent.  Cells inside ``blocked`` discs are removed after
-    segment filtering (a partly blocked segment keeps its unblocked part; with ``refilter_blocked`` only
-    the unblocked pieces that are themselves ``min_length_m`` long). Unknown pockets smaller
+    segment filtering (a partly blocked segment keeps its unblocked part). Unknown pockets smaller
     than ``min_unknown_m2`` make no frontier (:func:`frontier_mask`).
     """
     bbox = grid.known_bbox()
@@ -107,13 +105,7 @@ def extract_frontier_cells(
     mask = filter_frontier_segments(frontier_mask(st, min_cells), grid.resolution, min_length_m)
     iy, ix = np.nonzero(mask)
     xy = grid.cell_to_world(iy + win[0], ix + win[2])
-    free = points_outside_discs(xy, blocked)
-    if refilter_blocked and not free.all():
-        left = np.zeros_like(mask)
-        left[iy[free], ix[free]] = True
-        iy, ix = np.nonzero(filter_frontier_segments(left, grid.resolution, min_length_m))
-        return grid.cell_to_world(iy + win[0], ix + win[2])
-    return xy[free]
+    return xy[points_outside_discs(xy, blocked)]
 
 
 def farthest_point_sampling(

@@ -205,21 +205,6 @@ def test_blocked_regions_remove_frontiers() -> None:
     assert np.all(np.hypot(part.frontier_points[:, 0] - 4.0, part.frontier_points[:, 1]) > 2.0)
 
 
-def test_refiltering_drops_the_short_pieces_a_block_leaves_of_a_frontier() -> None:
-    """Discs that cut a 4 m frontier into a 0.2 m sliver and a long piece: kept as is, the sliver would
-    draw a view of its own; refiltered, only the piece that is itself long enough stays."""
-    g = half_known_room()
-    discs = np.array([(4.0, 0.6, 0.75), (4.0, 1.85, 0.3)])  # free pieces: y 1.35-1.55 (0.2 m) and y > 2.15
-    kept = extract_frontier_cells(g, 0.3, discs)
-    refiltered = extract_frontier_cells(g, 0.3, discs, refilter_blocked=True)
-    assert np.any((kept[:, 1] > 1.3) & (kept[:, 1] < 1.6))
-    assert not np.any(refiltered[:, 1] < 2.0)
-    assert np.all(np.isin(refiltered[:, 1], kept[kept[:, 1] > 2.0, 1]))
-    assert refiltered.shape[0] == np.count_nonzero(kept[:, 1] > 2.0)
-    unblocked = extract_frontier_cells(g, 0.3)
-    np.testing.assert_array_equal(extract_frontier_cells(g, 0.3, None, refilter_blocked=True), unblocked)
-
-
 def test_a_region_filter_keeps_only_its_frontier_and_still_finds_tasks_for_it() -> None:
     """A region mission (NBO x4) must get tasks for the frontier in its region even when the best
     viewpoints of the whole map look elsewhere: the cells are filtered before the viewpoints are chosen."""
