@@ -77,6 +77,9 @@ class ExplorationPlanner:
         d, _ = tree.query(np.asarray(targets).reshape(-1, 2), k=1)  # type: ignore[union-attr]
         return float(np.mean(d <= radius))
 
+    def any_frontier_near(self, snapshot: MapSnapshot, targets: np.ndarray, radius: float = 0.35) -> bool:
+        return self.frontier_share_near(snapshot, targets, radius) > 0.0
+
     def overtried(self, points: np.ndarray, max_attempts: int) -> np.ndarray:
         """Frontier points targeted by at least ``max_attempts`` finished tasks (within a radius)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
