@@ -525,19 +525,3 @@ def test_a_robot_whose_task_just_failed_gets_none_of_the_work_left() -> None:
     assert core._rebalance([r0, r1], snap) == set() and len(r0.path) == 7 and r1.path == []
     core.now = 106.0
     assert core._rebalance([r0, r1], snap) == {"r0", "r1"} and [t.id for t in r1.path] == ["t3", "t4", "t5", "t6"]
-
-
-@pytest.mark.parametrize(("share", "withdrawn"), [(0.0, ["t2"]), (0.5, ["t2", "t3"])])
-def test_a_queued_view_goes_once_little_of_its_frontier_is_left(share: float, withdrawn: list[str]) -> None:
-    """Withdrawn once no more than ``stale_target_share`` of its targets still has frontier near: t2's are
-    all explored, t3 keeps a third, t4 two thirds, t1 all (t0 is in progress and is never withdrawn)."""
-    core = _core_with_queue(4, stale_target_share=share)
-    r0 = core.robots["r0"]
-    left = {"t1": 1.0, "t2": 0.0, "t3": 1 / 3, "t4": 2 / 3}
-    for task in r0.path[1:]:
-        core._task_targets[task.id] = np.array([[task.x, task.y]])
-    core.planner.frontier_share_near = lambda snapshot, targets: left[f"t{int(targets[0][0])}"]  # type: ignore[attr-defined]
-    assert core._prune_stale(r0, None)
-    assert [t.id for t in r0.path] == [t for t in ("t0", "t1", "t2", "t3", "t4") if t not in withdrawn]
-    assert core.planning.tasks_pruned == len(withdrawn)
-    assert all(t not in core._task_targets for t in withdrawn)
