@@ -1163,8 +1163,7 @@ class MissionCore:
         stale = []
         for task in pending:
             targets = self._task_targets.get(task.id)
-            if targets is not None and (self.planner.frontier_share_near(snapshot, targets)
-                                        <= self.params.stale_target_share):
+            if targets is not None and not self.planner.any_frontier_near(snapshot, targets):
                 stale.append(task.id)
         if not stale:
             return False

@@ -76,10 +76,6 @@ class MissionParams:
     a shelf, open on two diagonal cells only, cut a third of the apartment off, and Ours and Dong both
     ended with 68 % of the floor explored. The cells a robot drives through stay open (``trail_clearing``)."""
     prune_stale_tasks: bool = True
-    stale_target_share: float = 0.0
-    """An unstarted exploration task is withdrawn once no more than this share of its frontier targets still
-    has frontier near (0: only once every target is explored); what is left of its frontier comes back in
-    the next round's tasks."""
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""
     steal_min_queue: int = 1
@@ -229,9 +225,6 @@ class MissionParams:
         if self.tail_rebalance_min_share >= 1.0:
             raise ValueError(f"tail_rebalance_min_share must be below 1 (a share of the finish), got "
                              f"{self.tail_rebalance_min_share}")
-        if self.stale_target_share >= 1.0:
-            raise ValueError(f"stale_target_share must be below 1 (a share of a task's targets), got "
-                             f"{self.stale_target_share}")
         if not 0.0 < self.recon_fill_share <= 1.0:
             raise ValueError(f"recon_fill_share must be in (0, 1], got {self.recon_fill_share}")
         if self.recon_give_up_after < 1:

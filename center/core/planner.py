@@ -65,20 +65,16 @@ class ExplorationPlanner:
                                                                   min_unknown_m2=self.exploration.frontier_min_unknown_m2)
         return snapshot._cache["frontiers"]  # type: ignore[return-value]
 
-    def frontier_share_near(self, snapshot: MapSnapshot, targets: np.ndarray, radius: float = 0.35) -> float:
-        """Share of ``targets`` with a frontier cell still within ``radius`` (0 when there is none)."""
+    def any_frontier_near(self, snapshot: MapSnapshot, targets: np.ndarray, radius: float = 0.35) -> bool:
         cells = self.frontier_cells(snapshot)
         if len(cells) == 0 or len(targets) == 0:
-            return 0.0
+            return False
         tree = snapshot._cache.get("frontier_tree")
         if tree is None:
             tree = cKDTree(cells)
             snapshot._cache["frontier_tree"] = tree
         d, _ = tree.query(np.asarray(targets).reshape(-1, 2), k=1)  # type: ignore[union-attr]
-        return float(np.mean(d <= radius))
-
-    def any_frontier_near(self, snapshot: MapSnapshot, targets: np.ndarray, radius: float = 0.35) -> bool:
-        return self.frontier_share_near(snapshot, targets, radius) > 0.0
+        return bool(np.any(d <= radius))
 
     def overtried(self, points: np.ndarray, max_attempts: int) -> np.ndarray:
         """Frontier points targeted by at least ``max_attempts`` finished tasks (within a radius)."""
