@@ -4,6 +4,10 @@ Modes are split as in :func:`~.mdmtsp.initial_modes` (task proportion, current m
 robots take turns claiming the nearest reachable task of their mode from their tour's end (an
 auction, like :class:`~.nearest.NearestRobotAssigner`). No clustering, no SA, no TSP: the yardstick
 the modified MDMTSP solver must beat.
+
+The split is kept as drawn, with no search: on a planning map in parts it can give a mode only robots
+that reach none of that mode's tasks, and those tasks then stay unassigned this round (the MDMTSP's
+annealing pays for each such task, ``_Evaluator.dropped_cost``, and so prefers a split that reaches them).
 """
 
 from __future__ import annotations
