@@ -13,8 +13,8 @@ import numpy as np
 
 
 def leg_seconds(metres: np.ndarray | float, arriving_recon: np.ndarray | bool, task_recon: np.ndarray | bool,
-                  explorer_speed: float, reconstructor_speed: float, switch_s: float,
-                  approach_m: float | None) -> np.ndarray:
+                explorer_speed: float, reconstructor_speed: float, switch_s: float,
+                approach_m: float | None) -> np.ndarray:
     """Seconds to drive ``metres`` to a task run as a reconstructor (``task_recon``) or an explorer, for a
     robot arriving as a reconstructor (``arriving_recon``) or not; arrays broadcast.
 

@@ -43,7 +43,7 @@ class Legs:
         """Seconds to drive ``metres`` to a task run in ``mode`` (bool array: True = reconstructor) for a robot
         arriving in ``arriving_as`` (same encoding), switches included; arrays broadcast."""
         return leg_seconds(metres, arriving_as, mode, self.explorer_speed, self.reconstructor_speed,
-                             self.switch_s, self.approach_m)
+                           self.switch_s, self.approach_m)
 
 
 @dataclass(frozen=True)
