@@ -799,9 +799,9 @@ class MissionCore:
         mode switches, and each view at ``_TASK_OVERHEAD_S`` / ``_VIEW_SCAN_S``. The new paths are taken only
         when the estimated finish is ``tail_rebalance_min_gain_s`` (and ``tail_rebalance_min_share``) sooner
         and every moved task still has a route. Robots whose latest path is not acknowledged are left out (the
-        center does not know where on it they are); a robot whose task failed in the last
-        ``steal_after_failure_s`` takes no other robot's task (as for the steal), though its own may go. Returns
-        the robots whose paths changed."""
+        center does not know where on it they are). A robot whose own task just failed may take others' tasks
+        here, unlike in the steal: holding it back changed 4 of 45 runs, three of them longer (BENCHMARKS.md,
+        session 20). Returns the robots whose paths changed."""
         p = self.params
         robots = [r for r in sorted(active, key=lambda r: r.id) if not r.lost and r.acked_revision >= r.revision]
         if len(robots) < 2:
@@ -825,11 +825,9 @@ class MissionCore:
             return set()
         nodes = np.vstack([np.asarray(starts, dtype=np.float64), np.array([[t.x, t.y] for t in tasks])])
         modes = run_mode_is_recon([t.run_mode for t in tasks])
-        calm = self.now - p.steal_after_failure_s
         problem = TailProblem(snapshot.planning.cost_matrix(nodes), np.asarray(start_s, dtype=np.float64),
                               np.asarray(start_recon, dtype=bool), modes,
-                              np.array([self._task_seconds(t) for t in tasks], dtype=np.float64), current,
-                              tuple(r.failed_at > calm for r in robots))
+                              np.array([self._task_seconds(t) for t in tasks], dtype=np.float64), current)
         legs = Legs(p.explorer_speed, p.reconstructor_speed, p.mode_switch_estimate_s,
                     p.recon_approach_m if p.recon_transit and p.mode_policy == "switch" else None)
         before, after = solve_tail(problem, legs)

@@ -63,9 +63,6 @@ class TailProblem:
     work_s: np.ndarray
     """(T,) seconds at each task's viewpoint."""
     current: list[list[int]]
-    closed: tuple[bool, ...] = ()
-    """Robots that take no task another robot holds now (one whose own task just failed may be wedged where it
-    stands: the tail steal's rule); their own tasks may still go to others. Empty: none."""
 
     @property
     def robots(self) -> int:
@@ -74,11 +71,6 @@ class TailProblem:
     @property
     def tasks(self) -> int:
         return len(self.work_s)
-
-    def may_take(self) -> list[set[int] | None]:
-        """Per robot, the only tasks it may be given (its own, when closed), or None for any."""
-        return [set(self.current[i]) if i < len(self.closed) and self.closed[i] else None
-                for i in range(self.robots)]
 
 
 @dataclass(frozen=True)
@@ -138,12 +130,9 @@ def greedy_insertion(problem: TailProblem, leg: np.ndarray) -> list[list[int]]:
     finish = [float(x) for x in problem.start_s]
     nearest = np.min(leg[:r], axis=0) if r else np.zeros(problem.tasks)
     order = np.argsort(-np.where(np.isfinite(nearest), nearest, -1.0), kind="stable")
-    allowed = problem.may_take()
     for j in map(int, order):
         best: tuple[float, int, int, float] | None = None
         for i in range(r):
-            if allowed[i] is not None and j not in allowed[i]:
-                continue
             rest_max = _others_max(finish, i, i)
             rest_sum = sum(finish) - finish[i]
             for pos, delta in _insertion_deltas(L, work, r, i, tours[i], j):
@@ -191,7 +180,6 @@ def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_m
     L = leg.tolist()
     work = problem.work_s.tolist()
     tours = [list(t) for t in tours]
-    allowed = problem.may_take()
     finish = [tour_seconds(problem, leg, i, t) for i, t in enumerate(tours)]
     score = _score(finish)
     for _ in range(max_moves):
@@ -203,8 +191,6 @@ def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_m
                 fa = finish[a] - _removal_delta(L, work, r, a, tour_a, p)
                 rest = tour_a[:p] + tour_a[p + 1 :]
                 for b in range(r):
-                    if b != a and allowed[b] is not None and j not in allowed[b]:
-                        continue
                     # b's tour before the insertion, when it starts, and the finish of everyone but b
                     if b == a:
                         target, start, others, base = rest, fa, _others_max(finish, a, a), total - finish[a]

@@ -516,12 +516,12 @@ def test_only_task_flow_rounds_without_exploration_tasks_share_the_work_left(mon
     assert (len(r1.path) == 4) is shared and (len(r0.path) == 3) is shared
 
 
-def test_a_robot_whose_task_just_failed_gets_none_of_the_work_left() -> None:
+def test_a_robot_whose_task_just_failed_still_gets_some_of_the_work_left() -> None:
+    """Unlike the steal, the re-assignment does not hold back a robot whose task just failed: doing so changed
+    4 of 45 runs, three of them longer (BENCHMARKS.md, session 20)."""
     core = _core_with_a_split_queue()
     r0, r1 = core.robots["r0"], core.robots["r1"]
     core.now = 100.0
     r1.failed_at = 95.0
     snap = SimpleNamespace(planning=_Euclidean(), grid=None)
-    assert core._rebalance([r0, r1], snap) == set() and len(r0.path) == 7 and r1.path == []
-    core.now = 106.0
     assert core._rebalance([r0, r1], snap) == {"r0", "r1"} and [t.id for t in r1.path] == ["t3", "t4", "t5", "t6"]

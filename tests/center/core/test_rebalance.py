@@ -131,20 +131,3 @@ def test_never_worse_than_the_current_assignment(seed: int) -> None:
     # the plan's finishing times are what its tours cost
     again = evaluate(problem, leg_matrix(problem, LEGS), after.tours)
     np.testing.assert_allclose(again.finish_s, after.finish_s)
-
-
-def test_a_closed_robot_takes_nothing_but_gives_its_tasks_away() -> None:
-    robots = np.array([[0.0, 0.0], [20.0, 0.0]])
-    tasks = np.array([[20.0, 1.0], [20.0, 2.0]])  # next to robot 1
-
-    def closed(current, which):
-        p = _problem(robots, tasks, current)
-        return TailProblem(p.cost, p.start_s, p.start_recon, p.task_recon, p.work_s, p.current, closed=which)
-
-    _, after = solve_tail(closed([[0, 1], []], (True, False)), LEGS)  # robot 0's task just failed
-    assert after.tours == [[], [0, 1]]  # its far tasks go to robot 1
-    robots[:] = robots[::-1]  # now robot 0 stands next to the tasks robot 1 holds
-    _, after = solve_tail(closed([[], [0, 1]], (True, False)), LEGS)
-    assert after.tours == [[], [0, 1]]  # but robot 0 takes none of them
-    _, after = solve_tail(closed([[], [0, 1]], (False, False)), LEGS)
-    assert after.tours == [[0, 1], []]  # as it would, open
