@@ -82,9 +82,10 @@ class MissionParams:
     """A queue is only split when it holds at least this many tasks beyond the one in progress (and the idle
     robot would reach the first of them before the donor would)."""
     steal_after_failure_s: float = 10.0
-    """A robot takes no other robot's tasks until this long after a task of its own failed: a robot wedged
-    where it stands fails the tasks it takes (session 8's quick suite, 15 missions: 7 of the 22 stolen tasks that
-    robots which had failed within 10 s finished failed, against 14 of 206 for the other thieves)."""
+    """A robot steals no other robot's tasks (and gets no fill view) until this long after a task of its own
+    failed: a robot wedged where it stands fails the tasks it takes (session 8's quick suite, 15 missions: 7 of
+    the 22 stolen tasks that robots which had failed within 10 s finished failed, against 14 of 206 for the other
+    thieves). The tail re-assignment does not hold it back (session 20, BENCHMARKS.md)."""
     synchronous: bool = False
     """NoFlow: plan only when every robot has finished its path (the synchronous baseline)."""
     depth_stride: int = 4
