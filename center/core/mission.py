@@ -800,7 +800,7 @@ class MissionCore:
         when the estimated finish is ``tail_rebalance_min_gain_s`` (and ``tail_rebalance_min_share``) sooner
         and every moved task still has a route. Robots whose latest path is not acknowledged are left out (the
         center does not know where on it they are). A robot whose own task just failed may take others' tasks
-        here, unlike in the steal: holding it back changed 4 of 45 runs, three of them longer (BENCHMARKS.md,
+        here, unlike in the steal: holding it back changed 5 of 50 runs, by 1.1 min longer in all (BENCHMARKS.md,
         session 20). Returns the robots whose paths changed."""
         p = self.params
         robots = [r for r in sorted(active, key=lambda r: r.id) if not r.lost and r.acked_revision >= r.revision]

@@ -518,7 +518,7 @@ def test_only_task_flow_rounds_without_exploration_tasks_share_the_work_left(mon
 
 def test_a_robot_whose_task_just_failed_still_gets_some_of_the_work_left() -> None:
     """Unlike the steal, the re-assignment does not hold back a robot whose task just failed: doing so changed
-    4 of 45 runs, three of them longer (BENCHMARKS.md, session 20)."""
+    5 of 50 runs, by 1.1 min longer in all (BENCHMARKS.md, session 20)."""
     core = _core_with_a_split_queue()
     r0, r1 = core.robots["r0"], core.robots["r1"]
     core.now = 100.0
