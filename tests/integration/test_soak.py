@@ -19,7 +19,9 @@ def test_eight_agent_processes_lose_no_scan(tmp_path) -> None:
                               out_dir=tmp_path, sample_s=1.0)
     print("\n" + "\n".join(result.lines()))
     assert result.details["agents_reporting"] == 8, result.details
-    assert result.scans > 300
+    # every agent scanned (ten scans each at least): how many depends on how much CPU the eight processes get
+    # (806 alone on the 2-core machine, 226 beside the parallel test suite); throughput is the soak benchmark's
+    assert result.scans > 10 * 8
     assert result.dropped == 0, result.details
     assert result.queue_depth_max < 400
     assert result.rss_end_mb < 3000
