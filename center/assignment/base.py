@@ -32,18 +32,21 @@ class RobotSlot:
     focus: int | None = None
     """The object its path ends at (its last task reconstructs it), None otherwise: the NBO baseline keeps
     scanning that object while it has views left."""
+    switch_s: float = 0.0
+    """Seconds a mode switch costs it (0 where robots keep their mode): what a leg pays when the robot arrives
+    in one mode for a task of the other (the transit's own switches are ``transit[1]``)."""
 
-    def travel_seconds(self, metres: np.ndarray, mode: Mode) -> np.ndarray:
-        """Seconds to drive ``metres`` (any shape) in ``mode``, arriving in it: what assigners weigh instead of
-        metres, since a reconstructor's far route is mostly driven at explorer speed when it transits
-        (``travel.leg_seconds``; the switch into ``mode`` is the assigner's own term)."""
-        v = max(float(self.speeds.get(mode, 1.0)), 1e-6)
-        recon = mode is Mode.RECONSTRUCTOR
-        if not recon or self.transit is None:
-            return np.asarray(metres, dtype=np.float64) / v
-        approach, switch_s = self.transit
-        v_fast = max(float(self.speeds.get(Mode.EXPLORER, v)), 1e-6)
-        return leg_seconds(metres, True, True, v_fast, v, switch_s, approach)
+    def travel_seconds(self, metres: np.ndarray, mode: Mode, arriving: Mode | None = None) -> np.ndarray:
+        """Seconds to drive ``metres`` (any shape) to tasks run in ``mode``, arriving in ``arriving`` (``mode``
+        by default: a leg between two tasks of one mode): what assigners weigh instead of metres, since a
+        reconstructor's far route is mostly driven at explorer speed when it transits, and a robot that arrives
+        in the other mode pays the switch (``travel.leg_seconds``)."""
+        arriving = mode if arriving is None else arriving
+        v_r = max(float(self.speeds.get(Mode.RECONSTRUCTOR, 1.0)), 1e-6)
+        v_e = max(float(self.speeds.get(Mode.EXPLORER, 1.0)), 1e-6)
+        approach, switch_s = self.transit if self.transit is not None else (None, self.switch_s)
+        return leg_seconds(metres, arriving is Mode.RECONSTRUCTOR, mode is Mode.RECONSTRUCTOR, v_e, v_r, switch_s,
+                           approach)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,8 @@ that mode's robots, order each cluster as an open path from the robot's end poin
    task count + its unfinished tasks, C the mean load of equation 3. A step is accepted on
    ``w_distance · E'_d + w_capacity · E_c`` (E'_d: task->centroid + centroid->robot end, each as the
    robot's travel seconds in that mode -- its speed, and for a reconstructor that transits far routes
-   arm tucked, explorer speed for all but the last approach, ``RobotSlot.travel_seconds``; E_c:
+   arm tucked, explorer speed for all but the last approach, ``RobotSlot.travel_seconds``; the robot's own
+   leg pays a mode switch when it arrives in the other mode; E_c:
    equation 3 over all robots).
 4. **TSP per cluster** as an open path from the robot's end point (:func:`~.tsp.solve_tsp`): exact
    (Held--Karp) up to 10 nodes, otherwise ILS stopped after ``tsp_stall_kicks_per_node · n`` kicks
@@ -249,8 +250,11 @@ class _Evaluator:
             members = np.flatnonzero(owner == rb)
             med = members[np.argmin(self.d_tt_f[np.ix_(members, members)].sum(axis=0))]
             mode = Mode.EXPLORER if flags[rb] else Mode.RECONSTRUCTOR
-            legs = np.append(self.d_tt_f[members, med], min(self.d_rt[rb, med], self.big))
-            e_d += float(self.robots[int(rb)].travel_seconds(legs, mode).sum())
+            slot = self.robots[int(rb)]
+            # the robot's own leg starts in the mode its path ends in: a robot given the other mode's tasks
+            # pays the switch there (and a reconstructor's transit one switch less when it arrives an explorer)
+            e_d += float(slot.travel_seconds(self.d_tt_f[members, med], mode).sum())
+            e_d += float(slot.travel_seconds(np.array(min(self.d_rt[rb, med], self.big)), mode, slot.mode))
         # tasks this split leaves without an owner leave E_c's loads and pay ``drop_penalty`` each
         e = self.p.w_distance * e_d + self.p.w_capacity * capacity_energy(counts, self.remaining)
         e += self.dropped_cost(owner)

@@ -163,12 +163,13 @@ class ExplorationPlanner:
         # robots that switch modes reach far reconstruction viewpoints arm tucked (center/core/transit.py)
         transit = ((self.params.recon_approach_m, self.params.mode_switch_estimate_s)
                    if self.params.recon_transit and self.params.mode_policy == "switch" else None)
+        switch_s = self.params.mode_switch_estimate_s if self.params.mode_policy == "switch" else 0.0
         slots, ends = [], []
         for robot in robots:
             end, mode = robot.end_point()
             ends.append(end)
             slots.append(RobotSlot(robot.id, end, mode, robot.remaining, robot.id in hungry, speeds, transit,
-                                   robot.focus_instance()))
+                                   robot.focus_instance(), switch_s))
         task_xy = np.array([[t.x, t.y] for t in generated])
         nodes = np.vstack([np.asarray(ends).reshape(-1, 2), task_xy])
         cost = snapshot.planning.cost_matrix(nodes)
