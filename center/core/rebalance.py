@@ -20,6 +20,7 @@ graph distances (``center/core/mission.py``: ``_rebalance``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -173,9 +174,130 @@ def _removal_delta(L: list[list[float]], work: list[float], r: int, robot: int, 
     return saved
 
 
-def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_moves: int = 200) -> list[list[int]]:
-    """Best-improvement local search: move one task anywhere (another robot, or another place in its own
-    tour) while that lowers the score (makespan, then a little of the total)."""
+_MAX_SEGMENT = 3
+"""The longest run of consecutive tasks the local search moves or exchanges in one step."""
+
+
+def _slots(L: list[list[float]], work: list[float], r: int, robot: int, tour: list[int],
+           max_segment: int) -> list[tuple[int, int, float, list[tuple[int, int, float]]]]:
+    """Every run of up to ``max_segment`` consecutive tasks of ``tour`` (empty runs too, one per gap), as
+    ``(start, length, seconds it costs there now, its orientations)``; an orientation is ``(first task, last
+    task, seconds of its work and the legs within it)``, both ways round for runs of two or more. The cost
+    there is the leg into the run, the run, and the leg out of it (for an empty run, the leg across the gap)."""
+    n = len(tour)
+    out = []
+    for p in range(n + 1):
+        u = robot if p == 0 else r + tour[p - 1]
+        for k in range(0, min(max_segment, n - p) + 1):
+            run = tour[p : p + k]
+            v = tour[p + k] if p + k < n else None
+            if k == 0:
+                out.append((p, 0, L[u][v] if v is not None else 0.0, []))
+                continue
+            ways = []
+            for seq in (run, run[::-1]) if k > 1 else (run,):
+                inner = sum(work[t] for t in seq) + sum(L[r + a][b] for a, b in pairwise(seq))
+                ways.append((seq[0], seq[-1], inner))
+            now = L[u][run[0]] + ways[0][2] + (L[r + run[-1]][v] if v is not None else 0.0)
+            out.append((p, k, now, ways))
+    return out
+
+
+def _placed(L: list[list[float]], r: int, u: int, v: int | None,
+            ways: list[tuple[int, int, float]]) -> tuple[float, int]:
+    """Seconds of putting a run (its cheaper orientation) between node ``u`` and task ``v`` (None: at the end),
+    with that orientation's index; an empty run (no orientations) costs the leg from ``u`` to ``v``."""
+    if not ways:
+        return (L[u][v] if v is not None else 0.0), 0
+    best, pick = np.inf, 0
+    for w, (first, last, inner) in enumerate(ways):
+        c = L[u][first] + inner + (L[r + last][v] if v is not None else 0.0)
+        if c < best:
+            best, pick = c, w
+    return best, pick
+
+
+def _best_exchange(L: list[list[float]], work: list[float], r: int, tours: list[list[int]], finish: list[float],
+                   score: float, max_segment: int) -> tuple[float, int, list[int], int, list[int]] | None:
+    """The best exchange of two runs between two robots (one of them may be empty: a run moved), either
+    run either way round, that lowers the score: ``(score, a, a's new tour, b, b's new tour)`` or None.
+
+    Why: moving one task at a time stalls where a robot must give up one task and take two others at once
+    (a run of views around an object far from it, against one view next to it)."""
+    total = sum(finish)
+    slots = [_slots(L, work, r, i, t, max_segment) for i, t in enumerate(tours)]
+    best: tuple[float, int, int, int, int, int, int] | None = None
+    for a in range(r):
+        for b in range(a + 1, r):
+            others = _others_max(finish, a, b)
+            base = total - finish[a] - finish[b]
+            ta, tb = tours[a], tours[b]
+            for ia, (pa, ka, now_a, ways_a) in enumerate(slots[a]):
+                ua = a if pa == 0 else r + ta[pa - 1]
+                va = ta[pa + ka] if pa + ka < len(ta) else None
+                for ib, (pb, kb, now_b, ways_b) in enumerate(slots[b]):
+                    if ka == 0 and kb == 0:
+                        continue
+                    ub = b if pb == 0 else r + tb[pb - 1]
+                    vb = tb[pb + kb] if pb + kb < len(tb) else None
+                    in_a, wa = _placed(L, r, ua, va, ways_b)
+                    fa = finish[a] - now_a + in_a
+                    if not fa < np.inf:
+                        continue
+                    in_b, wb = _placed(L, r, ub, vb, ways_a)
+                    fb = finish[b] - now_b + in_b
+                    s = max(others, fa, fb) + _TOTAL_WEIGHT * (base + fa + fb)
+                    if s < score - 1e-6 and (best is None or s < best[0]):
+                        best = (s, a, ia, wa, b, ib, wb)
+    if best is None:
+        return None
+    s, a, ia, wa, b, ib, wb = best
+    pa, ka, _, ways_a = slots[a][ia]
+    pb, kb, _, ways_b = slots[b][ib]
+    run_a = tours[a][pa : pa + ka]
+    run_b = tours[b][pb : pb + kb]
+    into_a = run_b[::-1] if kb > 1 and wa == 1 else run_b
+    into_b = run_a[::-1] if ka > 1 and wb == 1 else run_a
+    new_a = tours[a][:pa] + into_a + tours[a][pa + ka :]
+    new_b = tours[b][:pb] + into_b + tours[b][pb + kb :]
+    return s, a, new_a, b, new_b
+
+
+def _best_move(L: list[list[float]], work: list[float], r: int, tours: list[list[int]], finish: list[float],
+               score: float) -> tuple[float, int, int, int, int] | None:
+    """The best move of one task anywhere (another robot, or another place in its own tour) that lowers the
+    score: ``(score, robot, position, robot, position)`` or None."""
+    best: tuple[float, int, int, int, int] | None = None
+    total = sum(finish)
+    for a, tour_a in enumerate(tours):
+        for p in range(len(tour_a)):
+            j = tour_a[p]
+            fa = finish[a] - _removal_delta(L, work, r, a, tour_a, p)
+            rest = tour_a[:p] + tour_a[p + 1 :]
+            for b in range(r):
+                # b's tour before the insertion, when it starts, and the finish of everyone but b
+                if b == a:
+                    target, start, others, base = rest, fa, _others_max(finish, a, a), total - finish[a]
+                else:
+                    target, start = tours[b], finish[b]
+                    others = max(_others_max(finish, a, b), fa)
+                    base = total - finish[a] - finish[b] + fa
+                for q, added in _insertion_deltas(L, work, r, b, target, j):
+                    if b == a and q == p:
+                        continue  # back where it was
+                    fb = start + added
+                    s = max(others, fb) + _TOTAL_WEIGHT * (base + fb)
+                    if s < score - 1e-6 and (best is None or s < best[0]):
+                        best = (s, a, p, b, q)
+    return best
+
+
+def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_moves: int = 200,
+            max_segment: int = _MAX_SEGMENT) -> list[list[int]]:
+    """Best-improvement local search while a move lowers the score (makespan, then a little of the total):
+    one task moved anywhere (another robot, or another place in its own tour); where no such move helps, a
+    run of up to ``max_segment`` consecutive tasks moved to another robot or exchanged with such a run of
+    another robot's, either way round (ten times the work of a single-move step, so only then)."""
     r = problem.robots
     L = leg.tolist()
     work = problem.work_s.tolist()
@@ -183,33 +305,16 @@ def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_m
     finish = [tour_seconds(problem, leg, i, t) for i, t in enumerate(tours)]
     score = _score(finish)
     for _ in range(max_moves):
-        best: tuple[float, int, int, int, int] | None = None
-        total = sum(finish)
-        for a, tour_a in enumerate(tours):
-            for p in range(len(tour_a)):
-                j = tour_a[p]
-                fa = finish[a] - _removal_delta(L, work, r, a, tour_a, p)
-                rest = tour_a[:p] + tour_a[p + 1 :]
-                for b in range(r):
-                    # b's tour before the insertion, when it starts, and the finish of everyone but b
-                    if b == a:
-                        target, start, others, base = rest, fa, _others_max(finish, a, a), total - finish[a]
-                    else:
-                        target, start = tours[b], finish[b]
-                        others = max(_others_max(finish, a, b), fa)
-                        base = total - finish[a] - finish[b] + fa
-                    for q, added in _insertion_deltas(L, work, r, b, target, j):
-                        if b == a and q == p:
-                            continue  # back where it was
-                        fb = start + added
-                        s = max(others, fb) + _TOTAL_WEIGHT * (base + fb)
-                        if s < score - 1e-6 and (best is None or s < best[0]):
-                            best = (s, a, p, b, q)
-        if best is None:
-            break
-        _, a, p, b, q = best
-        j = tours[a].pop(p)
-        tours[b].insert(q, j)
+        move = _best_move(L, work, r, tours, finish, score)
+        if move is not None:
+            _, a, p, b, q = move
+            tours[b].insert(q, tours[a].pop(p))
+        else:
+            exchange = _best_exchange(L, work, r, tours, finish, score, max_segment)
+            if exchange is None:
+                break
+            _, a, new_a, b, new_b = exchange
+            tours[a], tours[b] = new_a, new_b
         finish[a] = tour_seconds(problem, leg, a, tours[a])
         finish[b] = tour_seconds(problem, leg, b, tours[b])
         score = _score(finish)

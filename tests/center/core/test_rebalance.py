@@ -115,10 +115,10 @@ def test_mode_switches_weigh_in() -> None:
     assert after.makespan < before.makespan - 10.0
 
 
-@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("seed", range(12))
 def test_never_worse_than_the_current_assignment(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    r, t = int(rng.integers(2, 6)), int(rng.integers(1, 25))
+    r, t = int(rng.integers(2, 6)), int(rng.integers(1, 33))
     robots = rng.uniform(0, 20, (r, 2))
     tasks = rng.uniform(0, 20, (t, 2))
     owners = rng.integers(0, r, t)
@@ -131,3 +131,18 @@ def test_never_worse_than_the_current_assignment(seed: int) -> None:
     # the plan's finishing times are what its tours cost
     again = evaluate(problem, leg_matrix(problem, LEGS), after.tours)
     np.testing.assert_allclose(again.finish_s, after.finish_s)
+
+
+def test_the_local_search_uncrosses_two_queues_a_single_move_cannot() -> None:
+    """Each robot holds the other's work: robot 0 one view next to robot 1, robot 1 two views next to robot 0.
+    Moving any one task alone makes the makespan longer, so a search of single moves stops there; exchanging
+    the one view for the run of two gives each robot the work next to it."""
+    from center.core.rebalance import improve
+
+    robots = np.array([[0.0, 0.0], [10.0, 0.0]])
+    tasks = np.array([[10.0, 0.5], [0.0, 1.0], [0.0, 1.5]])
+    problem = _problem(robots, tasks, [[0], [1, 2]])
+    leg = leg_matrix(problem, LEGS)
+    tours = improve(problem, leg, [[0], [1, 2]])
+    assert sorted(tours[0]) == [1, 2] and tours[1] == [0]
+    assert evaluate(problem, leg, tours).makespan < 0.5 * evaluate(problem, leg, [[0], [1, 2]]).makespan
