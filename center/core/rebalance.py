@@ -321,15 +321,17 @@ def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_m
     return tours
 
 
-def solve_tail(problem: TailProblem, legs: Legs) -> tuple[TailPlan, TailPlan]:
+def solve_tail(problem: TailProblem, legs: Legs, max_segment: int = _MAX_SEGMENT) -> tuple[TailPlan, TailPlan]:
     """(the current plan, the best plan found); the best is never worse than the current one. A current plan
     with a leg no route joins (a robot's queue already holds a task it cannot reach) has no finite makespan
-    to improve on: it is returned as the best, unsearched (the mission leaves such paths to its reroutes)."""
+    to improve on: it is returned as the best, unsearched (the mission leaves such paths to its reroutes).
+    ``max_segment`` 0 searches single-task moves only (``improve``)."""
     leg = leg_matrix(problem, legs)
     current = evaluate(problem, leg, problem.current)
     if not np.isfinite(current.makespan):
         return current, current
-    candidates = [improve(problem, leg, problem.current), improve(problem, leg, greedy_insertion(problem, leg))]
+    candidates = [improve(problem, leg, problem.current, max_segment=max_segment),
+                  improve(problem, leg, greedy_insertion(problem, leg), max_segment=max_segment)]
     plans = [evaluate(problem, leg, t) for t in candidates]
     fair = [p for p in plans if p.makespan <= current.makespan] + [current]
     best = min(fair, key=lambda p: (_score(p.finish_s.tolist()), p.makespan))
