@@ -172,7 +172,9 @@ class MissionParams:
     recon_approach_m: float = 1.5
     """The last stretch of a reconstruction route driven as a reconstructor (the hand camera's range)."""
     mode_switch_estimate_s: float = 5.0
-    """What one mode switch is taken to cost when judging a transit (the simulated arm's default)."""
+    """What one mode switch is taken to cost (the simulated arm's default): when judging a transit, in the
+    tail re-assignment's and the steal's estimates, and in the MDMTSP's travel energy, where a robot given
+    the other mode's tasks pays it on its first leg."""
     path_window_tasks: int = 1000
     """A robot's path longer than this is sent from shortly before its first unfinished task on (the
     finished head left out, ``TaskPath.offset``); the protocol bounds a message to 5000 tasks."""
