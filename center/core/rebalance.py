@@ -297,7 +297,7 @@ def improve(problem: TailProblem, leg: np.ndarray, tours: list[list[int]], max_m
     """Best-improvement local search while a move lowers the score (makespan, then a little of the total):
     one task moved anywhere (another robot, or another place in its own tour); where no such move helps, a
     run of up to ``max_segment`` consecutive tasks moved to another robot or exchanged with such a run of
-    another robot's, either way round (ten times the work of a single-move step, so only then)."""
+    another robot's, either way round (several times the work of a single-move step, so only then)."""
     r = problem.robots
     L = leg.tolist()
     work = problem.work_s.tolist()
