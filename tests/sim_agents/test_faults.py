@@ -47,32 +47,41 @@ def test_killed_and_cut_off_agents(two_rooms: Scene) -> None:
     world = build_lockstep(two_rooms, LockstepConfig(robots=3), "m", agent_transport=faults.cuttable_agents({"r1"}))
     events = _events(world)
     core = world.core
+    # r1 cut off early in the mission and healed 5 s after the center gave it up: it comes back long before the
+    # end (when it came after the kill below, the planner's timing decided whether the mission outlasted it)
+    cut = faults.node_of(world, "r1")
+    world.run_until_done(10.0)
+    cut.transport.cut()
+    while not core.robots["r1"].lost and world.t < 30.0:
+        world.step()
+    assert core.robots["r1"].lost and len(cut.buffer) > 0 and not cut.online
+    lost_revision = core.robots["r1"].revision
+    world.run_until_done(world.t + 5.0)  # it scans on offline: scans the center never saw, flushed when healed
+    cut.transport.heal()
+
     victim = None
-    while victim is None and world.t < 60:  # kill whoever first holds a reconstruction task
+    while victim is None and not core.done and world.t < 90:  # kill whoever first holds a reconstruction task
         world.step()
         for robot in core.robots.values():
             pending = [t for t in robot.path[robot.task_index :] if t.kind is TaskKind.RECONSTRUCTION]
-            if pending and robot.id != "r1":
-                victim, viewpoint = robot.id, pending[0].viewpoint
+            if pending and robot.id != "r1" and not robot.lost:
+                victim, viewpoint, instance = robot.id, pending[0].viewpoint, pending[0].target_instance
                 faults.kill_agent(world, robot.id)
                 break
     assert victim is not None
     while not core.robots[victim].lost:
         world.step()
-    lost = next(e for e in events if e["type"] == "robot_lost")
-    assert lost["robot"] == victim and lost["tasks_released"] > 0 and lost["reason"] == "liveliness token gone"
+    lost = next(e for e in events if e["type"] == "robot_lost" and e["robot"] == victim)
+    assert lost["tasks_released"] > 0 and lost["reason"] == "liveliness token gone"
     world.step()
     assert any(e["type"] == "planning_round" and e["t"] >= lost["t"] for e in events), "no round at once"
     others = [t for r in core.robots.values() if r.id != victim for t in r.path]
-    assert any(t.kind is TaskKind.RECONSTRUCTION and t.viewpoint == viewpoint for t in others), "not re-offered"
+    # the released view goes to another robot, unless the others' scans completed its object meanwhile (then
+    # no view of it is needed: which robot gets the first reconstruction view, and when, follows the planner)
+    complete = core.objects.states[instance].complete
+    assert complete or any(t.kind is TaskKind.RECONSTRUCTION and t.viewpoint == viewpoint for t in others), \
+        "not re-offered"
 
-    cut = faults.node_of(world, "r1")
-    world.run_until_done(25.0)
-    cut.transport.cut()  # about 20 % of the mission
-    world.run_until_done(37.0)
-    assert core.robots["r1"].lost and len(cut.buffer) > 0 and not cut.online
-    lost_revision = core.robots["r1"].revision
-    cut.transport.heal()
     world.run_until_done(900.0)
     assert core.state is MissionState.FINISHED, core.end_reason
     back = [e for e in events if e["type"] == "robot_back"]

@@ -205,3 +205,22 @@ def test_fill_views_also_come_from_the_objects_nearest_each_waiting_robot(monkey
     assert got == [5, 9, 6]  # the least complete, then robot 1's nearest (9) and robot 0's (6), by mean score
     assert sorted(p.instance for p in comp.fill_plans(None, None, 1, robots[:1], nearest=2)) == [5, 6, 8]
     assert [p.instance for p in comp.fill_plans(None, None, 1, robots, nearest=0)] == [5]
+
+
+def test_a_lost_robots_view_is_offered_again_unless_its_object_got_complete(monkeypatch) -> None:
+    """``task_released`` (a lost robot's task): its viewpoint comes out of the next round's plan, for the other
+    robots; once the others' scans complete its object, it is no longer offered."""
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    comp.states[5].dirty = False  # nothing to re-assess: only offers come out
+    plan = ReconPlan(5, 1.0, 2.0, 0.0, (1.2, 2.0, 0.8, 0.0, -0.3), (1.8, 2.0, 0.5), 3.0)
+    task = _task("t4", plan)
+    comp.task_created(task)
+    comp.task_released(task)
+    offered = comp.plan(None, None)
+    assert [(p.instance, p.viewpoint, p.target) for p in offered] == [(5, plan.viewpoint, plan.target)]
+    assert "t4" not in comp.states[5].pending
+    comp.task_released(_task("t6", plan))  # never created here: nothing known of it, nothing offered
+    comp.states[5].complete = True
+    comp.task_created(task.model_copy(update={"id": "t5"}))
+    comp.task_released(task.model_copy(update={"id": "t5"}))
+    assert comp.plan(None, None) == []
