@@ -173,46 +173,37 @@ def test_travel_seconds_with_transit() -> None:
     np.testing.assert_allclose(tucked.travel_seconds(d, Mode.EXPLORER), d / 0.5)
 
 
+_FAR_SPEEDS = {Mode.EXPLORER: 0.5, Mode.RECONSTRUCTOR: 0.1}
+
+
+def _far_views_energy(mode: Mode, transit: tuple[float, float] | None = None, switch_s: float = 0.0) -> float:
+    """E'_d of sending one robot at the origin, its path ending in ``mode``, as the reconstructor of two views
+    1 m apart 10 m away."""
+    from center.assignment.mdmtsp import _Evaluator
+
+    tasks = [TaskSlot(TaskKind.RECONSTRUCTION, np.array([10.0, 0.0])),
+             TaskSlot(TaskKind.RECONSTRUCTION, np.array([10.0, 1.0]))]
+    pts = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 1.0]])
+    cost = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    robots = [RobotSlot("a", pts[0], mode, 0, True, _FAR_SPEEDS, transit, None, switch_s)]
+    ev = _Evaluator(AssignmentProblem(robots, tasks, cost), np.array([True, True]), MDMTSPParams(w_capacity=0.0))
+    return ev.energy(np.array([False]))[0]
+
+
 def test_mode_split_weighs_a_transiting_reconstructor_by_its_travel_time() -> None:
     """E'_d of the simulated annealing over modes: a robot 10 m from two reconstruction tasks 1 m apart costs
     10 + 100 s crawling but 10 + 37 s with the 10 m driven arm tucked (8.5 m at 0.5 m/s, 1.5 m at 0.1 m/s, one
     5 s switch for a robot that arrives an explorer, two for one that arrives a reconstructor: 10 + 42 s), so
     with transit a split sending a far robot as reconstructor is cheaper."""
-    from center.assignment.mdmtsp import _Evaluator
-
-    speeds = {Mode.EXPLORER: 0.5, Mode.RECONSTRUCTOR: 0.1}
-    tasks = [TaskSlot(TaskKind.RECONSTRUCTION, np.array([10.0, 0.0])),
-             TaskSlot(TaskKind.RECONSTRUCTION, np.array([10.0, 1.0]))]
-    pts = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 1.0]])
-    cost = np.linalg.norm(pts[:, None] - pts[None], axis=2)
-    energies = {}
-    for transit in (None, (1.5, 5.0)):
-        for mode in (Mode.EXPLORER, Mode.RECONSTRUCTOR):
-            robots = [RobotSlot("a", pts[0], mode, 0, True, speeds, transit)]
-            ev = _Evaluator(AssignmentProblem(robots, tasks, cost), np.array([True, True]),
-                            MDMTSPParams(w_capacity=0.0))
-            energies[transit is not None, mode] = ev.energy(np.array([False]))[0]
-    assert energies[False, Mode.EXPLORER] == pytest.approx(110.0)  # switch_s left at 0: no switch priced
-    assert energies[False, Mode.RECONSTRUCTOR] == pytest.approx(110.0)
-    assert energies[True, Mode.EXPLORER] == pytest.approx(47.0)
-    assert energies[True, Mode.RECONSTRUCTOR] == pytest.approx(52.0)
+    assert _far_views_energy(Mode.EXPLORER) == pytest.approx(110.0)  # switch_s left at 0: no switch priced
+    assert _far_views_energy(Mode.RECONSTRUCTOR) == pytest.approx(110.0)
+    assert _far_views_energy(Mode.EXPLORER, (1.5, 5.0)) == pytest.approx(47.0)
+    assert _far_views_energy(Mode.RECONSTRUCTOR, (1.5, 5.0)) == pytest.approx(52.0)
 
 
 def test_mode_split_prices_the_switch_of_a_robot_given_the_other_modes_tasks() -> None:
     """The robot's own leg starts in the mode its path ends in: with a 5 s switch, an explorer sent as a
     reconstructor pays it once (10 + 100 + 5 s), a robot already a reconstructor does not, and the legs
     between its tasks never do."""
-    from center.assignment.mdmtsp import _Evaluator
-
-    speeds = {Mode.EXPLORER: 0.5, Mode.RECONSTRUCTOR: 0.1}
-    tasks = [TaskSlot(TaskKind.RECONSTRUCTION, np.array([10.0, 0.0])),
-             TaskSlot(TaskKind.RECONSTRUCTION, np.array([10.0, 1.0]))]
-    pts = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 1.0]])
-    cost = np.linalg.norm(pts[:, None] - pts[None], axis=2)
-    got = {}
-    for mode in (Mode.EXPLORER, Mode.RECONSTRUCTOR):
-        robots = [RobotSlot("a", pts[0], mode, 0, True, speeds, None, None, 5.0)]
-        ev = _Evaluator(AssignmentProblem(robots, tasks, cost), np.array([True, True]), MDMTSPParams(w_capacity=0.0))
-        got[mode] = ev.energy(np.array([False]))[0]
-    assert got[Mode.EXPLORER] == pytest.approx(115.0)
-    assert got[Mode.RECONSTRUCTOR] == pytest.approx(110.0)
+    assert _far_views_energy(Mode.EXPLORER, switch_s=5.0) == pytest.approx(115.0)
+    assert _far_views_energy(Mode.RECONSTRUCTOR, switch_s=5.0) == pytest.approx(110.0)
