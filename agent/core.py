@@ -104,6 +104,18 @@ def split_route(waypoints: np.ndarray, at: float) -> tuple[np.ndarray, np.ndarra
     return np.vstack([pts[: k + 1], cut]), np.vstack([cut, pts[k + 1 :]])
 
 
+def end_heading(waypoints: np.ndarray, start: tuple[float, float, float], theta: float, tolerance: float) -> float:
+    """The heading to end a route at when any within ``tolerance`` of ``theta`` will do
+    (``Task.theta_tolerance``): the one nearest the heading the robot arrives with (its last leg's
+    direction; where it stands now when it has no leg to drive), so it turns only to the range's edge."""
+    pts = np.vstack([[start[0], start[1]], np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)])
+    steps = np.diff(pts, axis=0)
+    moving = np.flatnonzero(np.hypot(steps[:, 0], steps[:, 1]) > 1e-3)
+    arrive = math.atan2(steps[moving[-1], 1], steps[moving[-1], 0]) if len(moving) else start[2]
+    off = (arrive - theta + math.pi) % (2.0 * math.pi) - math.pi
+    return theta + max(-tolerance, min(tolerance, off))
+
+
 def reconstruction_views(
     viewpoint: tuple[float, float, float, float, float],
     target: tuple[float, float, float] | None,
@@ -321,6 +333,8 @@ class AgentCore:
         if waypoints.shape[0] == 0 or np.hypot(*(waypoints[-1] - (task.x, task.y))) > 1e-6:
             waypoints = np.vstack([waypoints.reshape(-1, 2), [[task.x, task.y]]])
         heading = None if task.kind is TaskKind.TURNAROUND else task.theta
+        if heading is not None and task.theta_tolerance:
+            heading = end_heading(waypoints, self.driver.pose(), heading, task.theta_tolerance)
         parts = split_route(waypoints, task.transit_m) if task.transit_m and task.run_mode is not Mode.EXPLORER else None
         if parts is None:
             return [_Leg(task.run_mode, waypoints, heading)]

@@ -108,6 +108,10 @@ class Task(WireModel):
     """Drive the first ``transit_m`` metres of ``route`` in explorer mode (arm tucked, explorer speed), then
     switch to the task's mode for the rest: a far reconstruction viewpoint is reached fast. None: the
     whole route in the task's mode."""
+    theta_tolerance: Annotated[float, Field(ge=0.0, le=math.pi, allow_inf_nan=False)] | None = None
+    """Radians either side of ``theta`` the base may end at: an exploration view's camera still frames all
+    the frontier it is meant to observe anywhere in that range, so the robot turns only as far as the
+    range's near edge (in-place turns are a third of a robot's standing time). None: exactly ``theta``."""
 
     @property
     def run_mode(self) -> Mode:

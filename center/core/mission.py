@@ -666,7 +666,8 @@ class MissionCore:
                             theta=planned.theta, route=[tuple(p) for p in planned.route],
                             viewpoint=planned.viewpoint, target=planned.target, target_instance=planned.instance,
                             z=planned.viewpoint[2] if planned.viewpoint else None,
-                            phi=planned.viewpoint[4] if planned.viewpoint else None, mode=planned.mode)
+                            phi=planned.viewpoint[4] if planned.viewpoint else None, mode=planned.mode,
+                            theta_tolerance=planned.theta_tolerance)
                 if planned.kind is TaskKind.RECONSTRUCTION:
                     self.objects.task_created(task)
                 else:

@@ -171,6 +171,17 @@ class MissionParams:
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""
     recon_approach_m: float = 1.5
     """The last stretch of a reconstruction route driven as a reconstructor (the hand camera's range)."""
+    view_heading_slack: bool = False
+    """An exploration view's base may stop short of the view's heading, anywhere the head camera still frames
+    every frontier point the view is meant to observe ``view_heading_margin_deg`` inside its field of view
+    (``Task.theta_tolerance``): turning in place at 1 rad/s is 29 % of a small mission's robot time (small
+    seed 0: 154 of 524 s, 52 s of it the last turn to a view's heading), and the heading is centred on the
+    points' span, which often leaves tens of degrees either side. Off by default: on small seed 1 it saved
+    16 s of final turns in 49 views (0.32 of 1.11 rad a view), but over small seeds 0-7 the missions took
+    +0.18 min (+6.7 %, p 0.44; seeds apart by -1.1 to +1.1 min) (session 22, BENCHMARKS.md): a view turned
+    to the edge of its range may also see less of the unknown beyond its frontier."""
+    view_heading_margin_deg: float = 5.0
+    """See ``view_heading_slack``: how far inside the field of view's edge the outermost point must stay."""
     mode_switch_estimate_s: float = 5.0
     """What one mode switch is taken to cost (the simulated arm's default): when judging a transit, in the
     tail re-assignment's and the steal's estimates, and in the MDMTSP's travel energy, where a robot given
@@ -238,6 +249,8 @@ class MissionParams:
             raise ValueError("speeds must be > 0")
         if self.recon_history_gain not in ("completeness", "surface"):
             raise ValueError(f"recon_history_gain must be 'completeness' or 'surface', got {self.recon_history_gain!r}")
+        if not 0.0 <= self.view_heading_margin_deg < 90.0:
+            raise ValueError(f"view_heading_margin_deg must be in [0, 90), got {self.view_heading_margin_deg}")
         if self.mode_policy not in MODE_POLICIES:
             raise ValueError(f"mode_policy must be one of {', '.join(MODE_POLICIES)}, got {self.mode_policy!r}")
         if not 0 < self.explorer_share <= 1:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -11,7 +12,7 @@ from scipy.spatial import cKDTree
 from protocol import Mode, Task, TaskKind
 
 from ..assignment import Assigner, AssignmentProblem, RobotSlot, TaskSlot
-from ..generation.exploration import generate_exploration_tasks
+from ..generation.exploration import ExplorationTask, generate_exploration_tasks, heading_slack
 from ..generation.exploration_params import ExplorationParams
 from ..generation.frontiers import extract_frontier_cells
 from ..params_mapping import params_from_mapping
@@ -32,6 +33,7 @@ class PlannedTask:
     target: tuple[float, float, float] | None = None  # reconstruction: the surface point looked at
     instance: int | None = None  # reconstruction: the object
     mode: Mode | None = None  # the mode to run it in, when the method overrides the kind's own
+    theta_tolerance: float | None = None  # exploration: how far the base may stop short of theta (radians)
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,14 @@ class ExplorationPlanner:
             prev = np.array([task.x, task.y])
         return out
 
+    def _theta_tolerance(self, task: ExplorationTask) -> float | None:
+        """``MissionParams.view_heading_slack``: the turn the view's camera can spare (None: none)."""
+        if not self.params.view_heading_slack:
+            return None
+        half_fov = math.radians(0.5 * self.exploration.fov_deg - self.params.view_heading_margin_deg)
+        slack = heading_slack(np.array([task.x, task.y]), float(task.theta), task.covered, half_fov)
+        return min(slack, math.pi) if slack > 0.0 else None
+
     # ---------------------------------------------------------------- the round
     def plan(
         self,
@@ -128,7 +138,8 @@ class ExplorationPlanner:
         result = generate_exploration_tasks(snapshot.grid, snapshot.planning, robot_xy, params, blocked, in_region)
         generated = [
             PlannedTask(TaskKind.EXPLORATION, float(t.x), float(t.y), float(t.theta), np.zeros((0, 2)),
-                        np.asarray(t.covered, dtype=np.float64).reshape(-1, 2))
+                        np.asarray(t.covered, dtype=np.float64).reshape(-1, 2),
+                        theta_tolerance=self._theta_tolerance(t))
             for t in result.tasks
         ]
         recon = list(recon or [])

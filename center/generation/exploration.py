@@ -64,6 +64,7 @@ __all__ = [
     "ExplorationResult",
     "frontier_visibility",
     "generate_exploration_tasks",
+    "heading_slack",
 ]
 
 _CHUNK = 16
@@ -187,6 +188,18 @@ def _orient(view_xy: np.ndarray, pts: np.ndarray, half_fov: float) -> tuple[floa
     rel = diff[j, inside[j]]
     theta = float(_wrap(phi[j] + 0.5 * (rel.min() + rel.max())))
     return theta, inside[j]
+
+
+def heading_slack(view_xy: np.ndarray, theta: float, pts: np.ndarray, half_fov: float) -> float:
+    """How far (radians, either way) a view's heading may turn off ``theta`` with every point of ``pts``
+    still within +-``half_fov``: :func:`_orient` centres the heading on the points' span, so a narrow span
+    leaves room, and a robot arriving from one side need not turn all the way (``Task.theta_tolerance``).
+    0 when the points fill the field of view or there are none."""
+    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    if not len(pts):
+        return 0.0
+    phi = np.arctan2(pts[:, 1] - view_xy[1], pts[:, 0] - view_xy[0])
+    return float(max(0.0, half_fov - float(np.abs(_wrap(phi - theta)).max())))
 
 
 _GAIN_BINS = 72

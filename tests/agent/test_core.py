@@ -269,3 +269,39 @@ def test_split_route_cuts_a_polyline_at_a_length() -> None:
     assert np.allclose(head, [[0, 0], [2, 0], [2, 1]]) and np.allclose(tail, [[2, 1], [2, 2]])
     assert split_route(np.array([[0.0, 0.0], [1.0, 0.0]]), 1.0) is None  # nothing left after the cut
     assert split_route(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.0) is None
+
+
+def test_a_view_with_heading_slack_turns_only_to_the_near_edge_and_sooner(make_agent) -> None:
+    """The route arrives heading south (-pi/2); the view faces east (0) with 0.6 rad to spare: the base
+    stops at -0.6, and the task ends 0.6 s (0.6 rad at 1 rad/s) sooner than the exact turn."""
+    route = [(2.0, 3.8), (3.3, 3.8), (3.3, 3.0)]
+    exact = Task(id="t2", kind=TaskKind.EXPLORATION, x=3.3, y=3.0, theta=0.0, route=route)
+    times = {}
+    for tol in (None, 0.6):
+        agent, driver, _ = make_agent(sweep_frames=1, frame_time_s=0.5)
+        agent.on_path(_path(0, exact.model_copy(update={"theta_tolerance": tol})))
+        t, done_at = 0.0, None
+        while t < 20.0 and done_at is None:
+            t = run_for(agent, driver, 0.1, t0=t)
+            done_at = t if agent.index == 1 else None
+        assert done_at is not None
+        times[tol] = done_at
+        th = driver.pose()[2]
+        assert abs(th - (0.0 if tol is None else -0.6)) < 0.06
+    assert times[None] - times[0.6] == pytest.approx(0.6, abs=0.25)
+
+
+def test_end_heading_is_the_arrival_heading_clamped_into_the_range() -> None:
+    from agent.core import end_heading
+
+    east = np.array([[1.0, 0.0], [2.0, 0.0]])  # arrives heading east (0)
+    assert end_heading(east, (0.0, 0.0, 3.0), math.pi / 2, 0.5) == pytest.approx(math.pi / 2 - 0.5)
+    assert end_heading(east, (0.0, 0.0, 3.0), 0.3, 0.5) == pytest.approx(0.0)  # within the range: no turn
+    west = np.array([[-2.0, 0.0]])
+    assert end_heading(west, (0.0, 0.0, 0.0), math.pi / 2, 0.5) == pytest.approx(math.pi / 2 + 0.5)
+    # across the +-pi seam: arriving west (pi), the view at -2.9 (0.24 rad from pi the short way)
+    assert end_heading(west, (0.0, 0.0, 0.0), -2.9, 0.5) == pytest.approx(-2.9 - (2 * math.pi - 2.9 - math.pi))
+    # nothing to drive (already there): the heading it stands at
+    here = np.array([[0.0, 0.0]])
+    assert end_heading(here, (0.0, 0.0, 1.0), 0.0, 0.4) == pytest.approx(0.4)
+    assert end_heading(here, (0.0, 0.0, 1.0), 0.0, 0.0) == pytest.approx(0.0)

@@ -24,7 +24,8 @@ def _messages() -> list[p.Message]:
                       distance_m=4.2, busy_s=10.0, idle_s=2.5, mode_switches=1, battery=0.9),
         p.TaskPath(mission_id="m", robot_id="r0", revision=7, sim_time=3.0, tasks=[
             p.Task(id="t1", kind=p.TaskKind.TURNAROUND, x=0, y=0, theta=0),
-            p.Task(id="t2", kind=p.TaskKind.EXPLORATION, x=1, y=2, theta=1.0, route=[(0.0, 0.0), (1.0, 2.0)]),
+            p.Task(id="t2", kind=p.TaskKind.EXPLORATION, x=1, y=2, theta=1.0, route=[(0.0, 0.0), (1.0, 2.0)],
+                   theta_tolerance=0.4),
             p.Task(id="t3", kind=p.TaskKind.RECONSTRUCTION, x=1, y=2, theta=1.0, z=0.8, phi=-0.4,
                    target_instance=5, viewpoint=(1.5, 2.2, 0.8, 1.0, -0.4), target=(2.0, 2.5, 0.5)),
         ]),
@@ -89,6 +90,15 @@ def test_bad_pose_is_refused(field: str, value: object) -> None:
     raw["pose"][field] = value
     with pytest.raises(p.ProtocolError) as err:
         p.decode(msgpack.packb(raw), p.RobotStatus)
+    assert err.value.reason == "schema"
+
+
+@pytest.mark.parametrize("value", [-0.1, 3.5, float("nan"), "wide"])
+def test_bad_heading_tolerance_is_refused(value: object) -> None:
+    raw = msgpack.unpackb(p.encode(_messages()[1]))
+    raw["tasks"][1]["theta_tolerance"] = value
+    with pytest.raises(p.ProtocolError) as err:
+        p.decode(msgpack.packb(raw), p.TaskPath)
     assert err.value.reason == "schema"
 
 

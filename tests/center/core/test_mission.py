@@ -384,3 +384,22 @@ def test_a_robot_whose_path_ends_on_an_object_has_it_in_focus() -> None:
     assert robot.focus_instance() == 7
     robot.path.append(Task(id="t2", kind=TaskKind.EXPLORATION, x=2.0, y=0.0, theta=0.0))
     assert robot.focus_instance() is None
+
+
+@pytest.mark.parametrize("slack", [True, False])
+def test_exploration_tasks_carry_the_heading_their_camera_can_spare(mini_mission, slack: bool) -> None:
+    mm = mini_mission(robots=2, view_heading_slack=slack)
+    mm.step(40)
+    core = mm.core
+    tasks = {t.id: t for p in mm.paths for t in p.tasks if t.kind is TaskKind.EXPLORATION}
+    assert tasks
+    if not slack:
+        assert all(t.theta_tolerance is None for t in tasks.values())
+        return
+    assert any(t.theta_tolerance for t in tasks.values())
+    half = np.deg2rad(0.5 * core.planner.exploration.fov_deg - core.params.view_heading_margin_deg)
+    for t in tasks.values():
+        v = core._task_targets[t.id] - np.array([t.x, t.y])
+        for turn in (-(t.theta_tolerance or 0.0), t.theta_tolerance or 0.0):  # in view at either edge
+            rel = (np.arctan2(v[:, 1], v[:, 0]) - (t.theta + turn) + np.pi) % (2 * np.pi) - np.pi
+            assert np.all(np.abs(rel) <= half + 1e-9)

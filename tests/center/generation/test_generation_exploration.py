@@ -143,6 +143,28 @@ def test_greedy_covers_each_frontier_once_within_fov_and_range(strict: bool) -> 
     assert all(a >= b - 1e-12 for a, b in zip(s, s[1:], strict=False))
 
 
+def test_heading_slack_keeps_every_covered_point_in_view() -> None:
+    from center.generation.exploration import heading_slack
+
+    p = ExplorationParams(max_tasks=20)
+    res, _ = run(half_known_room(), [[1.0, 2.0]], p)
+    half = np.deg2rad(p.fov_deg) / 2
+    slacks = []
+    for t in res.tasks:
+        slack = heading_slack(np.array([t.x, t.y]), t.theta, t.covered, half)
+        v = t.covered - np.array([t.x, t.y])
+        for turn in (-slack, slack):  # at either edge of the range every point is still in view
+            rel = (np.arctan2(v[:, 1], v[:, 0]) - (t.theta + turn) + np.pi) % (2 * np.pi) - np.pi
+            assert np.all(np.abs(rel) <= half + 1e-9)
+        slacks.append(slack)
+    assert max(slacks) > 0.0  # some view's points leave room
+    # by hand: points at +-10 deg of the heading, a 29 deg half field: 19 deg either way
+    pts = np.array([[np.cos(a), np.sin(a)] for a in np.deg2rad([-10.0, 4.0, 10.0])])
+    assert heading_slack(np.zeros(2), 0.0, pts, np.deg2rad(29.0)) == pytest.approx(np.deg2rad(19.0))
+    assert heading_slack(np.zeros(2), 0.0, pts, np.deg2rad(8.0)) == 0.0  # the points fill the field
+    assert heading_slack(np.zeros(2), 0.0, np.zeros((0, 2)), 1.0) == 0.0
+
+
 def test_max_tasks_respected() -> None:
     res, _ = run(half_known_room(), [[1.0, 2.0]], ExplorationParams(max_tasks=1))
     assert len(res.tasks) == 1
