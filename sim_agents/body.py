@@ -112,6 +112,9 @@ class DiffDriveBody:
         self._held_s = 0.0  # how long it has been waiting behind another body
         self.held_total_s = 0.0
         """Seconds spent waiting behind other bodies, over the body's life (a figure of interference)."""
+        self.turning_total_s = 0.0
+        """Seconds spent turning in place, over the body's life: toward a waypoint, to a final heading, or
+        all round (the planners price metres, not turns; small seed 0 turned for 29 % of Ours' robot time)."""
         self._x, self._y, self._th = x, y, wrap_angle(th)
         self._mode: Mode = mode
         self._step = float(max_check_step_m)
@@ -276,9 +279,11 @@ class DiffDriveBody:
         need = abs(delta) / w
         if need <= budget + _EPS:
             self._th = wrap_angle(self._th + delta)
+            self.turning_total_s += need
             return need, delta, True
         turned = math.copysign(budget * w, delta)
         self._th = wrap_angle(self._th + turned)
+        self.turning_total_s += budget
         return budget, turned, False
 
     def _step_rotate(self, cmd: _RotateTo | _RotateBy, budget: float) -> tuple[float, float, bool]:

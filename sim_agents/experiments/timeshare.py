@@ -138,17 +138,18 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
     seconds each took (driving + standing), and the share of the robot time each kind, waiting and the rest
     took (pooled over the runs)."""
     header = ["Scenes", "Method", "Exploration: tasks/run × s", "Reconstruction: tasks/run × s",
-              "Share: exploration / reconstruction / turnaround / waiting / other", "n"]
+              "Share: exploration / reconstruction / turnaround / waiting / other", "Turning in place", "n"]
     table = Table("Where the robot time goes, by method and size class", header)
     for size in sizes:
         for method in methods:
-            shares = []
+            shares, turning = [], []
             for r in records:
                 if r.get("status") != "ok" or r["method"] != method or r["size"] != size or r["robots"] != robots:
                     continue
                 detail = load(r)
                 if detail is not None:
                     shares.append(time_share(detail, float(r["metrics"]["t_c_min"]) * 60.0))
+                    turning.append(r["metrics"].get("turning_in_place_s"))
             if not shares:
                 continue
             total = sum(s.robot_s for s in shares) or 1.0
@@ -158,11 +159,14 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                     kinds.setdefault(name, KindTime()).add(k)
             waiting, other = sum(s.waiting_s for s in shares), sum(s.other_s for s in shares)
             parts = [kinds[k].seconds for k in KINDS] + [waiting, other]
+            # lockstep runs count their bodies' in-place turns (``turning_in_place_s``); older runs do not
+            turned = float(sum(turning)) if turning and None not in turning else None
             table.rows.append([size, METHOD_LABELS.get(method, method), _cell(kinds["exploration"], len(shares)),
                                _cell(kinds["reconstruction"], len(shares)),
-                               " / ".join(f"{100 * p / total:.0f} %" for p in parts), str(len(shares))])
+                               " / ".join(f"{100 * p / total:.0f} %" for p in parts),
+                               "–" if turned is None else f"{100 * turned / total:.0f} %", str(len(shares))])
             row: dict[str, Any] = {"scenes": size, "method": method, "robots": robots, "n": len(shares),
-                                   "robot_s": total, "waiting_s": waiting, "other_s": other}
+                                   "robot_s": total, "waiting_s": waiting, "other_s": other, "turning_s": turned}
             for name, k in kinds.items():
                 row.update({f"{name}_tasks": k.tasks, f"{name}_failed": k.failed, f"{name}_s": k.seconds,
                             f"{name}_driving_s": k.driving_s, f"{name}_standing_s": k.standing_s})
@@ -171,5 +175,7 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                    "task ends belongs to the later task, less the spans it was idle; driving = the length of its "
                    "trail over its mode's speed, standing = the rest (turning, head sweeps, mode switches, scans). "
                    "Shares are of the robots' time from joining to the mission's end (robots × T-C, but NBO×1's "
-                   "one robot's whole mission), pooled over the runs; other = not idle after a robot's last task."]
+                   "one robot's whole mission), pooled over the runs; other = not idle after a robot's last task. "
+                   "Turning in place (toward a waypoint, to a view's heading, all round: part of driving and of "
+                   "standing) is counted by the simulated bodies, lockstep runs only (– where a run lacks it)."]
     return table

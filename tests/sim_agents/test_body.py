@@ -200,3 +200,16 @@ def test_without_others_bodies_pass_through_each_other():
     body = DiffDriveBody(SPEC, free_everywhere, pose=(0.0, 0.0, 0.0))
     body.follow(np.array([[4.0, 0.0]]), speed=0.5)
     assert run_until_done(body)[0].status == "arrived" and body.held_total_s == 0.0
+
+
+def test_turning_in_place_is_counted_toward_waypoints_to_headings_and_all_round():
+    body = DiffDriveBody(SPEC, free_everywhere, pose=(0.0, 0.0, 0.0))
+    body.follow(np.array([[2.0, 0.0], [2.0, 2.0]]), speed=0.5, final_heading=math.pi)  # 0 + pi/2 + pi/2
+    run_until_done(body)
+    assert body.turning_total_s == pytest.approx(math.pi / SPEC.angular_speed, abs=1e-6)
+    body.turn_around()
+    run_until_done(body, dt=0.37)  # a turn spread over steps counts each step's share
+    assert body.turning_total_s == pytest.approx(3 * math.pi / SPEC.angular_speed, abs=1e-6)
+    body.follow(np.array([[2.0, 3.0]]), speed=0.5)  # facing west (pi) still: a quarter turn north first
+    run_until_done(body)
+    assert body.turning_total_s == pytest.approx(3.5 * math.pi / SPEC.angular_speed, abs=1e-6)

@@ -45,16 +45,19 @@ def test_a_runs_time_splits_into_task_kinds_driving_standing_and_waiting() -> No
 
 
 def test_the_table_pools_runs_per_method_and_size_and_skips_runs_without_details() -> None:
-    def record(method: str, seed: int, detail: bool = True) -> dict:
+    def record(method: str, seed: int, detail: bool = True, turning: float | None = 8.0) -> dict:
+        metrics = {"t_c_min": 20.0 / 60.0} | ({} if turning is None else {"turning_in_place_s": turning})
         return {"method": method, "size": "small", "seed": seed, "robots": 2, "status": "ok",
-                "metrics": {"t_c_min": 20.0 / 60.0}, "detail": "x" if detail else None}
+                "metrics": metrics, "detail": "x" if detail else None}
 
     records = [record("ours", 0), record("ours", 1), record("dong", 0, detail=False),
-               {**record("ours", 2), "status": "failed"}]
+               {**record("ours", 2), "status": "failed"}, record("nbo1", 0), record("nbo1", 1, turning=None)]
     table = timeshare_table(records, lambda r: _detail() if r["detail"] else None, ["ours", "dong", "nbo1"],
                             ["small"], robots=2)
-    assert len(table.rows) == 1 and table.rows[0][:2] == ["small", "Ours"]
+    assert len(table.rows) == 2 and table.rows[0][:2] == ["small", "Ours"]
     assert table.rows[0][-1] == "2"
+    assert table.rows[0][-2] == "20 %" and table.csv_rows[0]["turning_s"] == pytest.approx(16.0)  # 16 of 80 s
+    assert table.rows[1][-2] == "–" and table.csv_rows[1]["turning_s"] is None  # a run without the count
     assert table.rows[0][2] == "2.0 × 5.5 s (1.0 driving + 4.5 standing)"
     assert "28 % / 25 % / 0 % / 10 % / 38 %" == table.rows[0][4]
     row = table.csv_rows[0]
