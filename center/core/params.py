@@ -141,14 +141,14 @@ class MissionParams:
     """A fill view takes at most this long (a view near the robot): a round with no exploration task also
     comes mid-mission, when every frontier is being driven to, and the robot must be back on call when the
     next frontiers come (large seed 4, without it: two robots sent on 75 s and 106 s views at 190 s, T-C +23 %)."""
-    recon_fill_nearest: int = 0
+    recon_fill_nearest: int = 3
     """Besides the least complete objects, each waiting robot's nearest this many objects with no view pending
     offer fill views (``ObjectReconstruction.fill_plans``): the least complete ones often lie across the scene,
     beyond ``recon_fill_max_s``, and the robot waited to the end (large seed 18: three robots for 35-47 s, the
-    nearest of 24 such views 40 s away). Off by default: at 3, ten seeds of each size class (session 18,
-    BENCHMARKS.md) had T-LB 0.048 -> 0.020 and O-Comp +1.0 point, but T-C +6.6 % (p 0.010); after the MDMTSP's
-    mode split stopped giving tasks away (session 19), the same thirty had T-LB 0.050 -> 0.016, O-Comp +0.8 and
-    T-C +3.3 % (p 0.067), mostly on large scenes (seed 7 +30 %): the runs part at the first fill view."""
+    nearest of 24 such views 40 s away). On since session 22: over the 55 runs of the table (20 small, 20
+    medium, 15 large seeds) T-LB 0.043-0.052 -> 0.013 in every class, O-Comp +0.2-0.4 points, T-C +2.0 / +0.5 /
+    +2.3 % (p 0.25 / 0.75 / 0.42); earlier code paid more (session 18: T-C +6.6 %, p 0.010; session 19: +3.3 %,
+    p 0.067; BENCHMARKS.md). 0: the least complete objects only."""
     recon_fill_yields: bool = True
     """A fill view is the robot's spare time, not the mission's work: it gives way to any task a round has for
     the robot (the view in progress is dropped), and it does not hold the mission open (the end check counts
@@ -175,9 +175,12 @@ class MissionParams:
     """Radians a second a robot turns in place (the simulated body's default), for ``price_turns``."""
     price_turns: bool = False
     """The assignment and the tail re-assignment price a leg's turns in place (toward the leg as it sets off,
-    to the task's heading on arrival, ``center/assignment/travel.py: turn_seconds``) with its metres: in a
-    small mission the robots spent 21 % of their time on those two turns, 1.9 rad a view, and a robot facing
-    a view's way was weighed the same as one with its back to it."""
+    to the task's heading on arrival, the leg taken straight; ``center/assignment/travel.py: turn_seconds``)
+    with its metres: in a small mission the robots spent 21 % of their time on those two turns, 1.9 rad a
+    view, and a robot facing a view's way was weighed the same as one with its back to it. Off by default:
+    over small seeds 1-8 the robots turned as much (28.6 % of robot time against 28.7 %) and T-C was
+    2.65 against 2.62 min (p 0.91; session 22, BENCHMARKS.md): the MDMTSP's clusters follow the distances
+    between tasks, and a robot's own leg counts only where its cluster starts."""
     view_heading_slack: bool = False
     """An exploration view's base may stop short of the view's heading, anywhere the head camera still frames
     every frontier point the view is meant to observe ``view_heading_margin_deg`` inside its field of view

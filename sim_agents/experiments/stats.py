@@ -215,9 +215,9 @@ WHY: dict[str, str] = {
                 "work_stealing, tail_rebalance)",
     "ours-tlb": "the remaining idle time is the mission's last tenth: the last robots finish the tasks they are on, "
                 "which no idle robot would reach sooner (what is queued behind them is shared out again, "
-                "tail_rebalance), and a robot far from the least complete objects gets no fill view (recon_fill_idle; "
-                "recon_fill_nearest offers the objects near it: T-LB 0.050 -> 0.016 over 30 runs, but T-C +3.3 %, "
-                "p 0.067, mostly on large scenes)",
+                "tail_rebalance); fill views of the least complete objects and of those nearest a waiting robot "
+                "(recon_fill_idle, recon_fill_nearest) keep robots scanning meanwhile (T-LB 0.043-0.052 -> 0.013 "
+                "over the 55 runs of session 22's table, for T-C +0.5 to +2.3 %)",
     "dong-ocomp": "the head camera sees most of each object from the many exploration viewpoints, and the "
                   "paper's completeness test (mean max-normalised score < 0.2) passes most objects after "
                   "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
