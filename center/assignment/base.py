@@ -35,11 +35,6 @@ class RobotSlot:
     switch_s: float = 0.0
     """Seconds a mode switch costs it (0 where robots keep their mode): what a leg pays when the robot arrives
     in one mode for a task of the other (the transit's own switches are ``transit[1]``)."""
-    heading: float = float("nan")
-    """Where it faces at its end point (the last task's heading; NaN: unknown): priced with ``turn_s_per_rad``."""
-    turn_s_per_rad: float = 0.0
-    """Seconds a turn in place costs it per radian (the inverse of its angular speed); 0: turns not priced,
-    as the paper's MDMTSP does (``travel.turn_seconds``)."""
 
     def travel_seconds(self, metres: np.ndarray, mode: Mode, arriving: Mode | None = None) -> np.ndarray:
         """Seconds to drive ``metres`` (any shape) to tasks run in ``mode``, arriving in ``arriving`` (``mode``
@@ -60,7 +55,6 @@ class TaskSlot:
     xy: np.ndarray  # (2,)
     mode: Mode | None = None  # the mode it runs in when a method overrides the kind's own
     instance: int | None = None  # reconstruction: the object it scans
-    heading: float = float("nan")  # where the base faces to run it (NaN: any)
 
     @property
     def run_mode(self) -> Mode:

@@ -46,7 +46,6 @@ from protocol import Mode
 
 from ..params_mapping import params_from_mapping
 from .base import Assignment, AssignmentProblem
-from .travel import turn_seconds
 from .tsp import TSPParams, solve_tsp
 
 __all__ = ["MDMTSPAssigner", "MDMTSPParams", "capacity_energy", "initial_modes"]
@@ -162,15 +161,6 @@ class _Evaluator:
             m: np.array([max(float(rb.speeds.get(m, 1.0)), 1e-6) for rb in problem.robots]) for m in Mode
         }
         self.robots = problem.robots
-        # seconds each robot turns in place on its leg to each task (0 unless the problem prices turns):
-        # its own leg's share of what the assignment chooses between robots
-        per_rad = np.array([rb.turn_s_per_rad for rb in problem.robots], dtype=np.float64)
-        self.turn_rt = np.zeros_like(self.d_rt)
-        if r and self.task_idx.size and per_rad.any():
-            kept = [problem.tasks[i] for i in self.task_idx]
-            self.turn_rt = per_rad[:, None] * turn_seconds(
-                np.array([rb.xy for rb in problem.robots]), np.array([rb.heading for rb in problem.robots]),
-                np.array([t.xy for t in kept]), np.array([t.heading for t in kept]), 1.0)
         # a task left without an owner by a mode split (its mode's robots all fail to reach it) costs more
         # than any drive and any load imbalance another split could bring: without it, the split that drops
         # every task scored best (no drive, even loads) and three hungry robots got nothing for 4 s
@@ -209,9 +199,8 @@ class _Evaluator:
 
     def _cluster_mode(self, robots: np.ndarray, tasks: np.ndarray, mode: Mode, c_mean: float) -> np.ndarray:
         speed = self.speed[mode][robots]
-        reach = np.isfinite(self.d_rt[np.ix_(robots, tasks)].T)
-        # a robot's distance to a task counts its turns as the metres it would drive meanwhile
-        d_robot = self.d_rt[np.ix_(robots, tasks)].T + self.turn_rt[np.ix_(robots, tasks)].T * speed[None, :]
+        d_robot = self.d_rt[np.ix_(robots, tasks)].T  # (T, K)
+        reach = np.isfinite(d_robot)
         ok = reach.any(axis=1)
         # k-means seeded at the robots' end points (graph metric, medoid centres)
         dist = np.where(reach, d_robot, np.inf)
@@ -266,7 +255,6 @@ class _Evaluator:
             # pays the switch there (and a reconstructor's transit one switch less when it arrives an explorer)
             e_d += float(slot.travel_seconds(self.d_tt_f[members, med], mode).sum())
             e_d += float(slot.travel_seconds(np.array(min(self.d_rt[rb, med], self.big)), mode, slot.mode))
-            e_d += float(self.turn_rt[rb, med])
         # tasks this split leaves without an owner leave E_c's loads and pay ``drop_penalty`` each
         e = self.p.w_distance * e_d + self.p.w_capacity * capacity_energy(counts, self.remaining)
         e += self.dropped_cost(owner)

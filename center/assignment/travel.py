@@ -32,30 +32,3 @@ def leg_seconds(metres: np.ndarray | float, arriving_recon: np.ndarray | bool, t
     fast = (np.maximum(d - approach_m, 0.0) / explorer_speed + np.minimum(d, approach_m) / reconstructor_speed
             + np.where(arriving, 2.0, 1.0) * switch_s)
     return np.where(recon, np.minimum(plain, fast), plain)
-
-
-def _wrap_abs(a: np.ndarray) -> np.ndarray:
-    return np.abs((a + np.pi) % (2.0 * np.pi) - np.pi)
-
-
-def turn_seconds(from_xy: np.ndarray, from_heading: np.ndarray, to_xy: np.ndarray, to_heading: np.ndarray,
-                 seconds_per_rad: float) -> np.ndarray:
-    """(N, M) seconds a robot turns in place on a leg from each of ``from_xy`` (N, 2), facing ``from_heading``
-    (N,), to each of ``to_xy`` (M, 2), to end facing ``to_heading`` (M,): toward the leg as it sets off and to
-    the heading when it gets there, the leg taken straight (its route's first and last bends are not known
-    when assigning). A NaN heading (a robot's unknown, a turn-around's any) prices no turn at that end; a leg
-    of no length turns from one heading to the other.
-
-    Why: a differential-drive base turns before it drives; in a small mission 21 % of the robots' time went on
-    these two turns (1.9 rad a view), while the planners priced metres only (BENCHMARKS.md, session 22)."""
-    a = np.asarray(from_xy, dtype=np.float64).reshape(-1, 2)
-    b = np.asarray(to_xy, dtype=np.float64).reshape(-1, 2)
-    ha = np.asarray(from_heading, dtype=np.float64).reshape(-1)[:, None]
-    hb = np.asarray(to_heading, dtype=np.float64).reshape(-1)[None, :]
-    dx, dy = b[None, :, 0] - a[:, None, 0], b[None, :, 1] - a[:, None, 1]
-    bearing = np.arctan2(dy, dx)
-    depart = np.nan_to_num(_wrap_abs(bearing - ha), nan=0.0)
-    arrive = np.nan_to_num(_wrap_abs(hb - bearing), nan=0.0)
-    still = np.nan_to_num(_wrap_abs(hb - ha), nan=0.0)
-    turns = np.where(np.hypot(dx, dy) < 1e-6, still, depart + arrive)
-    return turns * float(seconds_per_rad)

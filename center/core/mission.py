@@ -38,7 +38,6 @@ from protocol import (
 )
 
 from ..assignment import Assigner, make_assigner
-from ..assignment.travel import turn_seconds
 from ..planning import densify_trail, distance_to_polyline
 from .bumps import BUMP_RADIUS_M, Bumps, bump_point
 from .events import EventLog
@@ -808,18 +807,16 @@ class MissionCore:
         robots = [r for r in sorted(active, key=lambda r: r.id) if not r.lost and r.acked_revision >= r.revision]
         if len(robots) < 2:
             return set()
-        starts, start_s, start_recon, tasks, current, headings = [], [], [], [], [], []
+        starts, start_s, start_recon, tasks, current = [], [], [], [], []
         for robot in robots:
             if robot.remaining > 0:
                 doing = robot.path[robot.task_index]
                 starts.append((doing.x, doing.y))
-                headings.append(doing.theta)
                 start_s.append(self._drive_left(robot, robot.task_index) + self._task_seconds(doing))
                 start_recon.append(doing.run_mode is Mode.RECONSTRUCTOR)
                 queue = robot.path[robot.task_index + 1 :]
             else:
                 starts.append((robot.x, robot.y))
-                headings.append(robot.theta)
                 start_s.append(0.0)
                 start_recon.append(robot.mode is Mode.RECONSTRUCTOR)
                 queue = []
@@ -829,14 +826,9 @@ class MissionCore:
             return set()
         nodes = np.vstack([np.asarray(starts, dtype=np.float64), np.array([[t.x, t.y] for t in tasks])])
         modes = run_mode_is_recon([t.run_mode for t in tasks])
-        turns = None
-        if p.price_turns:
-            headings.extend(t.theta for t in tasks)
-            turns = turn_seconds(nodes, np.asarray(headings), nodes[len(robots):], np.asarray(headings[len(robots):]),
-                                 1.0 / p.angular_speed)
         problem = TailProblem(snapshot.planning.cost_matrix(nodes), np.asarray(start_s, dtype=np.float64),
                               np.asarray(start_recon, dtype=bool), modes,
-                              np.array([self._task_seconds(t) for t in tasks], dtype=np.float64), current, turns)
+                              np.array([self._task_seconds(t) for t in tasks], dtype=np.float64), current)
         legs = Legs(p.explorer_speed, p.reconstructor_speed, p.mode_switch_estimate_s,
                     p.recon_approach_m if p.recon_transit and p.mode_policy == "switch" else None)
         before, after = solve_tail(problem, legs)

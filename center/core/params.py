@@ -171,16 +171,6 @@ class MissionParams:
     reconstructor for its last ``recon_approach_m`` (``Task.transit_m``, center/core/transit.py)."""
     recon_approach_m: float = 1.5
     """The last stretch of a reconstruction route driven as a reconstructor (the hand camera's range)."""
-    angular_speed: float = 1.0
-    """Radians a second a robot turns in place (the simulated body's default), for ``price_turns``."""
-    price_turns: bool = False
-    """The assignment and the tail re-assignment price a leg's turns in place (toward the leg as it sets off,
-    to the task's heading on arrival, the leg taken straight; ``center/assignment/travel.py: turn_seconds``)
-    with its metres: in a small mission the robots spent 21 % of their time on those two turns, 1.9 rad a
-    view, and a robot facing a view's way was weighed the same as one with its back to it. Off by default:
-    over small seeds 1-8 the robots turned as much (28.6 % of robot time against 28.7 %) and T-C was
-    2.65 against 2.62 min (p 0.91; session 22, BENCHMARKS.md): the MDMTSP's clusters follow the distances
-    between tasks, and a robot's own leg counts only where its cluster starts."""
     view_heading_slack: bool = False
     """An exploration view's base may stop short of the view's heading, anywhere the head camera still frames
     every frontier point the view is meant to observe ``view_heading_margin_deg`` inside its field of view
@@ -255,8 +245,8 @@ class MissionParams:
             raise ValueError(f"recon_give_up_after must be >= 1, got {self.recon_give_up_after}")
         if self.tasks_per_robot < 1 or self.depth_stride < 1:
             raise ValueError("tasks_per_robot and depth_stride must be >= 1")
-        if self.explorer_speed <= 0 or self.reconstructor_speed <= 0 or not self.angular_speed > 0:
-            raise ValueError("speeds (explorer_speed, reconstructor_speed, angular_speed) must be > 0")
+        if self.explorer_speed <= 0 or self.reconstructor_speed <= 0:
+            raise ValueError("speeds must be > 0")
         if self.recon_history_gain not in ("completeness", "surface"):
             raise ValueError(f"recon_history_gain must be 'completeness' or 'surface', got {self.recon_history_gain!r}")
         if not 0.0 <= self.view_heading_margin_deg < 90.0:

@@ -108,7 +108,7 @@ class ExplorationPlanner:
             return None
         half_fov = math.radians(0.5 * self.exploration.fov_deg - self.params.view_heading_margin_deg)
         slack = heading_slack(np.array([task.x, task.y]), float(task.theta), task.covered, half_fov)
-        return min(slack, math.pi) if slack > 0.0 else None
+        return slack if slack > 0.0 else None  # at most half the field of view, within the protocol's pi
 
     # ---------------------------------------------------------------- the round
     def plan(
@@ -175,17 +175,16 @@ class ExplorationPlanner:
         transit = ((self.params.recon_approach_m, self.params.mode_switch_estimate_s)
                    if self.params.recon_transit and self.params.mode_policy == "switch" else None)
         switch_s = self.params.mode_switch_estimate_s if self.params.mode_policy == "switch" else 0.0
-        per_rad = 1.0 / self.params.angular_speed if self.params.price_turns else 0.0
         slots, ends = [], []
         for robot in robots:
             end, mode = robot.end_point()
             ends.append(end)
             slots.append(RobotSlot(robot.id, end, mode, robot.remaining, robot.id in hungry, speeds, transit,
-                                   robot.focus_instance(), switch_s, robot.end_heading(), per_rad))
+                                   robot.focus_instance(), switch_s))
         task_xy = np.array([[t.x, t.y] for t in generated])
         nodes = np.vstack([np.asarray(ends).reshape(-1, 2), task_xy])
         cost = snapshot.planning.cost_matrix(nodes)
-        problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y]), t.mode, t.instance, t.theta)
+        problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y]), t.mode, t.instance)
                                              for t in generated], cost)
         assignment = assigner.assign(problem)
         for slot in slots:

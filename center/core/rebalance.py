@@ -64,9 +64,6 @@ class TailProblem:
     work_s: np.ndarray
     """(T,) seconds at each task's viewpoint."""
     current: list[list[int]]
-    turn_s: np.ndarray | None = None
-    """(R+T, T) seconds turning in place on each leg (``center/assignment/travel.py: turn_seconds``), added to
-    the drive; None: turns not priced."""
 
     @property
     def robots(self) -> int:
@@ -99,8 +96,7 @@ def leg_matrix(problem: TailProblem, legs: Legs) -> np.ndarray:
     r = problem.robots
     arriving = np.concatenate([problem.start_recon, problem.task_recon]).astype(bool)
     metres = np.asarray(problem.cost, dtype=np.float64)[:, r:]
-    seconds = legs.seconds(metres, arriving[:, None], problem.task_recon[None, :])
-    return seconds if problem.turn_s is None else seconds + problem.turn_s
+    return legs.seconds(metres, arriving[:, None], problem.task_recon[None, :])
 
 
 def tour_seconds(problem: TailProblem, leg: np.ndarray, robot: int, tour: list[int]) -> float:

@@ -117,10 +117,6 @@ class RobotRecord:
             return np.array([last.x, last.y]), last.run_mode
         return np.array([self.x, self.y]), self.mode
 
-    def end_heading(self) -> float:
-        """Where it faces at its path's end: its last unfinished task's heading, or where it faces now."""
-        return float(self.path[-1].theta) if self.remaining > 0 else float(self.theta)
-
     def focus_instance(self) -> int | None:
         """The object its path ends at: that of its last task when it reconstructs one."""
         if not self.path or self.path[-1].kind is not TaskKind.RECONSTRUCTION:

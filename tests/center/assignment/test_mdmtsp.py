@@ -207,17 +207,3 @@ def test_mode_split_prices_the_switch_of_a_robot_given_the_other_modes_tasks() -
     between its tasks never do."""
     assert _far_views_energy(Mode.EXPLORER, switch_s=5.0) == pytest.approx(115.0)
     assert _far_views_energy(Mode.RECONSTRUCTOR, switch_s=5.0) == pytest.approx(110.0)
-
-
-@pytest.mark.parametrize("per_rad", [0.0, 1.0])
-def test_a_robot_facing_the_task_beats_a_nearer_one_with_its_back_to_it_when_turns_are_priced(per_rad: float) -> None:
-    """a stands 2.0 m west of the view facing it, b 1.8 m east facing away: b's half turn (3.1 s, 1.9 m at
-    0.6 m/s) outweighs its 0.2 m; without the turn price the nearer b takes it."""
-    speeds = {Mode.EXPLORER: 0.6, Mode.RECONSTRUCTOR: 0.2}
-    robots = [RobotSlot(name, np.array([x, 0.0]), Mode.EXPLORER, 0, True, speeds, heading=0.0, turn_s_per_rad=per_rad)
-              for name, x in (("a", -2.0), ("b", 1.8))]
-    tasks = [TaskSlot(TaskKind.EXPLORATION, np.zeros(2), heading=np.pi / 2)]
-    xy = np.array([[-2.0, 0.0], [1.8, 0.0], [0.0, 0.0]])
-    cost = np.linalg.norm(xy[:, None] - xy[None], axis=2)
-    out = MDMTSPAssigner(FAST).assign(AssignmentProblem(robots, tasks, cost))
-    assert out.tours == ({"a": [0], "b": []} if per_rad else {"a": [], "b": [0]})

@@ -42,17 +42,3 @@ def test_the_transit_choice_and_the_planners_legs_agree(arriving: Mode) -> None:
         assert transits == (best < plain - 1e-9), length
         if arr:
             assert float(slot.travel_seconds(np.array(length), Mode.RECONSTRUCTOR)) == pytest.approx(best)
-
-
-def test_turn_seconds_price_the_turn_onto_the_leg_and_the_turn_to_the_heading() -> None:
-    from center.assignment.travel import turn_seconds
-
-    start, heading = np.array([[0.0, 0.0]]), np.array([0.0])  # facing east
-    to = np.array([[2.0, 0.0], [-2.0, 0.0], [0.0, 0.0], [0.0, 3.0]])
-    to_heading = np.array([np.pi / 2, 0.0, -np.pi / 2, np.nan])
-    t = turn_seconds(start, heading, to, to_heading, 2.0)  # 2 s a radian
-    # straight ahead then a quarter left; about-turn then about-turn back; no leg: a quarter right;
-    # a quarter left onto the leg and any heading on arrival
-    np.testing.assert_allclose(t, [[np.pi, 4 * np.pi, np.pi, np.pi]])
-    assert turn_seconds(start, np.array([np.nan]), to[:1], to_heading[:1], 1.0)[0, 0] == pytest.approx(np.pi / 2)
-    assert turn_seconds(start, heading, to, to_heading, 1.0).shape == (1, 4)

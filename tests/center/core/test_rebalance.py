@@ -146,20 +146,3 @@ def test_the_local_search_uncrosses_two_queues_a_single_move_cannot() -> None:
     tours = improve(problem, leg, [[0], [1, 2]])
     assert sorted(tours[0]) == [1, 2] and tours[1] == [0]
     assert evaluate(problem, leg, tours).makespan < 0.5 * evaluate(problem, leg, [[0], [1, 2]]).makespan
-
-
-def test_priced_turns_join_the_legs_and_can_decide_who_takes_a_task() -> None:
-    """Two robots 2.0 and 1.8 m from a view; b, the nearer, holds it but would turn 3.1 s more than a (its
-    back to it): with the turns in the legs a takes the view over, without them the plan stays."""
-    from center.assignment.travel import turn_seconds
-
-    robots, tasks = np.array([[-2.0, 0.0], [1.8, 0.0]]), np.array([[0.0, 0.0]])
-    plain = _problem(robots, tasks, [[], [0]])
-    nodes = np.vstack([robots, tasks])
-    turns = turn_seconds(nodes, np.array([0.0, 0.0, np.pi / 2]), tasks, np.array([np.pi / 2]), 1.0)
-    priced = TailProblem(plain.cost, plain.start_s, plain.start_recon, plain.task_recon, plain.work_s,
-                         plain.current, turns)
-    np.testing.assert_allclose(leg_matrix(priced, LEGS) - leg_matrix(plain, LEGS), turns)
-    assert solve_tail(plain, LEGS)[1].tours == [[], [0]]
-    before, after = solve_tail(priced, LEGS)
-    assert after.tours == [[0], []] and after.makespan < before.makespan
