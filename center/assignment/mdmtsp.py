@@ -18,6 +18,9 @@ that mode's robots, order each cluster as an open path from the robot's end poin
    arm tucked, explorer speed for all but the last approach, ``RobotSlot.travel_seconds``; the robot's own
    leg pays a mode switch when it arrives in the other mode; E_c:
    equation 3 over all robots).
+   After the SA, a greedy **move search** on the same energy (:meth:`_Evaluator.refine`, our addition):
+   single tasks move to a same-mode robot with a lighter load while that lowers the energy, since the GMM
+   cannot give a task to a robot far from every task (an empty component's sigma is its minimum).
 4. **TSP per cluster** as an open path from the robot's end point (:func:`~.tsp.solve_tsp`): exact
    (Held--Karp) up to 10 nodes, otherwise ILS stopped after ``tsp_stall_kicks_per_node · n`` kicks
    without improvement (TSP was ~70 % of a 4 robot / 60 task round before).
@@ -64,6 +67,7 @@ class MDMTSPParams:
     kmeans_iterations: int = 5
     gmm_iterations: int = 6
     gmm_min_sigma_m: float = 0.5
+    refine_candidates: int = 3  # per robot pair, tasks tried by the move search after the GMM (0: none)
     max_leg_m: float = 8.0
     cutoff_from_index: int = 2
     prefer_current_mode: bool = True
@@ -85,6 +89,8 @@ class MDMTSPParams:
             raise ValueError(f"gmm_min_sigma_m must be > 0, got {self.gmm_min_sigma_m}")
         if not self.max_leg_m > 0:
             raise ValueError(f"max_leg_m must be > 0 (use inf to disable), got {self.max_leg_m}")
+        if self.refine_candidates < 0:
+            raise ValueError(f"refine_candidates must be >= 0, got {self.refine_candidates}")
         if self.cutoff_from_index < 0:
             raise ValueError(f"cutoff_from_index must be >= 0, got {self.cutoff_from_index}")
         if not self.tsp_stall_kicks_per_node > 0:
@@ -168,6 +174,7 @@ class _Evaluator:
         n_total = float(self.task_idx.size + self.remaining.sum())
         self.drop_penalty = self.p.w_distance * big / slowest + self.p.w_capacity * (2.0 * n_total + 1.0) + 1.0
         self.cache: dict[tuple[bool, ...], tuple[float, np.ndarray]] = {}
+        self.deadline = math.inf  # when :meth:`refine` stops moving tasks (the assigner sets it from its budget)
 
     def dropped_cost(self, owner: np.ndarray) -> float:
         """What a split pays for the tasks it leaves without an owner (``owner`` -1)."""
@@ -238,26 +245,105 @@ class _Evaluator:
         owner_local = np.where(ok, np.argmax(np.where(reach, resp, -1.0), axis=1), -1)
         return np.where(owner_local >= 0, robots[np.maximum(owner_local, 0)], -1)
 
+    def cluster_cost(self, rb: int, members: np.ndarray, run_exp: bool) -> float:
+        """E'_d of one robot's cluster: its tasks to their medoid plus the medoid to the robot's end point, as
+        the robot's travel seconds in the cluster's mode; the robot's own leg pays a mode switch when it
+        arrives in the other mode (and a reconstructor's transit one switch less when it arrives an explorer)."""
+        if members.size == 0:
+            return 0.0
+        members = np.sort(members)  # a tie between medoids goes to the lowest index, whatever the order given
+        med = members[np.argmin(self.d_tt_f[np.ix_(members, members)].sum(axis=0))]
+        mode = Mode.EXPLORER if run_exp else Mode.RECONSTRUCTOR
+        slot = self.robots[rb]
+        e_d = float(slot.travel_seconds(self.d_tt_f[members, med], mode).sum())
+        return e_d + float(slot.travel_seconds(np.array(min(self.d_rt[rb, med], self.big)), mode, slot.mode))
+
+    def _anchor_d(self, rb: int, members: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+        """Metres from ``tasks`` to robot ``rb``'s cluster: its medoid, or the robot's end point when empty."""
+        if members.size == 0:
+            return np.minimum(self.d_rt[rb, tasks], self.big)
+        members = np.sort(members)
+        med = members[np.argmin(self.d_tt_f[np.ix_(members, members)].sum(axis=0))]
+        return self.d_tt_f[tasks, med]
+
+    def refine(self, owner: np.ndarray, flags: np.ndarray) -> np.ndarray:
+        """Move single tasks between same-mode robots while that lowers ``w_distance · E'_d + w_capacity · E_c``.
+
+        The capacity-weighted GMM cannot hand a task to a robot far from every task: an empty cluster's
+        component sits at the robot with the smallest sigma, so its likelihood there (-0.5 (13 s / 0.8 s)^2
+        for a robot 13 s away) outweighs any capacity factor, and a round of eight views went to one robot
+        while three idle ones waited (NoFlow, medium seed 0). The energy the SA weighs does prefer the split
+        (E_c falls by 2 (L_a - L_b - 1) a move); this greedy descent on it finds the split. Candidates per
+        robot pair (a, b): the ``refine_candidates`` tasks of a that lie nearest b's cluster relative to
+        a's, each scored exactly (both clusters' medoids recomputed). Only moves toward even loads
+        (L_b < L_a - 1) are tried: shorter drives at even loads are the k-means' and the GMM's work, and a
+        balanced round costs no search. Stops at ``deadline`` (perf_counter seconds) on a slow machine."""
+        k = self.p.refine_candidates
+        if k == 0 or self.r < 2:
+            return owner
+        owner = owner.copy()
+        mode_of = np.asarray(flags, dtype=bool)
+        # E_c's change for one move, 2 (L_b - L_a + 1), does not depend on the mean load (the total stays)
+        load = np.bincount(owner[owner >= 0], minlength=self.r).astype(np.float64) + self.remaining
+        members = [np.flatnonzero(owner == rb) for rb in range(self.r)]
+        cost = np.array([self.cluster_cost(rb, members[rb], bool(mode_of[rb])) for rb in range(self.r)])
+        # a cluster's cost without / with one task does not depend on the other robot of the move: cached per
+        # robot and task until that robot's cluster changes (a move changes two clusters)
+        without: list[dict[int, float]] = [{} for _ in range(self.r)]
+        with_: list[dict[int, float]] = [{} for _ in range(self.r)]
+        for _ in range(int((owner >= 0).sum())):
+            if time.perf_counter() >= self.deadline:
+                break
+            best: tuple[float, int, int, int] | None = None
+            for a in range(self.r):
+                if members[a].size == 0:
+                    continue
+                d_a = self._anchor_d(a, members[a], members[a])
+                for b in np.flatnonzero((mode_of == mode_of[a]) & (load < load[a] - 1.0)):
+                    b = int(b)
+                    d_b = self._anchor_d(b, members[b], members[a])
+                    d_e_c = 2.0 * (load[b] - load[a] + 1.0)
+                    for i in np.argsort(d_b - d_a, kind="stable")[:k]:
+                        t = int(members[a][i])
+                        if not np.isfinite(self.d_rt[b, t]):  # b's robot cannot reach it
+                            continue
+                        if t not in without[a]:
+                            without[a][t] = self.cluster_cost(a, np.delete(members[a], i), bool(mode_of[a]))
+                        if t not in with_[b]:
+                            with_[b][t] = self.cluster_cost(b, np.append(members[b], t), bool(mode_of[b]))
+                        d_e_d = without[a][t] + with_[b][t] - cost[a] - cost[b]
+                        delta = self.p.w_distance * d_e_d + self.p.w_capacity * d_e_c
+                        if delta < -1e-9 and (best is None or delta < best[0]):
+                            best = (delta, a, b, t)
+            if best is None:
+                break
+            _, a, b, t = best
+            owner[t] = b
+            cost[a], cost[b] = without[a][t], with_[b][t]
+            members[a] = members[a][members[a] != t]
+            members[b] = np.append(members[b], t)
+            load[a] -= 1.0
+            load[b] += 1.0
+            without[a], with_[a], without[b], with_[b] = {}, {}, {}, {}
+        return owner
+
+    def score(self, owner: np.ndarray, flags: np.ndarray) -> float:
+        """``w_distance · E'_d + w_capacity · E_c`` of an owner per task, plus ``drop_penalty`` per dropped task."""
+        counts = np.bincount(owner[owner >= 0], minlength=self.r).astype(np.float64)
+        e_d = sum(self.cluster_cost(int(rb), np.flatnonzero(owner == rb), bool(flags[rb]))
+                  for rb in np.flatnonzero(counts > 0))
+        # tasks this split leaves without an owner leave E_c's loads and pay ``drop_penalty`` each
+        e = self.p.w_distance * e_d + self.p.w_capacity * capacity_energy(counts, self.remaining)
+        return e + self.dropped_cost(owner)
+
     def energy(self, flags: np.ndarray) -> tuple[float, np.ndarray]:
+        """The SA's energy of a mode split: its GMM clustering's :meth:`score` (cached per split)."""
         key = tuple(bool(f) for f in flags)
         hit = self.cache.get(key)
         if hit is not None:
             return hit
         owner = self.cluster(flags)
-        counts = np.bincount(owner[owner >= 0], minlength=self.r).astype(np.float64)
-        e_d = 0.0
-        for rb in np.flatnonzero(counts > 0):
-            members = np.flatnonzero(owner == rb)
-            med = members[np.argmin(self.d_tt_f[np.ix_(members, members)].sum(axis=0))]
-            mode = Mode.EXPLORER if flags[rb] else Mode.RECONSTRUCTOR
-            slot = self.robots[int(rb)]
-            # the robot's own leg starts in the mode its path ends in: a robot given the other mode's tasks
-            # pays the switch there (and a reconstructor's transit one switch less when it arrives an explorer)
-            e_d += float(slot.travel_seconds(self.d_tt_f[members, med], mode).sum())
-            e_d += float(slot.travel_seconds(np.array(min(self.d_rt[rb, med], self.big)), mode, slot.mode))
-        # tasks this split leaves without an owner leave E_c's loads and pay ``drop_penalty`` each
-        e = self.p.w_distance * e_d + self.p.w_capacity * capacity_energy(counts, self.remaining)
-        e += self.dropped_cost(owner)
+        e = self.score(owner, flags)
         self.cache[key] = (e, owner)
         return e, owner
 
@@ -339,6 +425,10 @@ class MDMTSPAssigner:
                     if e_c < best_e:
                         best_flags, best_e, best_owner = cand, e_c, o_c
                 temp *= p.sa_cooling
+        if p.refine_candidates:  # after the SA: once per round (in every SA step it cost 5x the round's time)
+            ev.deadline = t0 + 0.8 * p.time_budget_s  # the TSPs keep the rest of the budget
+            best_owner = ev.refine(best_owner, best_flags)
+            best_e = ev.score(best_owner, best_flags)
         # TSP per cluster (open path from the robot's end point), then the travel-energy cutoff
         tsp_deadline = t0 + p.time_budget_s
         cut = 0

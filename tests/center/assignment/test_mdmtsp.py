@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -207,3 +208,47 @@ def test_mode_split_prices_the_switch_of_a_robot_given_the_other_modes_tasks() -
     between its tasks never do."""
     assert _far_views_energy(Mode.EXPLORER, switch_s=5.0) == pytest.approx(115.0)
     assert _far_views_energy(Mode.RECONSTRUCTOR, switch_s=5.0) == pytest.approx(110.0)
+
+
+def _far_idle_robots_problem() -> AssignmentProblem:
+    """Four idle explorers, eight views within 1-5 m of the first and 7-30 m from the others (NoFlow, medium
+    seed 0: the GMM gave all eight to r0 while r1-r3 waited)."""
+    robots_xy = np.array([(8.05, 7.39), (2.05, 3.35), (1.75, 17.35), (9.25, 14.15)])
+    tasks_xy = np.array([(12.2, 7.3), (11.4, 7.2), (11.1, 7.4), (12.3, 7.4), (12.8, 8.0), (12.7, 9.0),
+                         (12.9, 8.3), (13.3, 8.0)])
+    pts = np.vstack([robots_xy, tasks_xy])
+    cost = 1.3 * np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    speeds = {Mode.EXPLORER: 0.6, Mode.RECONSTRUCTOR: 0.2}
+    robots = [RobotSlot(f"r{i}", xy, Mode.EXPLORER, 0, True, speeds) for i, xy in enumerate(robots_xy)]
+    return AssignmentProblem(robots, [TaskSlot(TaskKind.EXPLORATION, xy) for xy in tasks_xy], cost)
+
+
+def test_refinement_gives_far_idle_robots_a_share() -> None:
+    problem = _far_idle_robots_problem()
+    without = MDMTSPAssigner(MDMTSPParams(refine_candidates=0))
+    lengths = sorted(len(t) for t in without.assign(problem).tours.values())
+    assert lengths == [0, 0, 0, 8]  # the GMM alone: the failure the move search exists for
+    with_refine = MDMTSPAssigner()
+    tours = with_refine.assign(problem).tours
+    _check_valid(problem, tours)
+    assert max(len(t) for t in tours.values()) <= 5
+    assert sum(len(t) for t in tours.values()) == 8
+    assert with_refine.last_stats["energy"] < without.last_stats["energy"]
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 8), st.integers(1, 50), st.integers(0, 1000), st.floats(0.0, 1.0))
+def test_refinement_never_raises_the_energy(n_robots: int, n_tasks: int, seed: int, rec: float) -> None:
+    """The move search descends on the SA's energy: the round it returns scores no worse than the GMM's."""
+    problem = random_problem(np.random.default_rng(seed), n_robots, n_tasks, rec_fraction=rec)
+    plain = MDMTSPAssigner(dataclasses.replace(FAST, refine_candidates=0), seed=seed)
+    refined = MDMTSPAssigner(FAST, seed=seed)
+    out = refined.assign(problem)
+    plain.assign(problem)
+    _check_valid(problem, out.tours)
+    assert refined.last_stats["energy"] <= plain.last_stats["energy"] + 1e-9
+
+
+def test_refine_candidates_validated() -> None:
+    with pytest.raises(ValueError, match="refine_candidates"):
+        MDMTSPParams(refine_candidates=-1)
