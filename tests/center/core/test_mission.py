@@ -328,7 +328,9 @@ def test_an_idle_robot_standing_off_its_next_route_gets_routes_from_where_it_sta
 
 
 def test_idle_robots_get_given_up_frontiers_again_before_every_robot_runs_dry(mini_mission) -> None:
-    mm = mini_mission(robots=2, work_stealing=False)  # the idle robot must not take the other's queue
+    # the idle robot must not take the other's queue (by stealing or by the tail re-assignment), nor get a fill
+    # view of an object while it waits
+    mm = mini_mission(robots=2, work_stealing=False, tail_rebalance=False, recon_fill_nearest=0)
     core = mm.core
     mm.step(150)  # turn-arounds done, the first exploration tasks out
     active = list(core.robots.values())
@@ -344,6 +346,8 @@ def test_idle_robots_get_given_up_frontiers_again_before_every_robot_runs_dry(mi
         core._task_targets.pop(task.id, None)
     idle.path = idle.path[: idle.task_index]
     idle.planned_key = None
+    for task in busy.path[busy.task_index :]:  # its queue keeps it busy but claims no frontier, whichever robot
+        core._task_targets.pop(task.id, None)  # the rounds so far gave which frontier's view
     busy.path = busy.path + [busy.path[-1].model_copy(update={"id": "keep-busy"})]
     core.tick(core.now + 0.2)
     rounds = [e for e in core.events.recent if e["type"] == "planning_round"][-2:]
