@@ -19,7 +19,7 @@ that mode's robots, order each cluster as an open path from the robot's end poin
    leg pays a mode switch when it arrives in the other mode; E_c:
    equation 3 over all robots).
    After the SA, a greedy **move search** on the same energy (:meth:`_Evaluator.refine`, our addition):
-   single tasks move to a same-mode robot with a lighter load while that lowers the energy, since the GMM
+   tasks move to a same-mode robot with a lighter load, one or several at once, while that lowers the energy, since the GMM
    cannot give a task to a robot far from every task (an empty component's sigma is its minimum).
 4. **TSP per cluster** as an open path from the robot's end point (:func:`~.tsp.solve_tsp`): exact
    (Held--Karp) up to 10 nodes, otherwise ILS stopped after ``tsp_stall_kicks_per_node · n`` kicks
@@ -67,7 +67,7 @@ class MDMTSPParams:
     kmeans_iterations: int = 5
     gmm_iterations: int = 6
     gmm_min_sigma_m: float = 0.5
-    refine_candidates: int = 3  # per robot pair, tasks tried by the move search after the GMM (0: none)
+    refine_batch: int = 8  # most tasks one move of the search after the GMM hands over (0: no search)
     max_leg_m: float = 8.0
     cutoff_from_index: int = 2
     prefer_current_mode: bool = True
@@ -89,8 +89,8 @@ class MDMTSPParams:
             raise ValueError(f"gmm_min_sigma_m must be > 0, got {self.gmm_min_sigma_m}")
         if not self.max_leg_m > 0:
             raise ValueError(f"max_leg_m must be > 0 (use inf to disable), got {self.max_leg_m}")
-        if self.refine_candidates < 0:
-            raise ValueError(f"refine_candidates must be >= 0, got {self.refine_candidates}")
+        if self.refine_batch < 0:
+            raise ValueError(f"refine_batch must be >= 0, got {self.refine_batch}")
         if self.cutoff_from_index < 0:
             raise ValueError(f"cutoff_from_index must be >= 0, got {self.cutoff_from_index}")
         if not self.tsp_stall_kicks_per_node > 0:
@@ -258,73 +258,63 @@ class _Evaluator:
         e_d = float(slot.travel_seconds(self.d_tt_f[members, med], mode).sum())
         return e_d + float(slot.travel_seconds(np.array(min(self.d_rt[rb, med], self.big)), mode, slot.mode))
 
-    def _anchor_d(self, rb: int, members: np.ndarray, tasks: np.ndarray) -> np.ndarray:
-        """Metres from ``tasks`` to robot ``rb``'s cluster: its medoid, or the robot's end point when empty."""
-        if members.size == 0:
-            return np.minimum(self.d_rt[rb, tasks], self.big)
-        members = np.sort(members)
-        med = members[np.argmin(self.d_tt_f[np.ix_(members, members)].sum(axis=0))]
-        return self.d_tt_f[tasks, med]
-
     def refine(self, owner: np.ndarray, flags: np.ndarray) -> np.ndarray:
-        """Move single tasks between same-mode robots while that lowers ``w_distance · E'_d + w_capacity · E_c``.
+        """Hand tasks between same-mode robots while that lowers ``w_distance · E'_d + w_capacity · E_c``.
 
         The capacity-weighted GMM cannot hand a task to a robot far from every task: an empty cluster's
         component sits at the robot with the smallest sigma, so its likelihood there (-0.5 (13 s / 0.8 s)^2
         for a robot 13 s away) outweighs any capacity factor, and a round of eight views went to one robot
-        while three idle ones waited (NoFlow, medium seed 0). The energy the SA weighs does prefer the split
-        (E_c falls by 2 (L_a - L_b - 1) a move); this greedy descent on it finds the split. Candidates per
-        robot pair (a, b): the ``refine_candidates`` tasks of a that lie nearest b's cluster relative to
-        a's, each scored exactly (both clusters' medoids recomputed). Only moves toward even loads
-        (L_b < L_a - 1) are tried: shorter drives at even loads are the k-means' and the GMM's work, and a
-        balanced round costs no search. Stops at ``deadline`` (perf_counter seconds) on a slow machine."""
-        k = self.p.refine_candidates
-        if k == 0 or self.r < 2:
+        while three idle ones waited (NoFlow, medium seed 0). The energy the SA weighs does prefer the split;
+        this greedy descent on it finds it. A move hands robot b the j tasks of robot a whose moving alone
+        would add least to E'_d, j = 1 .. ``refine_batch``: the
+        first task to a far robot pays the whole drive there, so single-task moves alone stop short of a
+        split that several at once reach. E_c changes by 2 j (L_b - L_a + j) (the total load stays), so
+        only moves with j < L_a - L_b are tried: shorter drives at even loads are the k-means' and the
+        GMM's work, and a balanced round costs no search. Each move is scored exactly (both clusters'
+        medoids recomputed); the best one is made, until none lowers the energy or at ``deadline``."""
+        batch = self.p.refine_batch
+        if batch == 0 or self.r < 2:
             return owner
         owner = owner.copy()
         mode_of = np.asarray(flags, dtype=bool)
-        # E_c's change for one move, 2 (L_b - L_a + 1), does not depend on the mean load (the total stays)
         load = np.bincount(owner[owner >= 0], minlength=self.r).astype(np.float64) + self.remaining
         members = [np.flatnonzero(owner == rb) for rb in range(self.r)]
         cost = np.array([self.cluster_cost(rb, members[rb], bool(mode_of[rb])) for rb in range(self.r)])
-        # a cluster's cost without / with one task does not depend on the other robot of the move: cached per
-        # robot and task until that robot's cluster changes (a move changes two clusters)
-        without: list[dict[int, float]] = [{} for _ in range(self.r)]
-        with_: list[dict[int, float]] = [{} for _ in range(self.r)]
+        ranks: dict[tuple[int, int], np.ndarray] = {}  # a pair's ranking holds until a move changes either
         for _ in range(int((owner >= 0).sum())):
             if time.perf_counter() >= self.deadline:
                 break
-            best: tuple[float, int, int, int] | None = None
+            best: tuple[float, int, int, np.ndarray, float, float] | None = None
             for a in range(self.r):
                 if members[a].size == 0:
                     continue
-                d_a = self._anchor_d(a, members[a], members[a])
                 for b in np.flatnonzero((mode_of == mode_of[a]) & (load < load[a] - 1.0)):
                     b = int(b)
-                    d_b = self._anchor_d(b, members[b], members[a])
-                    d_e_c = 2.0 * (load[b] - load[a] + 1.0)
-                    for i in np.argsort(d_b - d_a, kind="stable")[:k]:
-                        t = int(members[a][i])
-                        if not np.isfinite(self.d_rt[b, t]):  # b's robot cannot reach it
-                            continue
-                        if t not in without[a]:
-                            without[a][t] = self.cluster_cost(a, np.delete(members[a], i), bool(mode_of[a]))
-                        if t not in with_[b]:
-                            with_[b][t] = self.cluster_cost(b, np.append(members[b], t), bool(mode_of[b]))
-                        d_e_d = without[a][t] + with_[b][t] - cost[a] - cost[b]
-                        delta = self.p.w_distance * d_e_d + self.p.w_capacity * d_e_c
+                    ranked = ranks.get((a, b))
+                    if ranked is None:
+                        cand = members[a][np.isfinite(self.d_rt[b, members[a]])]  # only tasks b's robot reaches
+                        # ranked by what handing each alone over would change in E'_d (exact)
+                        alone = [self.cluster_cost(a, members[a][members[a] != t], bool(mode_of[a]))
+                                 + self.cluster_cost(b, np.append(members[b], t), bool(mode_of[b])) for t in cand]
+                        ranked = ranks[(a, b)] = cand[np.argsort(np.asarray(alone), kind="stable")]
+                    for j in range(1, min(batch, int(load[a] - load[b]) - 1, ranked.size) + 1):
+                        give = ranked[:j]
+                        new_a = self.cluster_cost(a, np.setdiff1d(members[a], give), bool(mode_of[a]))
+                        new_b = self.cluster_cost(b, np.concatenate([members[b], give]), bool(mode_of[b]))
+                        d_e_c = 2.0 * j * (load[b] - load[a] + j)
+                        delta = self.p.w_distance * (new_a + new_b - cost[a] - cost[b]) + self.p.w_capacity * d_e_c
                         if delta < -1e-9 and (best is None or delta < best[0]):
-                            best = (delta, a, b, t)
+                            best = (delta, a, b, give, new_a, new_b)
             if best is None:
                 break
-            _, a, b, t = best
-            owner[t] = b
-            cost[a], cost[b] = without[a][t], with_[b][t]
-            members[a] = members[a][members[a] != t]
-            members[b] = np.append(members[b], t)
-            load[a] -= 1.0
-            load[b] += 1.0
-            without[a], with_[a], without[b], with_[b] = {}, {}, {}, {}
+            _, a, b, give, new_a, new_b = best
+            owner[give] = b
+            members[a] = np.setdiff1d(members[a], give)
+            members[b] = np.concatenate([members[b], give])
+            cost[a], cost[b] = new_a, new_b
+            load[a] -= give.size
+            load[b] += give.size
+            ranks = {k: v for k, v in ranks.items() if a not in k and b not in k}
         return owner
 
     def score(self, owner: np.ndarray, flags: np.ndarray) -> float:
@@ -425,7 +415,7 @@ class MDMTSPAssigner:
                     if e_c < best_e:
                         best_flags, best_e, best_owner = cand, e_c, o_c
                 temp *= p.sa_cooling
-        if p.refine_candidates:  # after the SA: once per round (in every SA step it cost 5x the round's time)
+        if p.refine_batch:  # after the SA: once per round (in every SA step it cost 5x the round's time)
             ev.deadline = t0 + 0.8 * p.time_budget_s  # the TSPs keep the rest of the budget
             best_owner = ev.refine(best_owner, best_flags)
             best_e = ev.score(best_owner, best_flags)

@@ -225,7 +225,7 @@ def _far_idle_robots_problem() -> AssignmentProblem:
 
 def test_refinement_gives_far_idle_robots_a_share() -> None:
     problem = _far_idle_robots_problem()
-    without = MDMTSPAssigner(MDMTSPParams(refine_candidates=0))
+    without = MDMTSPAssigner(MDMTSPParams(refine_batch=0))
     lengths = sorted(len(t) for t in without.assign(problem).tours.values())
     assert lengths == [0, 0, 0, 8]  # the GMM alone: the failure the move search exists for
     with_refine = MDMTSPAssigner()
@@ -241,7 +241,7 @@ def test_refinement_gives_far_idle_robots_a_share() -> None:
 def test_refinement_never_raises_the_energy(n_robots: int, n_tasks: int, seed: int, rec: float) -> None:
     """The move search descends on the SA's energy: the round it returns scores no worse than the GMM's."""
     problem = random_problem(np.random.default_rng(seed), n_robots, n_tasks, rec_fraction=rec)
-    plain = MDMTSPAssigner(dataclasses.replace(FAST, refine_candidates=0), seed=seed)
+    plain = MDMTSPAssigner(dataclasses.replace(FAST, refine_batch=0), seed=seed)
     refined = MDMTSPAssigner(FAST, seed=seed)
     out = refined.assign(problem)
     plain.assign(problem)
@@ -249,6 +249,6 @@ def test_refinement_never_raises_the_energy(n_robots: int, n_tasks: int, seed: i
     assert refined.last_stats["energy"] <= plain.last_stats["energy"] + 1e-9
 
 
-def test_refine_candidates_validated() -> None:
-    with pytest.raises(ValueError, match="refine_candidates"):
-        MDMTSPParams(refine_candidates=-1)
+def test_refine_batch_validated() -> None:
+    with pytest.raises(ValueError, match="refine_batch"):
+        MDMTSPParams(refine_batch=-1)
