@@ -6,7 +6,8 @@ Per size (robots / tasks, two task kinds, Euclidean costs): E_d (sum of path len
 (equation 3), makespan (max over robots of path length / mode speed, s), tasks assigned, and solve time
 (median over the instances). OR-Tools gets the same mode split as ours' initial one (allowed vehicles
 per task), open paths (free end), and our median time as its budget. The energy cutoff is off here
-(max_leg_m = inf) so all methods serve every task and the figures compare like with like.
+(max_leg_m = inf) so all methods serve every task and the figures compare like with like. "ours, no move
+search" is ours with ``refine_batch = 0`` (the GMM's clusters as they come), side by side.
 """
 
 from __future__ import annotations
@@ -64,14 +65,17 @@ def main() -> None:
     ap.add_argument("--instances", type=int, default=5)
     args = ap.parse_args()
     ours = MDMTSPAssigner(MDMTSPParams(max_leg_m=np.inf))
+    no_moves = MDMTSPAssigner(MDMTSPParams(max_leg_m=np.inf, refine_batch=0))  # the GMM's clusters as they come
     greedy = GreedyModeAssigner()
     print("| robots / tasks | method | E_d (m) | E_c | makespan (s) | assigned | time ms (median / p95) |")
     print("|---|---|---|---|---|---|---|")
     for r, t in SIZES:
-        rows: dict[str, list[tuple[float, float, float, int, float]]] = {"ours": [], "OR-Tools": [], "greedy": []}
+        rows: dict[str, list[tuple[float, float, float, int, float]]] = {
+            "ours": [], "ours, no move search": [], "OR-Tools": [], "greedy": []}
         for s in range(args.instances):
             p = random_problem(np.random.default_rng(1000 * r + s), r, t)
-            for name, fn in (("ours", ours.assign), ("greedy", greedy.assign)):
+            for name, fn in (("ours", ours.assign), ("ours, no move search", no_moves.assign),
+                             ("greedy", greedy.assign)):
                 t0 = time.perf_counter()
                 a = fn(p)
                 rows[name].append((*metrics(p, a), time.perf_counter() - t0))

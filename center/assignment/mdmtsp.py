@@ -266,9 +266,8 @@ class _Evaluator:
         for a robot 13 s away) outweighs any capacity factor, and a round of eight views went to one robot
         while three idle ones waited (NoFlow, medium seed 0). The energy the SA weighs does prefer the split;
         this greedy descent on it finds it. A move hands robot b the j tasks of robot a whose moving alone
-        would add least to E'_d, j = 1 .. ``refine_batch``: the
-        first task to a far robot pays the whole drive there, so single-task moves alone stop short of a
-        split that several at once reach. E_c changes by 2 j (L_b - L_a + j) (the total load stays), so
+        would add least to E'_d, j = 1 .. ``refine_batch``: the first task to a far robot pays the whole
+        drive there, so single-task moves alone stop short of a split that several at once reach. E_c changes by 2 j (L_b - L_a + j) (the total load stays), so
         only moves with j < L_a - L_b are tried: shorter drives at even loads are the k-means' and the
         GMM's work, and a balanced round costs no search. Each move is scored exactly (both clusters'
         medoids recomputed); the best one is made, until none lowers the energy or at ``deadline``."""
@@ -280,7 +279,8 @@ class _Evaluator:
         load = np.bincount(owner[owner >= 0], minlength=self.r).astype(np.float64) + self.remaining
         members = [np.flatnonzero(owner == rb) for rb in range(self.r)]
         cost = np.array([self.cluster_cost(rb, members[rb], bool(mode_of[rb])) for rb in range(self.r)])
-        ranks: dict[tuple[int, int], np.ndarray] = {}  # a pair's ranking holds until a move changes either
+        without: list[dict[int, float]] = [{} for _ in range(self.r)]
+        with_: list[dict[int, float]] = [{} for _ in range(self.r)]
         for _ in range(int((owner >= 0).sum())):
             if time.perf_counter() >= self.deadline:
                 break
@@ -290,13 +290,19 @@ class _Evaluator:
                     continue
                 for b in np.flatnonzero((mode_of == mode_of[a]) & (load < load[a] - 1.0)):
                     b = int(b)
-                    ranked = ranks.get((a, b))
-                    if ranked is None:
-                        cand = members[a][np.isfinite(self.d_rt[b, members[a]])]  # only tasks b's robot reaches
-                        # ranked by what handing each alone over would change in E'_d (exact)
-                        alone = [self.cluster_cost(a, members[a][members[a] != t], bool(mode_of[a]))
-                                 + self.cluster_cost(b, np.append(members[b], t), bool(mode_of[b])) for t in cand]
-                        ranked = ranks[(a, b)] = cand[np.argsort(np.asarray(alone), kind="stable")]
+                    if time.perf_counter() >= self.deadline:
+                        return owner
+                    cand = members[a][np.isfinite(self.d_rt[b, members[a]])]  # only tasks b's robot reaches
+                    # ranked by what handing each alone over would change in E'_d (exact; a cluster's cost
+                    # without / with one task is cached until a move changes that cluster)
+                    for t in cand:
+                        t = int(t)
+                        if t not in without[a]:
+                            without[a][t] = self.cluster_cost(a, members[a][members[a] != t], bool(mode_of[a]))
+                        if t not in with_[b]:
+                            with_[b][t] = self.cluster_cost(b, np.append(members[b], t), bool(mode_of[b]))
+                    alone = np.array([without[a][int(t)] + with_[b][int(t)] for t in cand])
+                    ranked = cand[np.argsort(alone, kind="stable")]
                     for j in range(1, min(batch, int(load[a] - load[b]) - 1, ranked.size) + 1):
                         give = ranked[:j]
                         new_a = self.cluster_cost(a, np.setdiff1d(members[a], give), bool(mode_of[a]))
@@ -314,7 +320,7 @@ class _Evaluator:
             cost[a], cost[b] = new_a, new_b
             load[a] -= give.size
             load[b] += give.size
-            ranks = {k: v for k, v in ranks.items() if a not in k and b not in k}
+            without[a], with_[a], without[b], with_[b] = {}, {}, {}, {}
         return owner
 
     def score(self, owner: np.ndarray, flags: np.ndarray) -> float:
