@@ -19,8 +19,9 @@ that mode's robots, order each cluster as an open path from the robot's end poin
    leg pays a mode switch when it arrives in the other mode; E_c:
    equation 3 over all robots).
    After the SA, a greedy **move search** on the same energy (:meth:`_Evaluator.refine`, our addition):
-   tasks move to a same-mode robot with a lighter load, one or several at once, while that lowers the energy, since the GMM
-   cannot give a task to a robot far from every task (an empty component's sigma is its minimum).
+   tasks move to a same-mode robot with a lighter load, one or several at once, while that lowers the
+   energy, since the GMM cannot give a task to a robot far from every task (an empty component's sigma is
+   its minimum).
 4. **TSP per cluster** as an open path from the robot's end point (:func:`~.tsp.solve_tsp`): exact
    (Held--Karp) up to 10 nodes, otherwise ILS stopped after ``tsp_stall_kicks_per_node · n`` kicks
    without improvement (TSP was ~70 % of a 4 robot / 60 task round before).
@@ -267,9 +268,10 @@ class _Evaluator:
         while three idle ones waited (NoFlow, medium seed 0). The energy the SA weighs does prefer the split;
         this greedy descent on it finds it. A move hands robot b the j tasks of robot a whose moving alone
         would add least to E'_d, j = 1 .. ``refine_batch``: the first task to a far robot pays the whole
-        drive there, so single-task moves alone stop short of a split that several at once reach. E_c changes by 2 j (L_b - L_a + j) (the total load stays), so
-        only moves with j < L_a - L_b are tried: shorter drives at even loads are the k-means' and the
-        GMM's work, and a balanced round costs no search. Each move is scored exactly (both clusters'
+        drive there, so single-task moves alone stop short of a split that several at once reach. E_c
+        changes by 2 j (L_b - L_a + j) (the total load stays), so only moves with j < L_a - L_b are tried:
+        shorter drives at even loads are the k-means' and the GMM's work, and a balanced round costs no
+        search. Each move is scored exactly (both clusters'
         medoids recomputed); the best one is made, until none lowers the energy or at ``deadline``."""
         batch = self.p.refine_batch
         if batch == 0 or self.r < 2:
