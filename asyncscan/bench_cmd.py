@@ -76,6 +76,13 @@ def bench_command(args: argparse.Namespace) -> int:
     if args.report_only:
         keys = {s.key for s in suite.runs()}
         records = [r for r in load_records(out, suite.config_tag()) if r["key"] in keys]
+        held = load_records(out)
+        if held and not records:
+            # the tables would be rewritten empty: the suite's matrix (by default --suite quick's) is not
+            # what the folder's runs were made with
+            raise UsageError(f"none of the {len(held)} runs in {out} is in suite {suite.name}'s matrix with these "
+                             "settings: pass the --suite, --methods, --sizes, --seeds and --config they were run "
+                             "with")
         result = SuiteResult(out, suite, records, 0, len(records), (), 0.0)
     else:
         result = run_suite(suite, out, jobs=args.jobs, progress=not args.no_progress)

@@ -102,3 +102,17 @@ def test_solve_commands_print_the_contract_json(benchdata: Path) -> None:
     assert sorted(c for t in tours for c in t[1:]) == list(range(5, 5 + 27))
     bad = _run("solve", "tsp", "/nonexistent.tsp")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_bench_report_only_refuses_to_blank_the_tables_of_other_runs(tmp_path: Path) -> None:
+    """A folder of paper-suite runs reported with the default (quick) matrix: an error, the tables untouched."""
+    out = tmp_path / "bench"
+    out.mkdir()
+    record = {"key": "ours_small_s7_r4", "method": "ours", "size": "small", "seed": 7, "robots": 4,
+              "config": "0000000000", "status": "ok", "metrics": {"t_c_min": 2.0}}
+    (out / "runs.jsonl").write_text(json.dumps(record) + "\n", encoding="utf-8")
+    (out / "table1.md").write_text("kept\n", encoding="utf-8")
+    res = _run("bench", "--report-only", "--out", str(out), "--no-progress")
+    assert res.returncode == 2
+    assert "none of the 1 runs" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert (out / "table1.md").read_text(encoding="utf-8") == "kept\n"
