@@ -235,7 +235,7 @@ WHY: dict[str, str] = {
     "noflow-tc": "NoFlow's robots idle half their time (T-LB ~0.5 against Ours' ~0.01), but planning in batches "
                  "on a fuller map they drive half as far (Ours' robots, never waiting, also take views of "
                  "frontiers another robot's scans would soon have opened) and run fewer reconstruction tasks: "
-                 "it pays in O-Comp (6 points) more than in time (5 %; BENCHMARKS.md, session 23)",
+                 "it pays in O-Comp (6 points) more than in time (3-5 %; BENCHMARKS.md, session 23)",
     "noex-tc": "NoEx's robots see only what the hand camera sees (1.5 m, narrow): obstacles above the "
                "lidar's plane stay off the map until a robot bumps into them, and frontiers its view range "
                "cannot reach are given up, so a NoEx mission can end with part of a scene unexplored",
