@@ -175,7 +175,6 @@ class _Evaluator:
         n_total = float(self.task_idx.size + self.remaining.sum())
         self.drop_penalty = self.p.w_distance * big / slowest + self.p.w_capacity * (2.0 * n_total + 1.0) + 1.0
         self.cache: dict[tuple[bool, ...], tuple[float, np.ndarray]] = {}
-        self.deadline = math.inf  # when :meth:`refine` stops moving tasks (the assigner sets it from its budget)
 
     def dropped_cost(self, owner: np.ndarray) -> float:
         """What a split pays for the tasks it leaves without an owner (``owner`` -1)."""
@@ -259,7 +258,7 @@ class _Evaluator:
         e_d = float(slot.travel_seconds(self.d_tt_f[members, med], mode).sum())
         return e_d + float(slot.travel_seconds(np.array(min(self.d_rt[rb, med], self.big)), mode, slot.mode))
 
-    def refine(self, owner: np.ndarray, flags: np.ndarray) -> np.ndarray:
+    def refine(self, owner: np.ndarray, flags: np.ndarray, deadline: float = math.inf) -> np.ndarray:
         """Hand tasks between same-mode robots while that lowers ``w_distance · E'_d + w_capacity · E_c``.
 
         The capacity-weighted GMM cannot hand a task to a robot far from every task: an empty cluster's
@@ -284,7 +283,7 @@ class _Evaluator:
         without: list[dict[int, float]] = [{} for _ in range(self.r)]
         with_: list[dict[int, float]] = [{} for _ in range(self.r)]
         for _ in range(int((owner >= 0).sum())):
-            if time.perf_counter() >= self.deadline:
+            if time.perf_counter() >= deadline:
                 break
             best: tuple[float, int, int, np.ndarray, float, float] | None = None
             for a in range(self.r):
@@ -292,7 +291,7 @@ class _Evaluator:
                     continue
                 for b in np.flatnonzero((mode_of == mode_of[a]) & (load < load[a] - 1.0)):
                     b = int(b)
-                    if time.perf_counter() >= self.deadline:
+                    if time.perf_counter() >= deadline:
                         return owner
                     cand = members[a][np.isfinite(self.d_rt[b, members[a]])]  # only tasks b's robot reaches
                     # ranked by what handing each alone over would change in E'_d (exact; a cluster's cost
@@ -424,8 +423,8 @@ class MDMTSPAssigner:
                         best_flags, best_e, best_owner = cand, e_c, o_c
                 temp *= p.sa_cooling
         if p.refine_batch:  # after the SA: once per round (in every SA step it cost 5x the round's time)
-            ev.deadline = t0 + 0.8 * p.time_budget_s  # the TSPs keep the rest of the budget
-            best_owner = ev.refine(best_owner, best_flags)
+            # the TSPs keep the rest of the budget
+            best_owner = ev.refine(best_owner, best_flags, deadline=t0 + 0.8 * p.time_budget_s)
             best_e = ev.score(best_owner, best_flags)
         # TSP per cluster (open path from the robot's end point), then the travel-energy cutoff
         tsp_deadline = t0 + p.time_budget_s
