@@ -20,8 +20,9 @@ def add_bench_command(sub: Any, count: Any, seed: Any, positive_float: Any) -> N
     from sim_agents.experiments.suite import ALL_METHODS, FIXTURE, SIZES, SUITES
 
     bench = sub.add_parser("bench", help="the paper's experiments: tables, orderings and figures")
-    bench.add_argument("--suite", choices=tuple(SUITES), default="quick",
-                       help="; ".join(f"{s.name}: {s.description}" for s in SUITES.values()))
+    bench.add_argument("--suite", choices=tuple(SUITES), default=None,
+                       help="; ".join(f"{s.name}: {s.description}" for s in SUITES.values())
+                       + " (default: quick; with --report-only, the suite the folder's runs were made with)")
     bench.add_argument("--out", default=None, metavar="DIR",
                        help="output folder (default out/bench/<date>/); an existing one is resumed")
     bench.add_argument("--jobs", type=count, default=None, help="parallel runs (default: the CPU count)")
@@ -43,21 +44,32 @@ def add_bench_command(sub: Any, count: Any, seed: Any, positive_float: Any) -> N
                             "runs with other settings in the same --out are kept apart")
     bench.add_argument("--no-progress", action="store_true", help="no progress bar")
     bench.add_argument("--report-only", action="store_true",
-                       help="run nothing: rewrite the tables and figures from the runs already in --out")
+                       help="run nothing: rewrite the tables and figures from the runs already in --out (without "
+                       "--suite: every run there of the settings in its suite.json)")
 
 
 def bench_command(args: argparse.Namespace) -> int:
     from sim_agents.experiments.report import write_bench_report
     from sim_agents.experiments.suite import (
+        SUITE_FILE,
         SUITES,
         SuiteResult,
         available_methods,
+        folder_suite,
         load_records,
         run_suite,
         suite_summary,
     )
 
-    suite = SUITES[args.suite]
+    out = Path(args.out) if args.out else Path("out") / "bench" / date.today().isoformat()
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is not a folder")
+    suite = SUITES[args.suite or "quick"]
+    if args.report_only and args.suite is None:
+        try:
+            suite = folder_suite(out) or suite
+        except ValueError as exc:
+            raise UsageError(f"{exc} (pass --suite to report the folder with a named suite's matrix)") from None
     if args.config:
         suite = replace(suite, overrides=_with_config(suite, args.config))
     try:
@@ -66,9 +78,6 @@ def bench_command(args: argparse.Namespace) -> int:
                                max_sim_s=None if args.max_sim_minutes is None else 60.0 * args.max_sim_minutes)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    out = Path(args.out) if args.out else Path("out") / "bench" / date.today().isoformat()
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} is not a folder")
     available = available_methods()
     if not any(m in available for m in suite.methods):
         raise UsageError("none of the methods " + ", ".join(suite.methods) + " is available in this build "
@@ -82,7 +91,8 @@ def bench_command(args: argparse.Namespace) -> int:
             # what the folder's runs were made with
             raise UsageError(f"none of the {len(held)} runs in {out} is in suite {suite.name}'s matrix with these "
                              "settings: pass the --suite, --methods, --sizes, --seeds and --config they were run "
-                             "with")
+                             "with" + ("" if args.suite or (out / SUITE_FILE).exists()
+                                      else f" (the folder has no {SUITE_FILE} to read them from)"))
         result = SuiteResult(out, suite, records, 0, len(records), (), 0.0)
     else:
         result = run_suite(suite, out, jobs=args.jobs, progress=not args.no_progress)

@@ -343,6 +343,52 @@ def load_records(out_dir: Path, config: str | None = None) -> list[dict[str, Any
     return list(latest.values())
 
 
+SUITE_FILE = "suite.json"
+"""The suite a folder's runs were made with, written by :func:`run_suite` (the last one into that folder)."""
+
+
+def write_suite_file(out_dir: Path, suite: Suite) -> Path:
+    """Record in ``out_dir`` the suite its runs are made with (read back by :func:`folder_suite`)."""
+    path = Path(out_dir) / SUITE_FILE
+    path.write_text(json.dumps({**asdict(suite), "config": suite.config_tag()}, indent=2) + "\n", encoding="utf-8")
+    return path
+
+
+def folder_suite(out_dir: Path) -> Suite | None:
+    """The matrix of the runs a folder holds: its ``suite.json``, widened to every run of that file's
+    config tag in ``runs.jsonl`` at its main robot counts; None when the folder has no ``suite.json``.
+
+    Why widen: a folder resumed with other ``--seeds`` or ``--methods`` (or one whose ``runs.jsonl`` was
+    merged from several folders) holds runs that the last suite written there does not list, and a report
+    of the folder should show them all. Raises ValueError on a ``suite.json`` that is not a suite.
+    """
+    path = Path(out_dir) / SUITE_FILE
+    if not path.exists():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(data, dict):
+            raise TypeError("not a JSON object")
+        stored_tag = data.pop("config", None)
+        tuples = ("methods", "sizes", "seeds", "robots", "fleet_methods", "fleet_robots", "fleet_seeds")
+        for name in tuples:
+            if name in data:
+                data[name] = tuple(data[name])
+        suite = Suite(**data)
+    except (json.JSONDecodeError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path} is not a suite file: {exc}") from None
+    if stored_tag is not None and stored_tag != suite.config_tag():
+        raise ValueError(f"{path}: its config tag {stored_tag} does not match its overrides "
+                         f"({suite.config_tag()}); was it edited by hand?")
+    held = [r for r in load_records(out_dir, suite.config_tag()) if r.get("robots") in suite.robots]
+    methods = {*suite.methods, *(r["method"] for r in held if r.get("method") in ALL_METHODS)}
+    sizes = {*suite.sizes, *(r["size"] for r in held if r.get("size") in (*SIZES, FIXTURE))}
+    seeds = {*suite.seeds, *(r["seed"] for r in held if isinstance(r.get("seed"), int) and r["seed"] >= 0)}
+    size_order = (FIXTURE, *SIZES)
+    return replace(suite, methods=tuple(m for m in ALL_METHODS if m in methods),
+                   sizes=tuple(s for s in size_order if s in sizes), seeds=tuple(sorted(seeds)))
+
+
 def load_detail(out_dir: Path, record: dict[str, Any]) -> dict[str, Any] | None:
     """The events/trails/tasks saved for a run record (None when missing)."""
     name = record.get("detail")
@@ -363,7 +409,7 @@ def run_suite(suite: Suite, out_dir: Path, jobs: int | None = None, progress: bo
     runs_dir = out_dir / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
     config = suite.config_tag()
-    (out_dir / "suite.json").write_text(json.dumps({**asdict(suite), "config": config}, indent=2) + "\n")
+    write_suite_file(out_dir, suite)
     available = set(available_methods())
     specs = suite.runs()
     unavailable = tuple(m for m in ALL_METHODS if m in {s.method for s in specs} and m not in available)

@@ -116,3 +116,29 @@ def test_bench_report_only_refuses_to_blank_the_tables_of_other_runs(tmp_path: P
     assert res.returncode == 2
     assert "none of the 1 runs" in res.stderr and len(res.stderr.strip().splitlines()) == 1
     assert (out / "table1.md").read_text(encoding="utf-8") == "kept\n"
+
+
+def test_bench_report_only_reads_the_matrix_from_the_folder(tmp_path: Path) -> None:
+    """Without --suite, report-only reports every run the folder holds with its suite.json's settings: here a
+    paper-suite folder resumed with a second seed, whose suite.json lists only the first."""
+    from sim_agents.experiments.suite import SUITES, RunSpec, write_suite_file
+
+    out = tmp_path / "bench"
+    out.mkdir()
+    suite = SUITES["paper"].narrowed(methods=["ours"], sizes=["small"], seeds=[3])
+    write_suite_file(out, suite)
+    lines = []
+    for seed, t_c in ((3, 2.0), (11, 3.0)):
+        metrics = {"t_c_min": t_c, "d_c_m": 100.0, "d_lb": 0.1, "t_lb": 0.01, "o_comp": 80.0, "o_rms": 0.015,
+                   "terminated": True}
+        lines.append({"key": RunSpec("ours", "small", seed, 4).key, "method": "ours", "size": "small", "seed": seed,
+                      "robots": 4, "config": suite.config_tag(), "status": "ok", "metrics": metrics})
+    (out / "runs.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines), encoding="utf-8")
+    res = _run("bench", "--report-only", "--out", str(out), "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert "suite paper: 2 runs ok" in res.stdout
+    row = next(line for line in (out / "table1.md").read_text(encoding="utf-8").splitlines() if "| Ours |" in line)
+    assert "2.5 ± 0.7" in row and row.split("|")[-3].strip() == "2"  # T-C over both seeds; n = 2
+    (out / "suite.json").write_text("{broken", encoding="utf-8")
+    bad = _run("bench", "--report-only", "--out", str(out), "--no-progress")
+    assert bad.returncode == 2 and "suite.json" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1

@@ -59,3 +59,47 @@ def test_latest_record_wins_and_torn_lines_are_skipped(tmp_path) -> None:
     assert [r["status"] for r in S.load_records(tmp_path, "c1")] == ["ok"]
     assert {r["key"] for r in S.load_records(tmp_path)} == {"a", "b"}
     assert S.load_detail(tmp_path, {"detail": "missing.json.gz"}) is None
+
+
+def _record(method: str, size: str, seed: int, robots: int, config: str) -> dict[str, object]:
+    return {"key": S.RunSpec(method, size, seed, robots).key, "method": method, "size": size, "seed": seed,
+            "robots": robots, "config": config, "status": "ok", "metrics": {"t_c_min": 2.0}}
+
+
+def test_a_folder_suite_is_its_suite_file_widened_to_the_runs_it_holds(tmp_path) -> None:
+    """A folder resumed with more seeds (or merged from two) is reported with all its runs, not only the last
+    suite's; runs of other settings or of a fleet robot count do not widen the main matrix."""
+    assert S.folder_suite(tmp_path) is None
+    made = S.SUITES["paper"].narrowed(methods=["ours", "dong"], sizes=["medium"], seeds=[0, 1])
+    S.write_suite_file(tmp_path, made)
+    tag = made.config_tag()
+    lines = [_record("ours", "medium", 0, 4, tag), _record("noflow", "small", 25, 4, tag),
+             _record("ours", "large", 30, 4, "other-tag"), _record("ours", "medium", 40, 8, tag)]
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines), encoding="utf-8")
+    got = S.folder_suite(tmp_path)
+    assert got is not None and got.config_tag() == tag and got.name == "paper"
+    assert got.methods == ("ours", "dong", "noflow")  # table order
+    assert got.sizes == ("small", "medium") and got.seeds == (0, 1, 25)
+    assert got.fleet_robots == made.fleet_robots and got.fleet_seeds == made.fleet_seeds
+
+
+@pytest.mark.parametrize("text, match", [
+    ("[1, 2]", "not a JSON object"),
+    ('{"name": "x", "description": "", "methods": ["magic"]}', "unknown method"),
+    ('{"name": "x", "description": "", "colour": "red"}', "colour"),
+    ("{not json", "not a suite file"),
+])
+def test_a_broken_suite_file_is_an_error_that_names_it(tmp_path, text: str, match: str) -> None:
+    (tmp_path / S.SUITE_FILE).write_text(text, encoding="utf-8")
+    with pytest.raises(ValueError, match=match) as info:
+        S.folder_suite(tmp_path)
+    assert S.SUITE_FILE in str(info.value)
+
+
+def test_a_suite_file_whose_overrides_were_edited_is_refused(tmp_path) -> None:
+    path = S.write_suite_file(tmp_path, S.SUITES["quick"])
+    data = json.loads(path.read_text(encoding="utf-8"))
+    data["overrides"] = {}
+    path.write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(ValueError, match="does not match its overrides"):
+        S.folder_suite(tmp_path)
