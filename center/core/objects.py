@@ -156,8 +156,15 @@ class ObjectReconstruction:
                     state.dirty = True
 
     # ---------------------------------------------------------------- planning
-    def plan(self, planning: Any, occupancy: Any, assess_pending: bool = False, spare: int = 0) -> list[ReconPlan]:
+    def plan(self, planning: Any, occupancy: Any, assess_pending: bool = False, spare: int = 0,
+             every_object: bool = False) -> list[ReconPlan]:
         """Re-assess the objects whose scans grew; reconstruction tasks for the incomplete ones.
+
+        At most ``recon_objects_per_round`` objects are assessed (those whose scans grew most), to keep a
+        task-flow round short; ``every_object``: all of them, for the rounds that decide a mission's end
+        (an object whose scan grew since its last assessment is not known to be complete) and the
+        synchronous rounds every robot waits for anyway (NoFlow's ten rounds a mission assessed 30 of
+        its objects' growths and ended with a third of them incomplete and never looked at again).
 
         ``assess_pending``: objects with tasks still pending may be re-assessed too (their views count as
         taken). ``spare``: robots that would wait with nothing to do (no exploration task is left for them):
@@ -183,7 +190,7 @@ class ObjectReconstruction:
 
         candidates = [s for s in self.states.values() if wanted(s)]
         candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))
-        chosen = candidates[: self.params.recon_objects_per_round]
+        chosen = candidates if every_object else candidates[: self.params.recon_objects_per_round]
         if not chosen:
             return released
         assessed = {s.instance for s in chosen}  # a fresh assessment supersedes an object's offered plans

@@ -407,3 +407,32 @@ def test_exploration_tasks_carry_the_heading_their_camera_can_spare(mini_mission
         for turn in (-(t.theta_tolerance or 0.0), t.theta_tolerance or 0.0):  # in view at either edge
             rel = (np.arctan2(v[:, 1], v[:, 0]) - (t.theta + turn) + np.pi) % (2 * np.pi) - np.pi
             assert np.all(np.abs(rel) <= half + 1e-9)
+
+
+@pytest.mark.parametrize("synchronous", [False, True])
+def test_the_rounds_that_decide_the_end_assess_every_object_that_grew(mini_mission, synchronous: bool) -> None:
+    """A task-flow round assesses a few objects (``recon_objects_per_round``); the end check and the relaxed
+    rounds assess every object whose scan grew since it was last looked at, and so does every synchronous
+    round (NoFlow's ten rounds a mission assessed 30 growths and it ended with a third of its objects
+    incomplete, never looked at again)."""
+    mm = mini_mission(robots=2, synchronous=synchronous)
+    core = mm.core
+    rounds: list[tuple[bool, bool]] = []
+    calls: list[bool] = []
+    plan_round, plan = core._plan_round, core.objects.plan
+
+    def recording_round(active, final_check=False, relaxed=False):
+        rounds.append((final_check, relaxed))
+        return plan_round(active, final_check=final_check, relaxed=relaxed)
+
+    def recording_plan(*args, **kwargs):
+        calls.append(bool(kwargs.get("every_object", False)))
+        return plan(*args, **kwargs)
+
+    core._plan_round = recording_round
+    core.objects.plan = recording_plan
+    mm.run_until_done(900)
+    assert core.state is MissionState.FINISHED and len(calls) == len(rounds) > 2
+    deciding = [final or relaxed or synchronous for final, relaxed in rounds]
+    assert calls == deciding and any(deciding)
+    assert synchronous or not all(deciding)

@@ -47,6 +47,22 @@ def test_no_budget_means_no_limit(monkeypatch) -> None:
         comp.plan(None, None)
 
 
+def test_a_round_assesses_the_objects_that_grew_most_and_an_end_check_all_of_them(monkeypatch) -> None:
+    """A task-flow round assesses ``recon_objects_per_round`` objects, those whose scans grew most; the rounds
+    that decide the mission's end (and the synchronous ones) every object whose scan grew: a mission must not
+    end on "no task left" with objects it never looked at since they grew."""
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    for instance, points in ((6, 900), (7, 8000), (8, 400), (9, 3000)):
+        comp.states[instance] = ObjectState(instance, "chair", points=points, dirty=True)
+    cap = comp.params.recon_objects_per_round
+    with pytest.raises(Generated) as one_round:
+        comp.plan(None, None)
+    assert [i for i, _ in one_round.value.args[0]] == [7, 5, 9][:cap]
+    with pytest.raises(Generated) as end_check:
+        comp.plan(None, None, every_object=True)
+    assert sorted(i for i, _ in end_check.value.args[0]) == [5, 6, 7, 8, 9]
+
+
 def test_the_tsdf_memory_bound_comes_from_the_mission(tmp_path) -> None:
     bounded = ObjectReconstruction(MissionParams(mission_id="m", tsdf_page_dir=str(tmp_path)))
     assert bounded.tsdf.params.resident_blocks == 192 * 1024 * 1024 // (8 ** 3 * 8)  # 49 152 blocks of 4 KB
