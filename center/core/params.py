@@ -97,6 +97,8 @@ class MissionParams:
     completer: str = "learned"
     """Shape completion for the incompleteness scores: the shipped PCN (``learned``) or ``geometric``."""
     recon_objects_per_round: int = 3
+    """Objects a task-flow round assesses for reconstruction tasks, those whose scans grew most (a round
+    stays short). The end check, the relaxed rounds and synchronous rounds assess every object that grew."""
     recon_reassess_growth: float = 0.15
     """An object is re-assessed once its scan grew by this share since the last assessment."""
     recon_min_points: int = 150
