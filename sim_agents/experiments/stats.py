@@ -232,10 +232,10 @@ WHY: dict[str, str] = {
                "done with its region idles); the regions' sizes and the seeds vary so much that the gap is not "
                "significant",
     "nbo4-dc": "an isolated robot only travels within its own region and never crosses the others'",
-    "noflow-tc": "NoFlow's robots idle half their time (T-LB ~0.5 against Ours' ~0.01), but planning in batches "
-                 "on a fuller map they drive half as far (Ours' robots, never waiting, also take views of "
-                 "frontiers another robot's scans would soon have opened) and run fewer reconstruction tasks: "
-                 "it pays in O-Comp (6 points) more than in time (3-5 %; BENCHMARKS.md, session 23)",
+    "noflow-tc": "NoFlow's robots idle over 40 % of their time (T-LB ~0.45 against Ours' ~0.01), but planning in "
+                 "batches on a fuller map they drive a third less (Ours' robots, never waiting, also take views of "
+                 "frontiers another robot's scans would soon have opened): on a scene with little to reconstruct "
+                 "the waiting is paid back in distance (BENCHMARKS.md, session 24)",
     "noex-tc": "NoEx's robots see only what the hand camera sees (1.5 m, narrow): obstacles above the "
                "lidar's plane stay off the map until a robot bumps into them, and frontiers its view range "
                "cannot reach are given up, so a NoEx mission can end with part of a scene unexplored",
