@@ -356,7 +356,8 @@ def write_suite_file(out_dir: Path, suite: Suite) -> Path:
 
 def folder_suite(out_dir: Path) -> Suite | None:
     """The matrix of the runs a folder holds: its ``suite.json``, widened to every run of that file's
-    config tag in ``runs.jsonl`` at its main robot counts; None when the folder has no ``suite.json``.
+    config tag in ``runs.jsonl`` (at its main robot counts the main matrix, at others on its fleet size
+    class the fleet sweep); None when the folder has no ``suite.json``.
 
     Why widen: a folder resumed with other ``--seeds`` or ``--methods`` (or one whose ``runs.jsonl`` was
     merged from several folders) holds runs that the last suite written there does not list, and a report
@@ -380,13 +381,22 @@ def folder_suite(out_dir: Path) -> Suite | None:
     if stored_tag is not None and stored_tag != suite.config_tag():
         raise ValueError(f"{path}: its config tag {stored_tag} does not match its overrides "
                          f"({suite.config_tag()}); was it edited by hand?")
-    held = [r for r in load_records(out_dir, suite.config_tag()) if r.get("robots") in suite.robots]
-    methods = {*suite.methods, *(r["method"] for r in held if r.get("method") in ALL_METHODS)}
-    sizes = {*suite.sizes, *(r["size"] for r in held if r.get("size") in (*SIZES, FIXTURE))}
-    seeds = {*suite.seeds, *(r["seed"] for r in held if isinstance(r.get("seed"), int) and r["seed"] >= 0)}
+    runs = [r for r in load_records(out_dir, suite.config_tag())
+            if r.get("method") in ALL_METHODS and r.get("size") in (*SIZES, FIXTURE)
+            and isinstance(r.get("seed"), int) and r["seed"] >= 0 and isinstance(r.get("robots"), int)
+            and r["robots"] >= 1]
+    main = [r for r in runs if r["robots"] in suite.robots]
+    fleet = [r for r in runs if r["robots"] not in suite.robots and r["size"] == suite.fleet_size]
     size_order = (FIXTURE, *SIZES)
+    methods = {*suite.methods, *(r["method"] for r in main)}
+    sizes = {*suite.sizes, *(r["size"] for r in main)}
+    fleet_methods = {*suite.fleet_methods, *(r["method"] for r in fleet)}
     return replace(suite, methods=tuple(m for m in ALL_METHODS if m in methods),
-                   sizes=tuple(s for s in size_order if s in sizes), seeds=tuple(sorted(seeds)))
+                   sizes=tuple(s for s in size_order if s in sizes),
+                   seeds=tuple(sorted({*suite.seeds, *(r["seed"] for r in main)})),
+                   fleet_methods=tuple(m for m in ALL_METHODS if m in fleet_methods),
+                   fleet_robots=tuple(sorted({*suite.fleet_robots, *(r["robots"] for r in fleet)})),
+                   fleet_seeds=tuple(sorted({*suite.fleet_seeds, *(r["seed"] for r in fleet)})))
 
 
 def load_detail(out_dir: Path, record: dict[str, Any]) -> dict[str, Any] | None:

@@ -68,19 +68,27 @@ def _record(method: str, size: str, seed: int, robots: int, config: str) -> dict
 
 def test_a_folder_suite_is_its_suite_file_widened_to_the_runs_it_holds(tmp_path) -> None:
     """A folder resumed with more seeds (or merged from two) is reported with all its runs, not only the last
-    suite's; runs of other settings or of a fleet robot count do not widen the main matrix."""
+    suite's; runs of other settings do not count, and those at other robot counts widen the fleet sweep (on
+    its size class), not the main matrix."""
     assert S.folder_suite(tmp_path) is None
     made = S.SUITES["paper"].narrowed(methods=["ours", "dong"], sizes=["medium"], seeds=[0, 1])
     S.write_suite_file(tmp_path, made)
     tag = made.config_tag()
     lines = [_record("ours", "medium", 0, 4, tag), _record("noflow", "small", 25, 4, tag),
-             _record("ours", "large", 30, 4, "other-tag"), _record("ours", "medium", 40, 8, tag)]
+             _record("ours", "large", 30, 4, "other-tag"), _record("ours", "medium", 40, 8, tag),
+             _record("noflow", "large", 41, 8, tag)]
     (tmp_path / "runs.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines), encoding="utf-8")
     got = S.folder_suite(tmp_path)
     assert got is not None and got.config_tag() == tag and got.name == "paper"
     assert got.methods == ("ours", "dong", "noflow")  # table order
     assert got.sizes == ("small", "medium") and got.seeds == (0, 1, 25)
-    assert got.fleet_robots == made.fleet_robots and got.fleet_seeds == made.fleet_seeds
+    assert made.fleet_size == "medium" and made.fleet_seeds == (0, 1) and made.fleet_methods == ("ours", "dong")
+    assert got.fleet_robots == (2, 4, 8, 16) and got.fleet_seeds == (0, 1, 40)
+    assert got.fleet_methods == ("ours", "dong")  # NoFlow's 8-robot run is on a large scene, not the sweep's
+    bare = S.SUITES["paper"].narrowed(methods=["ours"], sizes=["medium"], seeds=[0], fleet_robots=())
+    S.write_suite_file(tmp_path, bare)  # a --no-fleet suite: the fleet runs merged in still show
+    got = S.folder_suite(tmp_path)
+    assert got is not None and got.fleet_robots == (8,) and got.fleet_seeds == (0, 40) and got.has_fleet
 
 
 @pytest.mark.parametrize("text, match", [
