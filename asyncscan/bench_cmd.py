@@ -85,8 +85,8 @@ def bench_command(args: argparse.Namespace) -> int:
     if args.report_only:
         keys = {s.key for s in suite.runs()}
         records = [r for r in load_records(out, suite.config_tag()) if r["key"] in keys]
-        held = load_records(out)
-        if held and not records:
+        held = [] if records else load_records(out)  # read again only to word the error below
+        if held:
             # the tables would be rewritten empty: the suite's matrix (by default --suite quick's) is not
             # what the folder's runs were made with
             raise UsageError(f"none of the {len(held)} runs in {out} is in suite {suite.name}'s matrix with these "
