@@ -6,13 +6,16 @@ Per size (robots / tasks, two task kinds, Euclidean costs): E_d (sum of path len
 (equation 3), makespan (max over robots of path length / mode speed, s), tasks assigned, and solve time
 (median over the instances). OR-Tools gets the same mode split as ours' initial one (allowed vehicles
 per task), open paths (free end), and our median time as its budget. The energy cutoff is off here
-(max_leg_m = inf) so all methods serve every task and the figures compare like with like. "ours, no move
-search" is ours with ``refine_batch = 0`` (the GMM's clusters as they come), side by side.
+(max_leg_m = inf) so all methods serve every task and the figures compare like with like. "ours" solves
+each instance as a synchronous round (``AssignmentProblem.synchronous``: the fleet waits for it), where the
+move search after the GMM runs; "ours, no move search" as a task-flow round, where it does not (the GMM's
+clusters as they come), side by side.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -65,7 +68,6 @@ def main() -> None:
     ap.add_argument("--instances", type=int, default=5)
     args = ap.parse_args()
     ours = MDMTSPAssigner(MDMTSPParams(max_leg_m=np.inf))
-    no_moves = MDMTSPAssigner(MDMTSPParams(max_leg_m=np.inf, refine_batch=0))  # the GMM's clusters as they come
     greedy = GreedyModeAssigner()
     print("| robots / tasks | method | E_d (m) | E_c | makespan (s) | assigned | time ms (median / p95) |")
     print("|---|---|---|---|---|---|---|")
@@ -73,11 +75,12 @@ def main() -> None:
         rows: dict[str, list[tuple[float, float, float, int, float]]] = {
             "ours": [], "ours, no move search": [], "OR-Tools": [], "greedy": []}
         for s in range(args.instances):
-            p = random_problem(np.random.default_rng(1000 * r + s), r, t)
-            for name, fn in (("ours", ours.assign), ("ours, no move search", no_moves.assign),
+            p = random_problem(np.random.default_rng(1000 * r + s), r, t)  # a task-flow round
+            rounds = {"ours": dataclasses.replace(p, synchronous=True), "ours, no move search": p, "greedy": p}
+            for name, fn in (("ours", ours.assign), ("ours, no move search", ours.assign),
                              ("greedy", greedy.assign)):
                 t0 = time.perf_counter()
-                a = fn(p)
+                a = fn(rounds[name])
                 rows[name].append((*metrics(p, a), time.perf_counter() - t0))
             budget = max(0.05, rows["ours"][-1][4])
             t0 = time.perf_counter()

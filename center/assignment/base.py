@@ -67,6 +67,10 @@ class AssignmentProblem:
     tasks: list[TaskSlot]
     cost: np.ndarray
     """(R+T, R+T) travel distances in metres, robots first then tasks; np.inf = unreachable."""
+    synchronous: bool = False
+    """Every robot waits for this round's slowest tour before the next round (NoFlow, Dong, NBO): the round's
+    makespan is the fleet's. In the task-flow a robot running low asks for the next round, so an uneven
+    round is evened out by the next one (the MDMTSP runs its move search only on synchronous rounds)."""
 
     def __post_init__(self) -> None:
         n = len(self.robots) + len(self.tasks)

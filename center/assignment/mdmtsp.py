@@ -69,6 +69,13 @@ class MDMTSPParams:
     gmm_iterations: int = 6
     gmm_min_sigma_m: float = 0.5
     refine_batch: int = 8  # most tasks one move of the search after the GMM hands over (0: no search)
+    refine_task_flow: bool = False
+    """The move search on task-flow rounds too, not only on synchronous ones (``AssignmentProblem.synchronous``).
+    Off: in the task-flow an uneven round is evened out by the next one a robot running low asks for, and
+    handing tasks to a far robot to even the counts only adds driving: Ours on medium seeds 0-19 took 4.52
+    min with it against 4.30 without (D-C 239 against 224 m; not significant alone, p 0.35, but small seeds
+    0-19 too were 2.2 % slower with it in session 23), while the synchronous NoFlow took 26 % less time with it
+    (BENCHMARKS.md, sessions 23 and 25)."""
     max_leg_m: float = 8.0
     cutoff_from_index: int = 2
     prefer_current_mode: bool = True
@@ -422,7 +429,8 @@ class MDMTSPAssigner:
                     if e_c < best_e:
                         best_flags, best_e, best_owner = cand, e_c, o_c
                 temp *= p.sa_cooling
-        if p.refine_batch:  # after the SA: once per round (in every SA step it cost 5x the round's time)
+        if p.refine_batch and (problem.synchronous or p.refine_task_flow):
+            # after the SA: once per round (in every SA step it cost 5x the round's time)
             # the TSPs keep the rest of the budget
             best_owner = ev.refine(best_owner, best_flags, deadline=t0 + 0.8 * p.time_budget_s)
             best_e = ev.score(best_owner, best_flags)

@@ -185,7 +185,7 @@ class ExplorationPlanner:
         nodes = np.vstack([np.asarray(ends).reshape(-1, 2), task_xy])
         cost = snapshot.planning.cost_matrix(nodes)
         problem = AssignmentProblem(slots, [TaskSlot(t.kind, np.array([t.x, t.y]), t.mode, t.instance)
-                                             for t in generated], cost)
+                                             for t in generated], cost, synchronous=self.params.synchronous)
         assignment = assigner.assign(problem)
         for slot in slots:
             prev = slot.xy

@@ -220,7 +220,7 @@ def _far_idle_robots_problem() -> AssignmentProblem:
     cost = 1.3 * np.linalg.norm(pts[:, None] - pts[None], axis=2)
     speeds = {Mode.EXPLORER: 0.6, Mode.RECONSTRUCTOR: 0.2}
     robots = [RobotSlot(f"r{i}", xy, Mode.EXPLORER, 0, True, speeds) for i, xy in enumerate(robots_xy)]
-    return AssignmentProblem(robots, [TaskSlot(TaskKind.EXPLORATION, xy) for xy in tasks_xy], cost)
+    return AssignmentProblem(robots, [TaskSlot(TaskKind.EXPLORATION, xy) for xy in tasks_xy], cost, synchronous=True)
 
 
 def test_refinement_gives_far_idle_robots_a_share() -> None:
@@ -240,13 +240,24 @@ def test_refinement_gives_far_idle_robots_a_share() -> None:
 @given(st.integers(2, 8), st.integers(1, 50), st.integers(0, 1000), st.floats(0.0, 1.0))
 def test_refinement_never_raises_the_energy(n_robots: int, n_tasks: int, seed: int, rec: float) -> None:
     """The move search descends on the SA's energy: the round it returns scores no worse than the GMM's."""
-    problem = random_problem(np.random.default_rng(seed), n_robots, n_tasks, rec_fraction=rec)
+    problem = dataclasses.replace(random_problem(np.random.default_rng(seed), n_robots, n_tasks, rec_fraction=rec),
+                                  synchronous=True)
     plain = MDMTSPAssigner(dataclasses.replace(FAST, refine_batch=0), seed=seed)
     refined = MDMTSPAssigner(FAST, seed=seed)
     out = refined.assign(problem)
     plain.assign(problem)
     _check_valid(problem, out.tours)
     assert refined.last_stats["energy"] <= plain.last_stats["energy"] + 1e-9
+
+
+def test_the_move_search_runs_on_synchronous_rounds_only_unless_asked_for_the_task_flow() -> None:
+    """A task-flow round (robots ask again when they run low) keeps the GMM's clusters; a synchronous one,
+    which the whole fleet waits for, gets the move search, and ``refine_task_flow`` gives it to both."""
+    flow = dataclasses.replace(_far_idle_robots_problem(), synchronous=False)
+    assert sorted(len(t) for t in MDMTSPAssigner().assign(flow).tours.values()) == [0, 0, 0, 8]
+    both = MDMTSPAssigner(MDMTSPParams(refine_task_flow=True))
+    assert max(len(t) for t in both.assign(flow).tours.values()) <= 5
+    assert max(len(t) for t in MDMTSPAssigner().assign(_far_idle_robots_problem()).tours.values()) <= 5
 
 
 def test_refine_batch_validated() -> None:

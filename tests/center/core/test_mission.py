@@ -123,6 +123,24 @@ def test_synchronous_variant_waits_for_all_robots(mini_mission) -> None:
         assert sorted(e["robots"]) == ["r0", "r1"]  # everyone was out of work when it planned
 
 
+@pytest.mark.parametrize("synchronous", [False, True])
+def test_the_assigner_is_told_whether_the_fleet_waits_for_the_round(mini_mission, synchronous: bool) -> None:
+    """The MDMTSP's move search is for rounds every robot waits for: the planner says which rounds those are."""
+    mm = mini_mission(robots=2, synchronous=synchronous)
+    inner, seen = mm.core.assigner, []
+
+    class Recording:
+        name = inner.name
+
+        def assign(self, problem):
+            seen.append(problem.synchronous)
+            return inner.assign(problem)
+
+    mm.core.assigner = Recording()
+    mm.step(60)
+    assert seen and set(seen) == {synchronous}
+
+
 def test_pause_resume_abort() -> None:
     core = MissionCore(MissionParams(mission_id="m"))
     core.handle_status(_status("r0", 1, 0.0))
