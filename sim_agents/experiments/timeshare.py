@@ -63,6 +63,12 @@ class TimeShare:
     waiting_s: float = 0.0
     other_s: float = 0.0
     kinds: dict[str, KindTime] = field(default_factory=dict)
+    end_s: float = 0.0
+    """When the robots stopped (:func:`mission_end`)."""
+    exploration_end_s: float | None = None
+    """When the run's last exploration task ended (done or failed; None: it had none). What comes after it is
+    reconstruction (and waiting) alone: in session 24's table Ours' last exploration task on small scenes ended
+    16 s before Dong's missions did, and its objects' views took 14 s more (BENCHMARKS.md, session 25)."""
 
 
 def _overlap(spans: list[tuple[float, float]], a: float, b: float) -> float:
@@ -103,7 +109,9 @@ def time_share(detail: dict[str, Any], t_c_s: float, explorer_speed: float = _DE
                                                     e["type"] == "task_done"))
     robots = sorted(set(trails) | set(lines))
     start = {rid: min(lines[rid].joined if rid in lines else 0.0, t_end) for rid in robots}
-    out = TimeShare(robot_s=sum(t_end - start[rid] for rid in robots))
+    explored = [t for marks in ends.values() for t, kind, _ in marks if kind == "exploration"]
+    out = TimeShare(robot_s=sum(t_end - start[rid] for rid in robots), end_s=t_end,
+                    exploration_end_s=max(explored) if explored else None)
     for rid in robots:
         spans = lines[rid].idle if rid in lines else []
         out.waiting_s += _overlap(spans, start[rid], t_end)
@@ -138,7 +146,8 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
     seconds each took (driving + standing), and the share of the robot time each kind, waiting and the rest
     took (pooled over the runs)."""
     header = ["Scenes", "Method", "Exploration: tasks/run × s", "Reconstruction: tasks/run × s",
-              "Share: exploration / reconstruction / turnaround / waiting / other", "Turning in place", "n"]
+              "Share: exploration / reconstruction / turnaround / waiting / other",
+              "Last exploration task ends / mission ends", "Turning in place", "n"]
     table = Table("Where the robot time goes, by method and size class", header)
     for size in sizes:
         for method in methods:
@@ -161,12 +170,17 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
             parts = [kinds[k].seconds for k in KINDS] + [waiting, other]
             # lockstep runs count their bodies' in-place turns (``turning_in_place_s``); older runs do not
             turned = float(sum(turning)) if turning and None not in turning else None
+            explored = [(sh.exploration_end_s, sh.end_s) for sh in shares if sh.exploration_end_s is not None]
+            ex_end, end = (np.mean(explored, axis=0) if explored else (None, None))
             table.rows.append([size, METHOD_LABELS.get(method, method), _cell(kinds["exploration"], len(shares)),
                                _cell(kinds["reconstruction"], len(shares)),
                                " / ".join(f"{100 * p / total:.0f} %" for p in parts),
+                               "–" if ex_end is None else f"{ex_end:.0f} / {end:.0f} s",
                                "–" if turned is None else f"{100 * turned / total:.0f} %", str(len(shares))])
             row: dict[str, Any] = {"scenes": size, "method": method, "robots": robots, "n": len(shares),
-                                   "robot_s": total, "waiting_s": waiting, "other_s": other, "turning_s": turned}
+                                   "robot_s": total, "waiting_s": waiting, "other_s": other, "turning_s": turned,
+                                   "exploration_end_s": None if ex_end is None else float(ex_end),
+                                   "end_s": None if end is None else float(end)}
             for name, k in kinds.items():
                 row.update({f"{name}_tasks": k.tasks, f"{name}_failed": k.failed, f"{name}_s": k.seconds,
                             f"{name}_driving_s": k.driving_s, f"{name}_standing_s": k.standing_s})
@@ -176,6 +190,9 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                    "trail over its mode's speed, standing = the rest (turning, head sweeps, mode switches, scans). "
                    "Shares are of the robots' time from joining to the mission's end (robots × T-C, but NBO×1's "
                    "one robot's whole mission), pooled over the runs; other = not idle after a robot's last task. "
+                   "Last exploration task ends / mission ends: means over the runs with an exploration task, in "
+                   "simulated seconds (the robots' stop, not NBO×1's divided T-C); what lies between is "
+                   "reconstruction and waiting alone. "
                    "Turning in place (toward a waypoint, to a view's heading, all round: part of driving and of "
                    "standing) is counted by the simulated bodies, lockstep runs only (– where a run lacks it)."]
     return table

@@ -42,6 +42,8 @@ def test_a_runs_time_splits_into_task_kinds_driving_standing_and_waiting() -> No
     assert share.other_s == pytest.approx(15.0)  # r1 after its failure, not idle
     total = sum(k.seconds for k in share.kinds.values()) + share.waiting_s + share.other_s
     assert total == pytest.approx(share.robot_s)
+    assert share.exploration_end_s == pytest.approx(6.0) and share.end_s == pytest.approx(20.0)
+    assert time_share({"events": [], "trails": {}}, 5.0).exploration_end_s is None
 
 
 def test_the_table_pools_runs_per_method_and_size_and_skips_runs_without_details() -> None:
@@ -60,6 +62,8 @@ def test_the_table_pools_runs_per_method_and_size_and_skips_runs_without_details
     assert table.rows[1][-2] == "–" and table.csv_rows[1]["turning_s"] is None  # a run without the count
     assert table.rows[0][2] == "2.0 × 5.5 s (1.0 driving + 4.5 standing)"
     assert "28 % / 25 % / 0 % / 10 % / 38 %" == table.rows[0][4]
+    assert table.rows[0][5] == "6 / 20 s"  # the last exploration task (r0's at 6 s) against the end
+    assert table.csv_rows[0]["exploration_end_s"] == pytest.approx(6.0) and table.csv_rows[0]["end_s"] == 20.0
     row = table.csv_rows[0]
     assert row["n"] == 2 and row["robot_s"] == pytest.approx(80.0) and row["reconstruction_tasks"] == 2
     assert table.markdown().startswith("# Where the robot time goes")
