@@ -205,10 +205,12 @@ def _p(v: float) -> str:
 WHY: dict[str, str] = {
     "dong-tc": "our Dong runs exploration tasks only (as the issue defines it: frontier tasks, one sensor "
                "setup), so it never spends time on slow reconstruction scans; Ours' extra time is its "
-               "reconstruction tasks (compare NoRe, the same exploration without them, and Ours' O-Comp gain); "
-               "on small scenes Ours also makes about a quarter more exploration views than Dong (a round comes "
-               "whenever a robot runs dry and covers the frontier no queued view targets yet), and fewer views "
-               "cost more reconstruction views later (BENCHMARKS.md, session 20)",
+               "reconstruction tasks (a quarter of its robot time; compare NoRe, the same exploration without "
+               "them, and Ours' O-Comp gain). On small scenes the task flow's lead is short: Ours' last "
+               "exploration task ends about 10 s before Dong's mission does and the views of the objects found "
+               "last take about 7 s more (timeshare.md); Ours also makes about a quarter more exploration views "
+               "than Dong (a round comes whenever a robot runs dry and covers the frontier no queued view targets "
+               "yet), and fewer views cost more reconstruction views later (BENCHMARKS.md, sessions 20 and 25)",
     "dong-tc25": "see 'Ours below Dong in T-C': the two do different amounts of work",
     "dong-tlb": "Ours' idle time is mostly the tail of the mission, when the last robots finish tasks the "
                 "idle ones could not reach sooner (the work queued behind them is shared out again: "

@@ -67,8 +67,8 @@ class TimeShare:
     """When the robots stopped (:func:`mission_end`)."""
     exploration_end_s: float | None = None
     """When the run's last exploration task ended (done or failed; None: it had none). What comes after it is
-    reconstruction (and waiting) alone: in session 24's table Ours' last exploration task on small scenes ended
-    16 s before Dong's missions did, and its objects' views took 14 s more (BENCHMARKS.md, session 25)."""
+    reconstruction (and waiting) alone: on small scenes Ours' last exploration task ended 10 s before Dong's
+    missions did, and its objects' views took 7 s more (session 25's table, BENCHMARKS.md)."""
 
 
 def _overlap(spans: list[tuple[float, float]], a: float, b: float) -> float:
