@@ -76,11 +76,10 @@ def main() -> None:
             "ours": [], "ours, no move search": [], "OR-Tools": [], "greedy": []}
         for s in range(args.instances):
             p = random_problem(np.random.default_rng(1000 * r + s), r, t)  # a task-flow round
-            rounds = {"ours": dataclasses.replace(p, synchronous=True), "ours, no move search": p, "greedy": p}
-            for name, fn in (("ours", ours.assign), ("ours, no move search", ours.assign),
-                             ("greedy", greedy.assign)):
+            for name, assigner, round_ in (("ours", ours, dataclasses.replace(p, synchronous=True)),
+                                           ("ours, no move search", ours, p), ("greedy", greedy, p)):
                 t0 = time.perf_counter()
-                a = fn(rounds[name])
+                a = assigner.assign(round_)
                 rows[name].append((*metrics(p, a), time.perf_counter() - t0))
             budget = max(0.05, rows["ours"][-1][4])
             t0 = time.perf_counter()

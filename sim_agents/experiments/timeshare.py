@@ -170,8 +170,8 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
             parts = [kinds[k].seconds for k in KINDS] + [waiting, other]
             # lockstep runs count their bodies' in-place turns (``turning_in_place_s``); older runs do not
             turned = float(sum(turning)) if turning and None not in turning else None
-            explored = [(sh.exploration_end_s, sh.end_s) for sh in shares if sh.exploration_end_s is not None]
-            ex_end, end = (np.mean(explored, axis=0) if explored else (None, None))
+            ends = [(sh.exploration_end_s, sh.end_s) for sh in shares if sh.exploration_end_s is not None]
+            ex_end, end = np.mean(ends, axis=0) if ends else (None, None)
             table.rows.append([size, METHOD_LABELS.get(method, method), _cell(kinds["exploration"], len(shares)),
                                _cell(kinds["reconstruction"], len(shares)),
                                " / ".join(f"{100 * p / total:.0f} %" for p in parts),
