@@ -50,6 +50,7 @@ def run_one(size: str, seed: int, robots: int, method: str, mission: dict[str, A
             "o_rms": m["o_rms"], "t_c_min": m["t_c_min"], "d_c_m": m["d_c_m"], "t_lb": m["t_lb"],
             "recon_tasks": sum(len(s.tasks) for s in objects.states.values()),
             "given_up": sum(objects.history.no_more_tasks(i) for i in objects.states),
+            "camera_in_solid_frames": m.get("camera_in_solid_frames", 0),
             "objects": per_object, "wall_s": time.perf_counter() - t0}
 
 

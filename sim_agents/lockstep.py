@@ -203,7 +203,8 @@ def run_lockstep(
     extra = {"seed": config.seed, "scene": scene.name, "robots_count": config.robots, "method": config.method,
              "wall_s": wall, "mode": "lockstep", "scene_floor_area_m2": scene.floor_area_m2(),
              "held_behind_robots_s": round(sum(d.body.held_total_s for d in world.drivers), 1),
-             "turning_in_place_s": round(sum(d.body.turning_total_s for d in world.drivers), 1)}
+             "turning_in_place_s": round(sum(d.body.turning_total_s for d in world.drivers), 1),
+             "camera_in_solid_frames": sum(d.camera_in_solid_frames for d in world.drivers)}
     metrics = mission_metrics(core, extra)
     if out_dir is not None:
         write_report(core, out_dir, metrics)

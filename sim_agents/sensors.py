@@ -64,6 +64,8 @@ class DepthRender:
     depth_m: np.ndarray  # float32 (H, W), 0 = no return
     instance: np.ndarray  # int32 (H, W), -1 none, 0 structure, >=1 object
     world_from_camera: np.ndarray  # float64 (4, 4)
+    backface_pixels: int = 0
+    """Rays whose first hit was the inside of a solid: > 0 only when the camera is inside geometry."""
 
 
 @dataclass(frozen=True)
@@ -179,6 +181,13 @@ def render_depth(
     ``rc`` must contain the whole scene mesh as a single geometry so ``primitive_ids`` index
     ``triangle_instance``. If ``noise`` is given and enabled, :func:`sim_agents.noise.apply_depth_noise`
     is applied (``rng`` is then required); pixels that lose their return get instance -1.
+
+    A ray whose first hit is a back face (the face's outward normal along the ray) gets no return: the
+    scene is made of closed, outward-wound solids (free-standing cameras never see a back face), so such
+    a hit means the camera is inside a solid -- a hand camera pushed into a bed, say. A real camera
+    cannot be there and measures nothing there; rendering the solid's inside would put surface into the
+    map that no sensor can see (and that the ground truth, :mod:`sim_agents.scenes.exposure`, rightly
+    leaves out). The count is in :attr:`DepthRender.backface_pixels`.
     """
     t = _check_pose(world_from_camera)
     tri_inst = np.asarray(triangle_instance, dtype=np.int32)
@@ -192,6 +201,9 @@ def render_depth(
         np.float32
     )
     hit = (prim != _NO_HIT) & np.isfinite(depth)
+    normals = ans["primitive_normals"].numpy()
+    back = hit & (np.einsum("hwj,hwj->hw", rays[..., 3:], normals) > 0.0)
+    hit &= ~back
     hit &= (depth >= spec.min_range_m) & (depth <= spec.max_range_m)
     depth = np.where(hit, depth, 0.0).astype(np.float32)
     instance = np.full(prim.shape, -1, dtype=np.int32)
@@ -201,7 +213,7 @@ def render_depth(
             raise ValueError("render_depth: an rng is required when noise is enabled")
         depth = apply_depth_noise(depth, noise, rng, spec.min_range_m, spec.max_range_m)
         instance = np.where(depth > 0.0, instance, -1).astype(np.int32)
-    return DepthRender(depth_m=depth, instance=instance, world_from_camera=t)
+    return DepthRender(depth_m=depth, instance=instance, world_from_camera=t, backface_pixels=int(back.sum()))
 
 
 def render_depth_scene(

@@ -59,6 +59,9 @@ class SimDriver:
         self.body = DiffDriveBody(self.params.body, grid.is_collision_free, pose=(x, y, theta),
                                   others=self._solid_bodies if solid else None)
         self.rng = np.random.default_rng(seed)
+        self.camera_in_solid_frames = 0
+        """Depth frames taken with the camera inside a solid (the arm asked to reach into furniture):
+        they come back empty, as a real camera there would measure nothing (see ``render_depth``)."""
         self._categories = {int(o.instance_id): o.category for o in scene.objects}
 
     def _solid_bodies(self) -> np.ndarray:
@@ -165,6 +168,8 @@ class SimDriver:
     def _reading(self, sensor: str, spec: Any, pose: np.ndarray, x: float, y: float, theta: float) -> DepthReading:
         noise = self.params.noise if self.params.noise.enabled else None
         render = render_depth(self._rc, self._tri_instance, spec, pose, rng=self.rng, noise=noise)
+        if render.backface_pixels:
+            self.camera_in_solid_frames += 1
         fx, fy, cx, cy = spec.intrinsics()
         ids = np.unique(render.instance)
         categories = {int(i): self._categories[int(i)] for i in ids if int(i) in self._categories}

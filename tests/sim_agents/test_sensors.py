@@ -118,6 +118,20 @@ def test_box_instance_and_depth(room):
     assert np.all(pts >= BOX_MIN - 1e-4) and np.all(pts <= BOX_MAX + 1e-4)
 
 
+def test_camera_inside_a_solid_measures_nothing(room):
+    """A camera inside the box (an arm pushed into furniture) sees only the box's inside: no returns."""
+    rc, inst = room
+    spec = HAND_CAMERA.scaled(40, 30)  # the box's faces lie 0.3-0.4 m from its centre: within range
+    centre = 0.5 * (BOX_MIN + BOX_MAX)
+    inside = render_depth(rc, inst, spec, look_pose(centre, 0.0, 0.0))
+    assert np.all(inside.depth_m == 0) and np.all(inside.instance == -1)
+    assert inside.backface_pixels == spec.width * spec.height
+    # the same camera just outside the box, looking at it, sees its face; no back face anywhere
+    outside = render_depth(rc, inst, spec, look_pose(np.array([BOX_MIN[0] - 0.3, centre[1], 0.4]), 0.0, 0.0))
+    assert outside.backface_pixels == 0
+    assert np.all(outside.instance == 1) and np.allclose(outside.depth_m, 0.3, atol=1e-5)
+
+
 def test_out_of_range_gives_no_return(room):
     rc, inst = room
     far = render_depth(rc, inst, HAND_CAMERA.scaled(40, 30), look_pose(np.array([3.0, 2.0, 1.25]), math.pi, 0))
