@@ -478,11 +478,17 @@ class AgentCore:
 
     def _tracking_view(self, target: tuple[float, float, float],
                        viewpoint: tuple[float, float, float, float, float] | None) -> tuple[float, ...]:
-        """While moving, the arm holds the hand camera toward the object (continuous scanning)."""
+        """While moving, the arm holds the hand camera toward the object (continuous scanning).
+
+        The camera stays over the base's own footprint (at most ``robot_radius`` out): that disc is the
+        only space known to be free while the base drives -- the planner keeps the base clear of obstacles,
+        not an arm held out beyond it, and an arm held 0.6 m out at the viewpoint's height reached into
+        beds and sofas the robot drove along (the frames came back empty: see ``render_depth``).
+        """
         bx, by, _ = self.driver.pose()
         tx, ty, tz = target
         d = math.hypot(tx - bx, ty - by)
-        reach = min(0.6 * self.driver.arm_reach(), max(d - 0.3, 0.0))
+        reach = min(0.6 * self.driver.arm_reach(), self.driver.robot_radius, max(d - 0.3, 0.0))
         ux, uy = ((tx - bx) / d, (ty - by) / d) if d > 1e-6 else (1.0, 0.0)
         cx, cy = bx + reach * ux, by + reach * uy
         cz = viewpoint[2] if viewpoint is not None else tz

@@ -40,7 +40,7 @@ from scipy.spatial import cKDTree
 
 from center.generation.reconstruction_params import ReconstructionParams
 from center.generation.viewpoint_history import ViewpointHistory
-from center.mapping.occupancy import OCCUPIED, OccupancyGrid
+from center.mapping.occupancy import FREE, OCCUPIED, OccupancyGrid
 from center.mapping.raycast2d import sample_segments
 from center.planning.grid_paths import PlanningGrid
 
@@ -51,6 +51,7 @@ __all__ = [
     "ObjectScores",
     "ReconstructionResult",
     "ReconstructionTask",
+    "behind_observed_surface",
     "camera_frames",
     "cone_candidates",
     "estimate_normals",
@@ -80,7 +81,7 @@ class ObjectObservation:
     instance: int
     category: str
     points: np.ndarray
-    normals: np.ndarray | None = None  # accepted for future use; C's normals come from PCA
+    normals: np.ndarray | None = None  # camera-facing, per point: the inside test; C's normals come from PCA
     taken: np.ndarray | None = None
     """(k, 5) viewpoints (x, y, z, theta, phi) of this object's tasks still on their way: what they are
     expected to see counts as seen, and they count toward ``max_tasks_per_object`` (the next views of an
@@ -353,12 +354,37 @@ def visible_points(
     return out
 
 
+def behind_observed_surface(cams: np.ndarray, scan: np.ndarray, scan_normals: np.ndarray, radius: float,
+                            k: int = 8) -> np.ndarray:
+    """(K,) bool: the camera lies behind the object's observed surface, i.e. inside the object.
+
+    Why: the clearance from C only keeps cameras off the surface; the middle of a bed's mattress is 0.2 m
+    from every face of it. The observed points carry normals that face the cameras that saw them, so a
+    camera that most of its ``k`` nearest observed points (within ``radius``) face away from is on the
+    inside of what was seen. Farther than ``radius`` from every observed point no camera is judged
+    inside (a camera under a seen table top is free space, not a solid).
+    """
+    cams = np.asarray(cams, dtype=np.float64).reshape(-1, 3)
+    out = np.zeros(len(cams), dtype=bool)
+    if len(scan) == 0 or len(cams) == 0:
+        return out
+    k = min(k, len(scan))
+    dist, idx = cKDTree(scan).query(cams, k=k, distance_upper_bound=radius)
+    dist, idx = dist.reshape(len(cams), k), idx.reshape(len(cams), k)
+    near = np.isfinite(dist)
+    safe = np.where(near, idx, 0)
+    facing = np.einsum("cki,cki->ck", cams[:, None, :] - scan[safe], scan_normals[safe])
+    away = (near & (facing < 0.0)).sum(axis=1)
+    return away > 0.5 * near.sum(axis=1)
+
+
 # ---------------------------------------------------------------------- obstacles
 @dataclass(frozen=True, eq=False)
 class _Obstacles:
-    """Occupied cells (fine occupancy if given, else the planning grid's coarse state)."""
+    """Occupied and seen-free cells (fine occupancy if given, else the planning grid's coarse state)."""
 
     occupied: np.ndarray
+    free: np.ndarray
     origin_x: float
     origin_y: float
     resolution: float
@@ -366,23 +392,32 @@ class _Obstacles:
     @classmethod
     def build(cls, planning: PlanningGrid, occupancy: OccupancyGrid | None) -> _Obstacles:
         if occupancy is None:
-            return cls(planning.coarse_state == OCCUPIED, planning.origin_x, planning.origin_y, planning.resolution)
+            st = planning.coarse_state
+            return cls(st == OCCUPIED, st == FREE, planning.origin_x, planning.origin_y, planning.resolution)
         win = occupancy.touched_window()
         if win is None:
             win = (0, 1, 0, 1)
-        occ = occupancy.state(win) == OCCUPIED
+        st = occupancy.state(win)
         res = occupancy.resolution
-        return cls(occ, occupancy.origin_x + win[2] * res, occupancy.origin_y + win[0] * res, res)
+        return cls(st == OCCUPIED, st == FREE, occupancy.origin_x + win[2] * res, occupancy.origin_y + win[0] * res, res)
+
+    def _lookup(self, grid: np.ndarray, x: np.ndarray, y: np.ndarray, outside: bool) -> np.ndarray:
+        ix = np.floor((x - self.origin_x) / self.resolution).astype(np.int64)
+        iy = np.floor((y - self.origin_y) / self.resolution).astype(np.int64)
+        h, w = grid.shape
+        ok = (iy >= 0) & (iy < h) & (ix >= 0) & (ix < w)
+        out = np.full(x.shape, outside, dtype=bool)
+        out[ok] = grid[iy[ok], ix[ok]]
+        return out
 
     def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Occupied flag per point; outside the map counts as free (nothing known there)."""
-        ix = np.floor((x - self.origin_x) / self.resolution).astype(np.int64)
-        iy = np.floor((y - self.origin_y) / self.resolution).astype(np.int64)
-        h, w = self.occupied.shape
-        ok = (iy >= 0) & (iy < h) & (ix >= 0) & (ix < w)
-        out = np.zeros(x.shape, dtype=bool)
-        out[ok] = self.occupied[iy[ok], ix[ok]]
-        return out
+        return self._lookup(self.occupied, x, y, False)
+
+    def free_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Seen-free flag per point; unknown cells (behind a wall's face: inside it) and outside the map
+        are not free."""
+        return self._lookup(self.free, x, y, False)
 
     def segments_blocked(self, p0: np.ndarray, p1: np.ndarray, ignore_box: np.ndarray) -> np.ndarray:
         """(S,) bool: segment crosses an occupied cell outside ``ignore_box`` (x0, y0, x1, y1)."""
@@ -392,6 +427,18 @@ class _Obstacles:
         out = np.zeros(p0.shape[0], dtype=bool)
         out[s.seg[hit]] = True
         return out
+
+
+def _observed_with_normals(obs: ObjectObservation) -> tuple[np.ndarray, np.ndarray]:
+    """The observed points that have a finite normal, with it ((0, 3) each when there are none)."""
+    if obs.normals is None:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    pts = np.asarray(obs.points, dtype=np.float64).reshape(-1, 3)
+    nrm = np.asarray(obs.normals, dtype=np.float64).reshape(-1, 3)
+    if nrm.shape != pts.shape:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    ok = np.all(np.isfinite(pts), axis=1) & np.all(np.isfinite(nrm), axis=1)
+    return pts[ok], nrm[ok]
 
 
 def _object_block_mask(planning: PlanningGrid, cloud: np.ndarray, params: ReconstructionParams) -> np.ndarray:
@@ -490,6 +537,8 @@ def _select_viewpoints(
             ok = np.all(np.isfinite(pts), axis=1) & np.all(np.isfinite(nrm), axis=1)
             normals = orient_normals_by_scan(cloud, normals, sc.raw <= sc.dead_band, pts[ok], nrm[ok])
     tree = cKDTree(cloud)
+    footprint = cKDTree(cloud[:, :2])
+    scan, scan_normals = _observed_with_normals(obs)
     allowed = planning.traversable & ~_object_block_mask(planning, cloud, params)
     m = params.los_object_margin_m
     box = np.array([cloud[:, 0].min() - m, cloud[:, 1].min() - m, cloud[:, 0].max() + m, cloud[:, 1].max() + m])
@@ -518,8 +567,12 @@ def _select_viewpoints(
                 vps = np.column_stack([cams, theta, phi])
                 keep &= ~history.is_blocked(obs.instance, vps)
             keep &= tree.query(cams, k=1)[0] >= params.camera_clearance_m
-            in_box = (cams[:, 0] >= box[0]) & (cams[:, 0] <= box[2]) & (cams[:, 1] >= box[1]) & (cams[:, 1] <= box[3])
-            keep &= ~(obstacles.at(cams[:, 0], cams[:, 1]) & ~in_box)
+            keep &= ~behind_observed_surface(cams, scan, scan_normals, params.inside_test_radius_m)
+            # the arm holds the camera over seen-free floor, or over the object itself (a table top seen
+            # from above); a camera over an occupied or unknown cell elsewhere is inside a wall or another
+            # object (the 2D map only knows a wall's face: its inside is unknown)
+            over_object = footprint.query(cams[:, :2], distance_upper_bound=obstacles.resolution)[0] <= obstacles.resolution
+            keep &= obstacles.free_at(cams[:, 0], cams[:, 1]) | over_object
             idx = np.nonzero(keep)[0]
             if idx.size:
                 los = obstacles.segments_blocked(cams[idx, :2], np.broadcast_to(q[:2], (idx.size, 2)), box)

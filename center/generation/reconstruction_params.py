@@ -91,6 +91,8 @@ class ReconstructionParams:
     is no safer), base_behind_camera (the base must not stand in front of the camera,
     where the robot body would occlude the view), camera_clearance_m (min distance from
     the camera to the predicted surface C: the camera must not be inside the object),
+    inside_test_radius_m (a camera most of whose nearest observed points within this
+    radius face away from it is inside the object: see ``behind_observed_surface``),
     los_object_margin_m (occupied cells within this margin of the object's own xy
     footprint do not block line of sight: the object itself is occupied in 2D).
 
@@ -139,6 +141,7 @@ class ReconstructionParams:
     base_clearance_cap_m: float = 0.6
     base_behind_camera: bool = True
     camera_clearance_m: float = 0.1
+    inside_test_radius_m: float = 0.3
     los_object_margin_m: float = 0.15
 
     zbuffer_px: tuple[int, int] = (32, 20)
@@ -182,6 +185,7 @@ class ReconstructionParams:
             "arm_min_reach_m": self.arm_min_reach_m,
             "robot_radius_m": self.robot_radius_m,
             "camera_clearance_m": self.camera_clearance_m,
+            "inside_test_radius_m": self.inside_test_radius_m,
             "los_object_margin_m": self.los_object_margin_m,
             "zbuffer_depth_tol_m": self.zbuffer_depth_tol_m,
             "min_coverage": self.min_coverage,

@@ -206,6 +206,10 @@ def test_reconstruction_task_scans_the_object_with_the_hand_camera(make_agent) -
     hand = [f for f in out.of("depth") if f.sensor == "hand"]
     at_view = [f for f in hand if f.task_id == "rec"]
     assert len(at_view) >= 3 + 1  # continuous frames on the way, then the viewpoint and its neighbours
+    on_the_way = [f for f in at_view if f.pose.y > 2.55]  # taken before the base reached (0.8, 2.5)
+    assert on_the_way  # while it drives, the arm holds the camera over the base's footprint
+    assert all(math.hypot(f.camera_pose[0][3] - f.pose.x, f.camera_pose[1][3] - f.pose.y)
+               <= driver.robot_radius + 1e-6 for f in on_the_way)
     seen = [f for f in hand if (np.asarray(f.instance) == 1).mean() > 0.05]
     assert len(seen) >= 3 and all(f.instance_categories.get(1) == "table" for f in seen)
     depth_m = np.asarray(seen[-1].depth, dtype=float) * seen[-1].depth_unit

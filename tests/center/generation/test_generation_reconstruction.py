@@ -11,6 +11,7 @@ from center.generation import (
     ObjectObservation,
     ReconstructionParams,
     ViewpointHistory,
+    behind_observed_surface,
     camera_frames,
     estimate_normals,
     generate_reconstruction_tasks,
@@ -327,6 +328,45 @@ def slab_normals(pts: np.ndarray, lo, hi) -> np.ndarray:
     n = np.zeros_like(pts)
     n[np.arange(len(pts)), face % 3] = np.where(face < 3, -1.0, 1.0)
     return n
+
+
+def test_a_camera_inside_a_seen_solid_is_behind_its_surface() -> None:
+    """A mattress 0.4 m thick seen from its sides and top: its middle is 0.2 m from every face, farther than
+    the 0.1 m clearance from C, yet inside; the observed camera-facing normals tell."""
+    lo, hi = (1.0, 1.0, 0.12), (3.0, 2.5, 0.52)
+    seen = box_surface(lo, hi, 6000)
+    normals = slab_normals(seen, lo, hi)
+    cams = np.array([
+        [2.0, 1.75, 0.32],  # the middle of the solid
+        [1.1, 1.75, 0.32],  # 10 cm in from a side face
+        [2.0, 1.75, 0.90],  # above the top
+        [0.7, 1.75, 0.30],  # beside it
+        [2.0, 1.75, 0.05],  # under the frame: nothing seen within reach of the test
+        [2.0, 1.75, 3.00],  # far above
+    ])
+    inside = behind_observed_surface(cams, seen, normals, radius=0.3)
+    assert inside.tolist() == [True, True, False, False, False, False]
+    assert not behind_observed_surface(cams, seen, normals, radius=0.0).any()  # radius 0 disables it
+    assert not behind_observed_surface(cams, np.zeros((0, 3)), np.zeros((0, 3)), radius=0.3).any()
+
+
+def test_no_viewpoint_behind_the_wall_an_object_stands_against() -> None:
+    """A cabinet against the north wall (y = 4, 0.1 m thick), seen from the front: the optic cones of its
+    top and back put cameras beyond the wall, over cells the 2D map holds as the wall's face (occupied,
+    within the object's margin) or unknown (behind it). The arm only holds the camera over seen-free
+    floor or over the object itself."""
+    lo, hi = (2.4, 3.4, 0.0), (3.6, 4.0, 0.9)
+    full = box_surface(lo, hi, 6000)
+    seen = full[full[:, 1] < lo[1] + 1e-9]
+    g = make_grid([(0, 0, 6, 4)], ROOM_WALLS + [(lo[0], lo[1], hi[0], hi[1])])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
+    obs = [ObjectObservation(1, "cabinet", seen, slab_normals(seen, lo, hi))]
+    res = generate_reconstruction_tasks(obs, FixedCompleter(full), pg,
+                                        ReconstructionParams(completeness_test="coverage"), occupancy=g)
+    assert res.tasks
+    assert all(t.viewpoint[1] < 4.0 for t in res.tasks)
+    over = [t for t in res.tasks if lo[0] <= t.viewpoint[0] <= hi[0] and t.viewpoint[1] >= lo[1]]
+    assert all(t.viewpoint[2] > hi[2] for t in over)  # over the cabinet only above its top
 
 
 def test_scan_normals_turn_a_thin_tops_underside_down() -> None:
