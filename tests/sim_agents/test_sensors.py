@@ -10,6 +10,7 @@ import pytest
 
 from sim_agents.params import HAND_CAMERA, HEAD_CAMERA, BodySpec, CameraSpec, LidarSpec, NoiseSpec
 from sim_agents.sensors import (
+    camera_in_solid,
     camera_rays,
     depth_to_points,
     depth_to_uint16_mm,
@@ -130,6 +131,28 @@ def test_camera_inside_a_solid_measures_nothing(room):
     outside = render_depth(rc, inst, spec, look_pose(np.array([BOX_MIN[0] - 0.3, centre[1], 0.4]), 0.0, 0.0))
     assert outside.backface_pixels == 0
     assert np.all(outside.instance == 1) and np.allclose(outside.depth_m, 0.3, atol=1e-5)
+
+
+def test_a_camera_inside_one_of_two_stacked_solids_measures_nothing() -> None:
+    """A mattress on its frame: the frame's top and the mattress's bottom share a plane. From inside the
+    mattress the rays that go down meet the frame's top, a front face; the frame still measures nothing."""
+    frame_v, frame_t = _box((0.0, 0.0, 0.12), (2.0, 1.5, 0.32))
+    top_v, top_t = _box((0.0, 0.0, 0.32), (2.0, 1.5, 0.72))
+    rc = o3d.t.geometry.RaycastingScene()
+    rc.add_triangles(o3d.core.Tensor(np.concatenate([frame_v, top_v])),
+                     o3d.core.Tensor(np.concatenate([frame_t, top_t + np.uint32(8)])))
+    inst = np.ones(24, dtype=np.int32)
+    spec = HAND_CAMERA.scaled(40, 30)
+    down = look_pose(np.array([1.0, 0.75, 0.70]), 0.0, -math.pi / 2)  # inside the mattress, looking down
+    r = render_depth(rc, inst, spec, down)
+    assert r.backface_pixels > 0 and np.all(r.depth_m == 0) and np.all(r.instance == -1)
+    # inside the frame looking up every ray meets the mattress's underside, a front face: the probes tell
+    up = look_pose(np.array([1.0, 0.75, 0.13]), 0.3, math.pi / 2)
+    r = render_depth(rc, inst, spec, up)
+    assert r.backface_pixels == 0 and np.all(r.depth_m == 0) and np.all(r.instance == -1)
+    assert camera_in_solid(rc, np.array([1.0, 0.75, 0.13])) and camera_in_solid(rc, np.array([1.0, 0.75, 0.5]))
+    assert not camera_in_solid(rc, np.array([1.0, 0.75, 0.9])) and not camera_in_solid(rc, np.array([-0.5, 0.7, 0.3]))
+    assert render_depth(rc, inst, spec, look_pose(np.array([1.0, 0.75, 1.2]), 0.0, -math.pi / 2)).instance.min() == 1
 
 
 def test_out_of_range_gives_no_return(room):
