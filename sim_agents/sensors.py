@@ -66,8 +66,10 @@ class DepthRender:
     instance: np.ndarray  # int32 (H, W), -1 none, 0 structure, >=1 object
     world_from_camera: np.ndarray  # float64 (4, 4)
     backface_pixels: int = 0
-    """Rays whose first hit was the inside of a solid: > 0 only when the camera is inside geometry (the
-    frame then has no returns)."""
+    """Rays whose first hit was a back face (no return): the inside of a solid, or a ray that slipped
+    through a seam between two faces (one pixel in a frame, now and then, in the two-room scene)."""
+    in_solid: bool = False
+    """The camera is inside a solid (:func:`camera_in_solid`): the frame has no returns."""
 
 
 @dataclass(frozen=True)
@@ -181,23 +183,26 @@ def _probe_directions(count: int = 26) -> np.ndarray:
 
 
 _PROBES = _probe_directions()
+_PROBES_INSIDE = 2  # back faces among the probes that mean "inside": one could be a ray slipping through a seam
 
 
 def camera_in_solid(rc: o3d.t.geometry.RaycastingScene, position: np.ndarray) -> bool:
-    """Whether ``position`` lies inside a closed solid of the scene: some of 26 probe rays cast from it all
-    round meets a back face first. Why probes and not the parity of crossings (``compute_occupancy``):
-    the scene's solids interpenetrate (legs into table tops, walls into walls), which breaks parity -- it
-    called 5 % of free points inside; the probes called none of 27 000 free points of nine generated
-    scenes inside, and 26 995 of 27 000 points 1 cm within a furniture part inside (the rest lie in parts
-    thinner than 2 cm, out through the other side). Several probes are needed
-    because one can leave through a face shared with a neighbouring solid and meet that one's front face."""
+    """Whether ``position`` lies inside a closed solid of the scene: at least two of 26 probe rays cast from
+    it all round meet a back face first.
+
+    Why probes and not the parity of crossings (``compute_occupancy``): the scene's solids interpenetrate
+    (legs into table tops, walls into walls), which breaks parity -- it called 5 % of free points inside.
+    The probes called none of 50 000 free points (the two-room scene and nine generated ones) inside,
+    and all of 30 000 points 1 cm within a furniture part. Several probes are needed because one can
+    leave through a face shared with a neighbouring solid and meet that one's front face; two must agree
+    because one can slip through a seam."""
     rays = np.empty((len(_PROBES), 6), dtype=np.float32)
     rays[:, :3] = np.asarray(position, dtype=np.float32).reshape(3)
     rays[:, 3:] = _PROBES
     ans = rc.cast_rays(o3d.core.Tensor(rays))
     hit = np.isfinite(ans["t_hit"].numpy())
     facing = np.einsum("ij,ij->i", _PROBES, ans["primitive_normals"].numpy())
-    return bool(np.any(hit & (facing > 0.0)))
+    return int(np.count_nonzero(hit & (facing > 0.0))) >= _PROBES_INSIDE
 
 
 def render_depth(
@@ -217,12 +222,12 @@ def render_depth(
     A camera inside a solid -- a hand camera pushed into a bed, say -- measures nothing: a real camera
     cannot be there, and rendering the solid's inside would put surface into the map that no sensor can
     see (and that the ground truth, :mod:`sim_agents.scenes.exposure`, rightly leaves out). The scene is
-    made of closed, outward-wound solids, so a ray from free space never meets a back face first (none
-    in 27 million rays from free poses of nine generated scenes) and one from inside a solid does. The
-    frame has no returns when any of its rays or of a few probe rays cast all round from the camera
-    (:func:`camera_in_solid`) meets a back face first: the frame's own rays alone can miss it where two
-    solids share a face (a mattress on its frame: looking up from inside the frame, every ray meets the
-    mattress's coplanar underside, a front face). The count is in :attr:`DepthRender.backface_pixels`.
+    made of closed, outward-wound solids, so a ray from free space meets a back face first only where it
+    slips through a seam (none in 27 million rays from free poses of nine generated scenes): such a pixel
+    has no return. Whether the camera is inside a solid is decided by probe rays cast all round from it
+    (:func:`camera_in_solid`), not by the frame's own rays, which can miss it where two solids share a
+    face (a mattress on its frame: looking up from inside the frame, every ray meets the mattress's
+    coplanar underside, a front face); the frame then has no returns (:attr:`DepthRender.in_solid`).
     """
     t = _check_pose(world_from_camera)
     tri_inst = np.asarray(triangle_instance, dtype=np.int32)
@@ -238,7 +243,9 @@ def render_depth(
     hit = (prim != _NO_HIT) & np.isfinite(depth)
     normals = ans["primitive_normals"].numpy()
     back = hit & (np.einsum("hwj,hwj->hw", rays[..., 3:], normals) > 0.0)
-    if back.any() or camera_in_solid(rc, t[:3, 3]):
+    hit &= ~back
+    inside = camera_in_solid(rc, t[:3, 3])
+    if inside:
         hit[:] = False
     hit &= (depth >= spec.min_range_m) & (depth <= spec.max_range_m)
     depth = np.where(hit, depth, 0.0).astype(np.float32)
@@ -249,7 +256,8 @@ def render_depth(
             raise ValueError("render_depth: an rng is required when noise is enabled")
         depth = apply_depth_noise(depth, noise, rng, spec.min_range_m, spec.max_range_m)
         instance = np.where(depth > 0.0, instance, -1).astype(np.int32)
-    return DepthRender(depth_m=depth, instance=instance, world_from_camera=t, backface_pixels=int(back.sum()))
+    return DepthRender(depth_m=depth, instance=instance, world_from_camera=t, backface_pixels=int(back.sum()),
+                       in_solid=inside)
 
 
 def render_depth_scene(

@@ -168,7 +168,7 @@ class SimDriver:
     def _reading(self, sensor: str, spec: Any, pose: np.ndarray, x: float, y: float, theta: float) -> DepthReading:
         noise = self.params.noise if self.params.noise.enabled else None
         render = render_depth(self._rc, self._tri_instance, spec, pose, rng=self.rng, noise=noise)
-        if render.backface_pixels:
+        if render.in_solid:
             self.camera_in_solid_frames += 1
         fx, fy, cx, cy = spec.intrinsics()
         ids = np.unique(render.instance)

@@ -74,6 +74,8 @@ def test_reconstruction_tasks_raise_object_completeness() -> None:
     assert ours["reconstruction"]["assessments"] > 0 and nore["reconstruction"]["assessments"] == 0
     assert sum(r["mode_switches"] for r in ours["robots"]) > 0
     assert sum(r["mode_switches"] for r in nore["robots"]) == 0
+    # the head camera rides on the body: it is never inside a solid; the hand camera is counted when it is
+    assert nore["camera_in_solid_frames"] == 0 and ours["camera_in_solid_frames"] >= 0
     # measured against what exploration left: the three objects sit near the ceiling (NoRe 93.5 % before the
     # MDMTSP's move search, 97.1 % with it; Ours 98.5 / 98.9 %), so the reconstruction tasks must at least
     # halve the surface exploration alone missed

@@ -126,10 +126,10 @@ def test_camera_inside_a_solid_measures_nothing(room):
     centre = 0.5 * (BOX_MIN + BOX_MAX)
     inside = render_depth(rc, inst, spec, look_pose(centre, 0.0, 0.0))
     assert np.all(inside.depth_m == 0) and np.all(inside.instance == -1)
-    assert inside.backface_pixels == spec.width * spec.height
+    assert inside.backface_pixels == spec.width * spec.height and inside.in_solid
     # the same camera just outside the box, looking at it, sees its face; no back face anywhere
     outside = render_depth(rc, inst, spec, look_pose(np.array([BOX_MIN[0] - 0.3, centre[1], 0.4]), 0.0, 0.0))
-    assert outside.backface_pixels == 0
+    assert outside.backface_pixels == 0 and not outside.in_solid
     assert np.all(outside.instance == 1) and np.allclose(outside.depth_m, 0.3, atol=1e-5)
 
 
@@ -145,11 +145,11 @@ def test_a_camera_inside_one_of_two_stacked_solids_measures_nothing() -> None:
     spec = HAND_CAMERA.scaled(40, 30)
     down = look_pose(np.array([1.0, 0.75, 0.70]), 0.0, -math.pi / 2)  # inside the mattress, looking down
     r = render_depth(rc, inst, spec, down)
-    assert r.backface_pixels > 0 and np.all(r.depth_m == 0) and np.all(r.instance == -1)
+    assert r.in_solid and np.all(r.depth_m == 0) and np.all(r.instance == -1)
     # inside the frame looking up every ray meets the mattress's underside, a front face: the probes tell
     up = look_pose(np.array([1.0, 0.75, 0.13]), 0.3, math.pi / 2)
     r = render_depth(rc, inst, spec, up)
-    assert r.backface_pixels == 0 and np.all(r.depth_m == 0) and np.all(r.instance == -1)
+    assert r.backface_pixels == 0 and r.in_solid and np.all(r.depth_m == 0) and np.all(r.instance == -1)
     assert camera_in_solid(rc, np.array([1.0, 0.75, 0.13])) and camera_in_solid(rc, np.array([1.0, 0.75, 0.5]))
     assert not camera_in_solid(rc, np.array([1.0, 0.75, 0.9])) and not camera_in_solid(rc, np.array([-0.5, 0.7, 0.3]))
     assert render_depth(rc, inst, spec, look_pose(np.array([1.0, 0.75, 1.2]), 0.0, -math.pi / 2)).instance.min() == 1
