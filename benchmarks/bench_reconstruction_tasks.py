@@ -15,7 +15,12 @@ import time
 
 import numpy as np
 
-from center.generation import ObjectObservation, ReconstructionParams, generate_reconstruction_tasks
+from center.generation import (
+    ObjectObservation,
+    ReconstructionParams,
+    estimate_normals,
+    generate_reconstruction_tasks,
+)
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid
 from sim_agents.scenes import Scene, generate_scene
@@ -108,7 +113,9 @@ def main() -> None:
     rows = []
     for k, obj in enumerate(scene.objects):
         pts = partial_cloud(scene, obj.instance_id, 1 + k % 2)
-        obs = ObjectObservation(obj.instance_id, obj.category, pts)
+        # normals as the map gives them (one per point), so the test against the observed surface runs too;
+        # PCA normals oriented away from the cloud's centroid stand in for the map's camera-facing ones
+        obs = ObjectObservation(obj.instance_id, obj.category, pts, estimate_normals(pts, 16))
         best = np.inf
         comp = 0.0
         for _ in range(args.repeat):

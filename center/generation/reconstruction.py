@@ -16,7 +16,9 @@ Per object (steps mirror the paper):
    at q.  Keep reachable candidates: camera height within the arm's range, a base cell
    of the planning grid within arm reach (traversable, away from the predicted object
    footprint, not in front of the camera, arm segment not through a wall), camera not
-   inside the object, line of sight to q not through an occupied cell.  Coverage =
+   inside the object (off C by a clearance, not behind the observed surface) and over
+   seen-free floor or over the object itself (not in a wall or another object), line of
+   sight to q not through an occupied cell.  Coverage =
    sum of the current scores of the C points inside the candidate's frustum
    (reconstructor range and FOV), front-facing and not self-occluded (coarse z-buffer).
    Take the best, zero the scores it covers, repeat until ``max_tasks_per_object``,
@@ -355,21 +357,22 @@ def visible_points(
 
 
 def behind_observed_surface(cams: np.ndarray, scan: np.ndarray, scan_normals: np.ndarray, radius: float,
-                            k: int = 8) -> np.ndarray:
+                            k: int = 8, scan_tree: cKDTree | None = None) -> np.ndarray:
     """(K,) bool: the camera lies behind the object's observed surface, i.e. inside the object.
 
     Why: the clearance from C only keeps cameras off the surface; the middle of a bed's mattress is 0.2 m
     from every face of it. The observed points carry normals that face the cameras that saw them, so a
     camera that most of its ``k`` nearest observed points (within ``radius``) face away from is on the
     inside of what was seen. Farther than ``radius`` from every observed point no camera is judged
-    inside (a camera under a seen table top is free space, not a solid).
+    inside (a camera under a seen table top is free space, not a solid). ``scan_tree``: a k-d tree of
+    ``scan`` built once for the many candidate sets of one object.
     """
     cams = np.asarray(cams, dtype=np.float64).reshape(-1, 3)
     out = np.zeros(len(cams), dtype=bool)
     if len(scan) == 0 or len(cams) == 0:
         return out
     k = min(k, len(scan))
-    dist, idx = cKDTree(scan).query(cams, k=k, distance_upper_bound=radius)
+    dist, idx = (scan_tree or cKDTree(scan)).query(cams, k=k, distance_upper_bound=radius)
     dist, idx = dist.reshape(len(cams), k), idx.reshape(len(cams), k)
     near = np.isfinite(dist)
     safe = np.where(near, idx, 0)
@@ -539,6 +542,7 @@ def _select_viewpoints(
     tree = cKDTree(cloud)
     footprint = cKDTree(cloud[:, :2])
     scan, scan_normals = _observed_with_normals(obs)
+    scan_tree = cKDTree(scan) if len(scan) else None
     allowed = planning.traversable & ~_object_block_mask(planning, cloud, params)
     m = params.los_object_margin_m
     box = np.array([cloud[:, 0].min() - m, cloud[:, 1].min() - m, cloud[:, 0].max() + m, cloud[:, 1].max() + m])
@@ -567,7 +571,8 @@ def _select_viewpoints(
                 vps = np.column_stack([cams, theta, phi])
                 keep &= ~history.is_blocked(obs.instance, vps)
             keep &= tree.query(cams, k=1)[0] >= params.camera_clearance_m
-            keep &= ~behind_observed_surface(cams, scan, scan_normals, params.inside_test_radius_m)
+            keep &= ~behind_observed_surface(cams, scan, scan_normals, params.inside_test_radius_m,
+                                             scan_tree=scan_tree)
             # the arm holds the camera over seen-free floor, or over the object itself (a table top seen
             # from above); a camera over an occupied or unknown cell elsewhere is inside a wall or another
             # object (the 2D map only knows a wall's face: its inside is unknown)
