@@ -404,23 +404,24 @@ class _Obstacles:
         res = occupancy.resolution
         return cls(st == OCCUPIED, st == FREE, occupancy.origin_x + win[2] * res, occupancy.origin_y + win[0] * res, res)
 
-    def _lookup(self, grid: np.ndarray, x: np.ndarray, y: np.ndarray, outside: bool) -> np.ndarray:
+    def _lookup(self, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``grid``'s flag per point; False outside the map."""
         ix = np.floor((x - self.origin_x) / self.resolution).astype(np.int64)
         iy = np.floor((y - self.origin_y) / self.resolution).astype(np.int64)
         h, w = grid.shape
         ok = (iy >= 0) & (iy < h) & (ix >= 0) & (ix < w)
-        out = np.full(x.shape, outside, dtype=bool)
+        out = np.zeros(x.shape, dtype=bool)
         out[ok] = grid[iy[ok], ix[ok]]
         return out
 
     def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Occupied flag per point; outside the map counts as free (nothing known there)."""
-        return self._lookup(self.occupied, x, y, False)
+        return self._lookup(self.occupied, x, y)
 
     def free_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Seen-free flag per point; unknown cells (behind a wall's face: inside it) and outside the map
         are not free."""
-        return self._lookup(self.free, x, y, False)
+        return self._lookup(self.free, x, y)
 
     def segments_blocked(self, p0: np.ndarray, p1: np.ndarray, ignore_box: np.ndarray) -> np.ndarray:
         """(S,) bool: segment crosses an occupied cell outside ``ignore_box`` (x0, y0, x1, y1)."""
