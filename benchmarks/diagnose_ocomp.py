@@ -235,7 +235,7 @@ class _OracleCompleter:
 
 
 def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], body: dict[str, Any],
-          oracle: bool = False, rounds: int = 1) -> dict[str, Any]:
+          completer_name: str = "learned", rounds: int = 1) -> dict[str, Any]:
     """Replay reconstruction-task generation on a saved final state, rendering its tasks, ``rounds`` times.
 
     Every object of the state is assessed each round (no viewpoint history); each task's frames (the
@@ -249,7 +249,7 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
 
     from agent.core import reconstruction_views
     from agent.params import AgentParams
-    from center.completion import LearnedCompleter
+    from center.completion import GeometricCompleter, LearnedCompleter, UnionCompleter
     from center.generation import ObjectObservation, ReconstructionParams, generate_reconstruction_tasks
     from center.planning import PlanningGrid
     from sim_agents.params import HAND_CAMERA, BodySpec
@@ -267,7 +267,14 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
     scan_normals = {int(i): np.asarray(n, dtype=np.float64) for i, _, _, n in st["observations"]}
     cats = {int(i): c for i, c, _, _ in st["observations"]}
     params = ReconstructionParams(**{"robot_radius_m": st["robot_radius_m"], **overrides})
-    completer = _OracleCompleter(scene.gt_samples) if oracle else LearnedCompleter()
+    if completer_name == "oracle":
+        completer: Any = _OracleCompleter(scene.gt_samples)
+    elif completer_name == "union":
+        completer = UnionCompleter([LearnedCompleter(), GeometricCompleter()])
+    elif completer_name == "geometric":
+        completer = GeometricCompleter()
+    else:
+        completer = LearnedCompleter()
     rc = scene.raycasting_scene()
     n_obj = len(scene.gt_samples)
     gt = {int(i): np.asarray(p, dtype=np.float64) for i, p in scene.gt_samples.items()}
@@ -281,13 +288,21 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
         return total
 
     start = covered()
-    out: dict[str, Any] = {"tasks": 0, "gen_s": 0.0, "rounds": []}
+    out: dict[str, Any] = {"tasks": 0, "gen_s": 0.0, "rounds": [], "rejected": {}, "candidates": 0, "searched": 0}
     for _ in range(rounds):
         obs = [ObjectObservation(i, cats[i], p, scan_normals[i]) for i, p in sorted(scans.items())
                if len(p) >= st["min_points"]]
         t0 = time.perf_counter()
         result = generate_reconstruction_tasks(obs, completer, planning, params, None, st["grid"])
         out["gen_s"] += time.perf_counter() - t0
+        if not out["rounds"]:  # why the first round's searches rejected their candidates
+            for a in result.objects:
+                if a.view_search is None:
+                    continue
+                out["searched"] += 1
+                out["candidates"] += a.view_search.candidates
+                for k, v in a.view_search.rejected.items():
+                    out["rejected"][k] = out["rejected"].get(k, 0) + v
         if not result.tasks:
             break
         for t in result.tasks:
@@ -334,17 +349,22 @@ def main() -> None:
                          "tasks would add; --body sets the simulated arm limits for the renders")
     ap.add_argument("--body", default="{}", help="BodySpec overrides for --probe (JSON)")
     ap.add_argument("--rounds", type=int, default=1, help="--probe: generation rounds")
-    ap.add_argument("--oracle-completer", action="store_true",
-                    help="--probe with the ground truth as the completion (what a perfect completer allows)")
+    ap.add_argument("--completer", choices=("learned", "geometric", "union", "oracle"), default="learned",
+                    help="--probe's completer: union = learned and geometric clouds together; oracle = the ground "
+                         "truth (what a perfect completer allows); with the thorough profile's coverage test add "
+                         "\"max_completion_points\": 4096 for union, or it is subsampled to 2048")
     args = ap.parse_args()
     if args.probe:
         npz = run_mission(args.size, args.seed, args.method, args.config, args.robots, args.out)
         for text in args.probe:
             r = probe(npz.with_suffix(".state.pkl"), args.size, args.seed, json.loads(text), json.loads(args.body),
-                      args.oracle_completer, args.rounds)
+                      args.completer, args.rounds)
             rounds = " ".join(f"{n}:{g:+.2f}" for n, g in r["rounds"])
             print(f"probe {text}: {r['tasks']} tasks, +{r['gained_points']:.2f} O-Comp points "
                   f"(tasks:cumulative gain per round {rounds}), generation {r['gen_s']:.1f} s", flush=True)
+            shares = ", ".join(f"{k} {100.0 * v / max(r['candidates'], 1):.0f} %" for k, v in r["rejected"].items() if v)
+            print(f"  first round: {r['searched']} objects searched, {r['candidates']} candidate viewpoints; "
+                  f"rejected: {shares}", flush=True)
         return
     npz = run_mission(args.size, args.seed, args.method, args.config, args.robots, args.out)
     if args.run_only:

@@ -110,6 +110,12 @@ class ObjectOut(BaseModel):
     status: str = "not assessed"
     tasks: list[str] = []
     """Reconstruction tasks generated for this object."""
+    viewpoint_candidates: int = 0
+    """Candidate viewpoints its last viewpoint search generated (0: not searched, e.g. complete)."""
+    viewpoint_rejections: dict[str, int] = {}
+    """Candidates of that search per reason they were not taken (``center.generation.VIEW_REJECTIONS``:
+    arm_height, history, too_close, inside_object, not_over_free_floor, line_of_sight, no_base_cell,
+    low_coverage): why an incomplete object gets no more tasks."""
 
 
 class CommandOut(BaseModel):

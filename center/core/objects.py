@@ -17,7 +17,7 @@ import numpy as np
 
 from protocol import DepthFrame, Task
 
-from ..generation.reconstruction import ObjectObservation, generate_reconstruction_tasks
+from ..generation.reconstruction import ObjectObservation, ViewSearch, generate_reconstruction_tasks
 from ..generation.reconstruction_params import ReconstructionParams
 from ..generation.viewpoint_history import ViewpointHistory
 from ..mapping.body_mask import body_mask
@@ -50,7 +50,9 @@ def make_completer(name: str) -> Any:
         return completion.LearnedCompleter()
     if name == "geometric":
         return completion.GeometricCompleter()
-    raise ValueError(f"unknown completer {name!r} (learned or geometric)")
+    if name == "union":
+        return completion.UnionCompleter([completion.LearnedCompleter(), completion.GeometricCompleter()])
+    raise ValueError(f"unknown completer {name!r} (learned, geometric or union)")
 
 
 @dataclass
@@ -65,6 +67,8 @@ class ObjectState:
     completeness: float | None = None
     complete: bool = False
     reason: str = ""
+    view_search: ViewSearch | None = None
+    """The viewpoint search of its last assessment that looked for views (why it got no more tasks)."""
     tasks: list[str] = field(default_factory=list)
     pending: set[str] = field(default_factory=set)
     dirty: bool = True
@@ -217,6 +221,8 @@ class ObjectReconstruction:
             s.completeness = None if a.completeness is None else float(a.completeness)
             s.complete = bool(a.complete)
             s.reason = str(a.reason)
+            if a.view_search is not None or a.complete:
+                s.view_search = a.view_search  # an object not searched this round keeps its last search
             self._settle_history(s)
         plans = []
         granted: dict[int, int] = {}
@@ -378,7 +384,9 @@ class ObjectReconstruction:
                 continue
             out.append({"instance": s.instance, "category": s.category, "points": s.points,
                         "completeness": s.completeness, "mean_score": s.mean_score, "complete": s.complete,
-                        "status": self._status(s), "tasks": list(s.tasks)})
+                        "status": self._status(s), "tasks": list(s.tasks),
+                        "viewpoint_candidates": s.view_search.candidates if s.view_search else 0,
+                        "viewpoint_rejections": dict(s.view_search.rejected) if s.view_search else {}})
         return out
 
     def _status(self, state: ObjectState) -> str:
@@ -386,6 +394,14 @@ class ObjectReconstruction:
             return "task budget spent"
         if not state.complete and self.history.no_more_tasks(state.instance):
             return "given up (no gain from the last tasks)"
+        search = state.view_search
+        if not state.complete and state.reason == "incomplete" and not state.pending and search is not None:
+            main = search.main_reason()
+            if main is not None and main[0] == "low_coverage":
+                return "incomplete, no reachable view would see enough of what is missing"
+            if main is not None:
+                return (f"incomplete, no reachable viewpoint ({main[1]:.0%} of {search.candidates} candidates: "
+                        f"{main[0].replace('_', ' ')})")
         return state.reason or "not assessed"
 
     def clouds(self) -> dict[int, np.ndarray]:

@@ -95,7 +95,8 @@ class MissionParams:
     segmenter: str = "ground_truth"
     """Object instances from the robots' per-pixel ids (Mask R-CNN's stand-in) or ``geometric``."""
     completer: str = "learned"
-    """Shape completion for the incompleteness scores: the shipped PCN (``learned``) or ``geometric``."""
+    """Shape completion for the incompleteness scores: the shipped PCN (``learned``), ``geometric``, or
+    ``union`` (both clouds together: targets where either predicts missing surface)."""
     recon_objects_per_round: int = 3
     """Objects a task-flow round assesses for reconstruction tasks, those whose scans grew most (a round
     stays short). The end check, the relaxed rounds and synchronous rounds assess every object that grew."""

@@ -14,12 +14,14 @@ from center.generation.frontiers import (
     frontier_mask,
 )
 from center.generation.reconstruction import (
+    VIEW_REJECTIONS,
     CompleterLike,
     ObjectAssessment,
     ObjectObservation,
     ObjectScores,
     ReconstructionResult,
     ReconstructionTask,
+    ViewSearch,
     behind_observed_surface,
     camera_frames,
     cone_candidates,
@@ -52,6 +54,8 @@ __all__ = [
     "ReconstructionParams",
     "ReconstructionResult",
     "ReconstructionTask",
+    "VIEW_REJECTIONS",
+    "ViewSearch",
     "ViewpointHistory",
     "ViewpointRecord",
     "behind_observed_surface",

@@ -33,7 +33,7 @@ and the 5-DOF camera viewpoint the arm must hold (see :class:`ReconstructionTask
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -53,6 +53,8 @@ __all__ = [
     "ObjectScores",
     "ReconstructionResult",
     "ReconstructionTask",
+    "VIEW_REJECTIONS",
+    "ViewSearch",
     "behind_observed_surface",
     "camera_frames",
     "cone_candidates",
@@ -113,6 +115,41 @@ class ReconstructionTask:
     score_points: int
 
 
+VIEW_REJECTIONS: tuple[str, ...] = (
+    "arm_height", "history", "too_close", "inside_object", "not_over_free_floor", "line_of_sight", "no_base_cell",
+    "low_coverage",
+)
+"""Why a candidate viewpoint was not taken, in the order the tests run (a candidate counts at the first that
+rejects it): camera outside the arm's height range; near a viewpoint the history blocked; closer than the
+clearance to the predicted surface; behind the observed surface (inside the object); not over seen-free floor
+or the object (a wall, another object, unknown floor); sight line to the target through an occupied cell; no
+free base cell within arm reach; reachable, but the best of them would see too little (below the coverage
+minimum: the search ends there)."""
+
+
+@dataclass
+class ViewSearch:
+    """What the viewpoint search of one object tried: why an incomplete object got no (more) tasks.
+
+    ``apexes``: target points tried; ``candidates``: cone viewpoints generated for them; ``rejected``:
+    candidates per reason of :data:`VIEW_REJECTIONS`. Reported per object (``GET /objects``), so a user can
+    tell an object that is out of the body's reach (most candidates outside the arm's height range) from one
+    the map hides (walls, unknown floor) or one with nothing left worth a view.
+    """
+
+    apexes: int = 0
+    candidates: int = 0
+    rejected: dict[str, int] = field(default_factory=lambda: dict.fromkeys(VIEW_REJECTIONS, 0))
+
+    def main_reason(self) -> tuple[str, float] | None:
+        """The reason that rejected most candidates and its share of them (None when none was rejected)."""
+        total = sum(self.rejected.values())
+        if total == 0:
+            return None
+        name = max(VIEW_REJECTIONS, key=lambda k: self.rejected.get(k, 0))
+        return name, self.rejected[name] / max(self.candidates, 1)
+
+
 @dataclass(frozen=True)
 class ObjectAssessment:
     """Completeness verdict of one object this round.
@@ -132,6 +169,8 @@ class ObjectAssessment:
     n_tasks: int
     completeness: float
     reason: str
+    view_search: ViewSearch | None = None
+    """The viewpoint search of an object that was selected for tasks (None for the others)."""
 
 
 @dataclass(frozen=True)
@@ -530,8 +569,8 @@ def _select_viewpoints(
     obstacles: _Obstacles,
     history: ViewpointHistory | None,
     params: ReconstructionParams,
-) -> list[ReconstructionTask]:
-    """Greedy optic-cone viewpoint selection on one incomplete object (step 3)."""
+) -> tuple[list[ReconstructionTask], ViewSearch]:
+    """Greedy optic-cone viewpoint selection on one incomplete object (step 3), with what it rejected."""
     cloud = sc.completed
     normals = estimate_normals(cloud, params.normal_k)
     if params.normal_orientation == "scan" and obs.normals is not None:
@@ -556,6 +595,13 @@ def _select_viewpoints(
     apex_ok = np.ones(cloud.shape[0], dtype=bool)
     min_cov = max(params.min_coverage, params.min_coverage_fraction * float(sc.scores.sum()))
     tasks: list[ReconstructionTask] = []
+    search = ViewSearch()
+    rejected = search.rejected
+
+    def passing(keep: np.ndarray, ok: np.ndarray, reason: str) -> np.ndarray:
+        rejected[reason] += int(np.count_nonzero(keep & ~ok))
+        return keep & ok
+
     while len(tasks) < limit:
         chosen = None
         for _ in range(params.max_apex_tries):
@@ -566,39 +612,45 @@ def _select_viewpoints(
             q = cloud[qi]
             apex_ok[tree.query_ball_point(q, params.apex_exclusion_radius_m)] = False
             cams = cone_candidates(q, normals[qi], params)
+            search.apexes += 1
+            search.candidates += len(cams)
             theta, phi = look_at(cams, q[None, :])
-            keep = (cams[:, 2] >= params.arm_min_height) & (cams[:, 2] <= params.arm_max_height)
+            keep = passing(np.ones(len(cams), dtype=bool),
+                           (cams[:, 2] >= params.arm_min_height) & (cams[:, 2] <= params.arm_max_height), "arm_height")
             if history is not None:
                 vps = np.column_stack([cams, theta, phi])
-                keep &= ~history.is_blocked(obs.instance, vps)
-            keep &= tree.query(cams, k=1)[0] >= params.camera_clearance_m
-            keep &= ~behind_observed_surface(cams, scan, scan_normals, params.inside_test_radius_m,
-                                             scan_tree=scan_tree)
+                keep = passing(keep, ~history.is_blocked(obs.instance, vps), "history")
+            keep = passing(keep, tree.query(cams, k=1)[0] >= params.camera_clearance_m, "too_close")
+            keep = passing(keep, ~behind_observed_surface(cams, scan, scan_normals, params.inside_test_radius_m,
+                                                          scan_tree=scan_tree), "inside_object")
             # the arm holds the camera over seen-free floor, or over the object itself (a table top seen
             # from above); a camera over an occupied or unknown cell elsewhere is inside a wall or another
             # object (the 2D map only knows a wall's face: its inside is unknown)
             over_object = footprint.query(cams[:, :2], distance_upper_bound=obstacles.resolution)[0] <= obstacles.resolution
-            keep &= obstacles.free_at(cams[:, 0], cams[:, 1]) | over_object
+            keep = passing(keep, obstacles.free_at(cams[:, 0], cams[:, 1]) | over_object, "not_over_free_floor")
             idx = np.nonzero(keep)[0]
             if idx.size:
                 los = obstacles.segments_blocked(cams[idx, :2], np.broadcast_to(q[:2], (idx.size, 2)), box)
+                rejected["line_of_sight"] += int(np.count_nonzero(los))
                 idx = idx[~los]
             if idx.size == 0:
                 continue
             f, _, _ = camera_frames(theta[idx], phi[idx])
             base, has = _select_bases(cams[idx], f, planning, allowed, obstacles, box, params)
+            rejected["no_base_cell"] += int(np.count_nonzero(~has))
             idx, base = idx[has], base[has]
             if idx.size == 0:
                 continue
             vis = visible_points(cams[idx], theta[idx], phi[idx], cloud, normals, params)
             cov = vis @ scores
             b = int(np.argmax(cov))
-            chosen = (q, cams[idx[b]], theta[idx[b]], phi[idx[b]], base[b], vis[b], float(cov[b]))
+            chosen = (q, cams[idx[b]], theta[idx[b]], phi[idx[b]], base[b], vis[b], float(cov[b]), idx.size)
             break
         if chosen is None:
             break
-        q, cam, th, ph, base, covered, cov = chosen
+        q, cam, th, ph, base, covered, cov, reachable = chosen
         if cov < min_cov:
+            rejected["low_coverage"] += reachable
             break
         scores[covered] = 0.0
         bt = float(np.mod(np.arctan2(cam[1] - base[1], cam[0] - base[0]), _TWO_PI))
@@ -614,7 +666,7 @@ def _select_viewpoints(
                 score_points=int(np.count_nonzero(covered & (sc.scores > 0))),
             )
         )
-    return tasks
+    return tasks, search
 
 
 def generate_reconstruction_tasks(
@@ -661,9 +713,9 @@ def generate_reconstruction_tasks(
         if rank >= limit:
             verdicts[id(o)] = replace(v, reason="not_selected")
             continue
-        obj_tasks = _select_viewpoints(o, sc, planning, obstacles, history, p)
+        obj_tasks, search = _select_viewpoints(o, sc, planning, obstacles, history, p)
         tasks.extend(obj_tasks)
-        verdicts[id(o)] = replace(v, n_tasks=len(obj_tasks))
+        verdicts[id(o)] = replace(v, n_tasks=len(obj_tasks), view_search=search)
     assessed = sorted(
         (verdicts[id(o)] for o, sc in scored if not isinstance(sc, str)),
         key=lambda a: (-a.mean_score, a.instance),

@@ -61,7 +61,10 @@ def test_map_metrics_objects_docs(api) -> None:
         assert key in metrics
     assert metrics["messages"]["received"] > 0
     objects = client.get("/objects").json()
-    assert objects and {"instance", "category", "points", "completeness", "tasks"} <= set(objects[0])
+    assert objects and {"instance", "category", "points", "completeness", "tasks", "viewpoint_candidates",
+                        "viewpoint_rejections"} <= set(objects[0])
+    searched = [o for o in objects if o["viewpoint_candidates"]]
+    assert all(sum(o["viewpoint_rejections"].values()) <= o["viewpoint_candidates"] for o in searched)
     assert {o["category"] for o in objects} <= {"table", "chair", "shelf"}
     assert client.get("/docs").status_code == 200
     spec = client.get("/openapi.json").json()

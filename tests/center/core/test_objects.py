@@ -240,3 +240,26 @@ def test_a_lost_robots_view_is_offered_again_unless_its_object_got_complete(monk
     comp.task_created(task.model_copy(update={"id": "t5"}))
     comp.task_released(task.model_copy(update={"id": "t5"}))
     assert comp.plan(None, None) == []
+
+
+def test_get_objects_says_why_an_incomplete_object_gets_no_view(monkeypatch) -> None:
+    """An assessment that found the object incomplete but no viewpoint for it: GET /objects names the test
+    that rejected most candidates, and lists the counts."""
+    from center.generation import ObjectAssessment, ReconstructionResult, ViewSearch
+
+    search = ViewSearch(apexes=4, candidates=400)
+    search.rejected.update(arm_height=300, not_over_free_floor=100)
+
+    def generator(observations, *_args, **_kw):
+        return ReconstructionResult([], [ObjectAssessment(5, "sofa", 0.4, False, 5000, 0, 0.6, "incomplete", search)])
+
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
+    assert comp.plan(None, None) == []
+    (view,) = comp.views()
+    assert view["status"] == "incomplete, no reachable viewpoint (75% of 400 candidates: arm height)"
+    assert view["viewpoint_candidates"] == 400 and view["viewpoint_rejections"]["arm_height"] == 300
+    low = ViewSearch(apexes=1, candidates=10)
+    low.rejected.update(low_coverage=8, arm_height=2)
+    comp.states[5].view_search = low
+    assert comp.views()[0]["status"] == "incomplete, no reachable view would see enough of what is missing"

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from center.generation import (
+    VIEW_REJECTIONS,
     ObjectObservation,
     ReconstructionParams,
     ViewpointHistory,
@@ -187,6 +188,28 @@ def test_unreachable_object_gets_no_tasks(full, half) -> None:
     res = generate_reconstruction_tasks([ObjectObservation(1, "box", half)], FixedCompleter(full), pg, occupancy=g)
     assert res.tasks == []
     assert res.objects[0].reason == "incomplete" and res.objects[0].n_tasks == 0
+    search = res.objects[0].view_search
+    assert search is not None and search.apexes > 0 and 0 < sum(search.rejected.values()) <= search.candidates
+    # the cameras stand over unknown floor, or their bases would: the map, not the body, is the reason
+    assert search.main_reason()[0] in ("not_over_free_floor", "no_base_cell")
+
+
+def test_the_view_search_says_why_an_object_out_of_the_arms_reach_gets_no_tasks(full, half, room) -> None:
+    """An arm that only reaches 3.5-4 m up sees nothing of a 0.8 m box: every candidate fails the height test
+    (counted at the first test that rejects it), and the object stays incomplete."""
+    res = run([ObjectObservation(1, "box", half)], FixedCompleter(full), room, arm_min_height=3.5, arm_max_height=4.0)
+    a = res.objects[0]
+    assert res.tasks == [] and a.reason == "incomplete"
+    assert a.view_search is not None and a.view_search.candidates > 0
+    assert a.view_search.rejected["arm_height"] == a.view_search.candidates
+    assert a.view_search.main_reason() == ("arm_height", 1.0)
+    # with the arm as it is, views come out and the search counts what it tried around them
+    ok = run([ObjectObservation(1, "box", half)], FixedCompleter(full), room).objects[0]
+    assert ok.n_tasks > 0 and ok.view_search.candidates > sum(ok.view_search.rejected.values())
+    assert set(ok.view_search.rejected) == set(VIEW_REJECTIONS)
+    # a complete object is not searched
+    done = run([ObjectObservation(1, "box", full)], FixedCompleter(full), room).objects[0]
+    assert done.complete and done.view_search is None
 
 
 def test_coverage_is_greedy_with_score_update(full, half, room) -> None:
