@@ -648,7 +648,8 @@ class MissionCore:
         if self.params.recon_spare_views and self._last_exploration == 0:
             spare = sum(1 for r in active if r.id in hungry and r.remaining == 0)
         recon = self.objects.plan(snapshot.planning, snapshot.grid, assess_pending=self.params.recon_assess_pending,
-                                  spare=spare, every_object=final_check or relaxed or self.params.synchronous)
+                                  spare=spare, every_object=final_check or relaxed or self.params.synchronous,
+                                  final_check=final_check)
         outcome: PlanOutcome = self.planner.plan(
             snapshot, active, hungry, self._attempt_points(final_check or relaxed), self._pending_points(active),
             self.params.tasks_per_robot * len(active), self.assigner, recon,

@@ -161,7 +161,7 @@ class ObjectReconstruction:
 
     # ---------------------------------------------------------------- planning
     def plan(self, planning: Any, occupancy: Any, assess_pending: bool = False, spare: int = 0,
-             every_object: bool = False) -> list[ReconPlan]:
+             every_object: bool = False, final_check: bool = False) -> list[ReconPlan]:
         """Re-assess the objects whose scans grew; reconstruction tasks for the incomplete ones.
 
         At most ``recon_objects_per_round`` objects are assessed (those whose scans grew most), to keep a
@@ -175,7 +175,8 @@ class ObjectReconstruction:
         an object may then have up to ``spare`` more views outstanding, and one whose views are all still
         pending is assessed again for them (its pending views counted as taken). Without it an object's
         next views wait until its last ones are done: at a mission's end one or two robots scanned the last
-        objects in rounds of three views while the others stood idle."""
+        objects in rounds of three views while the others stood idle. ``final_check``: the round that decides
+        the mission's end, where objects from ``recon_min_points_final`` points are assessed too."""
         self.refresh()
         if not self.params.reconstruction:
             return []
@@ -183,13 +184,16 @@ class ObjectReconstruction:
         cap = self.recon_params.max_tasks_per_object
         outstanding = cap + spare if spare > 0 else cap
         pending_ok = assess_pending or spare > 0
+        min_points = self.params.recon_min_points
+        if final_check:
+            min_points = min(min_points, self.params.recon_min_points_final)
 
         def wanted(s: ObjectState) -> bool:
             if s.pending and not (pending_ok and len(s.pending) < outstanding):
                 return False
             if not s.dirty and not (spare > 0 and s.pending and s.pending_key != (frozenset(s.pending), outstanding)):
                 return False
-            return (s.points >= self.params.recon_min_points and self._budget_left(s) > 0
+            return (s.points >= min_points and self._budget_left(s) > 0
                     and not self.history.no_more_tasks(s.instance))
 
         candidates = [s for s in self.states.values() if wanted(s)]

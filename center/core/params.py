@@ -103,6 +103,13 @@ class MissionParams:
     recon_reassess_growth: float = 0.15
     """An object is re-assessed once its scan grew by this share since the last assessment."""
     recon_min_points: int = 150
+    """Object points (2 cm voxels) before an object is assessed for reconstruction tasks: a first glimpse of
+    an object is left to exploration, which often sees it properly on its way."""
+    recon_min_points_final: int = 30
+    """The same for the end check (the round that decides whether the mission ends): every object seen with
+    at least this many points is assessed there. Why: an object only glimpsed (a lamp in a corner seen from
+    the doorway, 130 points) was never assessed under ``recon_min_points`` and the mission ended with it at
+    31 % O-Comp; at the end no exploration is left to see it better."""
     recon_history_gain: str = "completeness"
     """What a finished reconstruction task must raise for the viewpoint history to count it as useful:
     ``completeness`` (the share of the predicted surface observed; it moves with the completer's

@@ -443,8 +443,11 @@ def test_the_rounds_that_decide_the_end_assess_every_object_that_grew(mini_missi
         rounds.append((final_check, relaxed))
         return plan_round(active, final_check=final_check, relaxed=relaxed)
 
+    finals: list[bool] = []
+
     def recording_plan(*args, **kwargs):
         calls.append(bool(kwargs.get("every_object", False)))
+        finals.append(bool(kwargs.get("final_check", False)))
         return plan(*args, **kwargs)
 
     core._plan_round = recording_round
@@ -454,3 +457,4 @@ def test_the_rounds_that_decide_the_end_assess_every_object_that_grew(mini_missi
     deciding = [final or relaxed or synchronous for final, relaxed in rounds]
     assert calls == deciding and any(deciding)
     assert synchronous or not all(deciding)
+    assert finals == [final for final, _ in rounds] and any(finals)  # only the end check lowers the point floor

@@ -263,3 +263,19 @@ def test_get_objects_says_why_an_incomplete_object_gets_no_view(monkeypatch) -> 
     low.rejected.update(low_coverage=8, arm_height=2)
     comp.states[5].view_search = low
     assert comp.views()[0]["status"] == "incomplete, no reachable view would see enough of what is missing"
+
+
+def test_an_object_only_glimpsed_is_assessed_by_the_end_check(monkeypatch) -> None:
+    """Below ``recon_min_points`` an object is left to exploration, except in the round that decides the
+    mission's end: from ``recon_min_points_final`` points it is assessed there (a lamp seen from a doorway
+    with 130 points once ended a mission at 31 % O-Comp, never assessed)."""
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    p = comp.params
+    assert p.recon_min_points_final < p.recon_min_points
+    comp.states[5].points = (p.recon_min_points_final + p.recon_min_points) // 2
+    assert comp.plan(None, None) == []
+    assert comp.plan(None, None, every_object=True) == []  # a relaxed or synchronous round: not yet
+    with pytest.raises(Generated):
+        comp.plan(None, None, every_object=True, final_check=True)
+    comp.states[5].points = p.recon_min_points_final - 1
+    assert comp.plan(None, None, every_object=True, final_check=True) == []
