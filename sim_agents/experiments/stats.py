@@ -276,11 +276,20 @@ def orderings_markdown(reports: Sequence[ClaimReport], robots: int) -> str:
     if not failing:
         lines.append("Every ordering holds.")
     for rep in failing:
-        lines.append(f"- **{rep.claim.text}**: {rep.verdict}"
-                     + (f" ({'; '.join(sorted({r.note for r in rep.results if r.note}))})"
-                        if any(r.note for r in rep.results) else "")
+        lines.append(f"- **{rep.claim.text}**: {rep.verdict}{_notes(rep)}"
                      + f". Why: {WHY.get(rep.claim.id, 'not analysed yet')}.")
     return "\n".join(lines) + "\n"
+
+
+def _notes(rep: ClaimReport) -> str:
+    """The tests' notes in brackets; each with its scope unless every scope has the same (a size class with
+    no paired runs must not read as the reason the pooled claim fails)."""
+    notes = [r.note for r in rep.results]
+    if not any(notes):
+        return ""
+    if all(n == notes[0] for n in notes):
+        return f" ({notes[0]})"
+    return " (" + "; ".join(f"{r.scope}: {r.note}" for r in rep.results if r.note) + ")"
 
 
 def write_orderings(reports: Sequence[ClaimReport], out_dir: Path, robots: int) -> list[Path]:

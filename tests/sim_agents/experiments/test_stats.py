@@ -77,3 +77,11 @@ def test_orderings_report(tmp_path, ours_vs_dong) -> None:
     assert "| Ours below Dong in T-C, in every size class | **yes** | 10 |" in text
     assert "- **NoFlow above Ours in T-C**: n/a (no paired runs)" in text
     assert js.read_text().count('"verdict"') == len(stats.CLAIMS)
+
+
+def test_a_failing_claim_names_the_size_class_without_runs(ours_vs_dong, tmp_path) -> None:
+    """NBO×1 run on small scenes only, slower per robot than Ours there: the pooled claim fails on the
+    small runs, and the report names medium as the class with no pairs (not "no paired runs" bare)."""
+    recs = ours_vs_dong + [record("nbo1", "small", seed, t_c_min=5.0 + 0.5 * seed**2, d_c_m=100.0) for seed in range(5)]
+    md, _ = stats.write_orderings(stats.evaluate(recs, ("small", "medium"), 4, ALL), tmp_path, 4)
+    assert "- **Ours below NBO×1 in T-C**: no (medium: no paired runs). Why:" in md.read_text()
