@@ -115,7 +115,9 @@ def main() -> None:
         pts = partial_cloud(scene, obj.instance_id, 1 + k % 2)
         # normals as the map gives them (one per point), so the test against the observed surface runs too;
         # PCA normals oriented away from the cloud's centroid stand in for the map's camera-facing ones
-        obs = ObjectObservation(obj.instance_id, obj.category, pts, estimate_normals(pts, 16))
+        # (an object no viewpoint of the partial cloud sees has no points: scored as "too_few_points")
+        normals = estimate_normals(pts, 16) if len(pts) >= 3 else None
+        obs = ObjectObservation(obj.instance_id, obj.category, pts, normals)
         best = np.inf
         comp = 0.0
         for _ in range(args.repeat):
