@@ -45,6 +45,7 @@ def test_distributed_mission_with_bad_input(distributed_mission, tmp_path: Path)
     url = f"{run.api_url}/mission"
     proc = run.proc
     views = []
+    objects: list[dict] = []  # GET /objects while the mission ran (the last non-empty answer)
     bad_sent = 0
     attacker = None
     try:
@@ -56,6 +57,11 @@ def test_distributed_mission_with_bad_input(distributed_mission, tmp_path: Path)
                 time.sleep(0.5)
                 continue
             views.append(view)
+            if view["state"] == "running" and view["sim_time_s"] > 60:
+                try:
+                    objects = httpx.get(f"{run.api_url}/objects", timeout=2.0).json() or objects
+                except httpx.HTTPError:
+                    pass
             if attacker is None and len(view["robots"]) == 4:
                 attacker = ZenohTransport(ZenohOptions(connect=(f"tcp/127.0.0.1:{run.zenoh_port}",)))
                 time.sleep(1.0)
@@ -83,6 +89,17 @@ def test_distributed_mission_with_bad_input(distributed_mission, tmp_path: Path)
     center_bad = bad_sent - 3 * 4  # the path keys go to the agents, not to the center
     assert metrics["messages"]["rejected"] >= center_bad
     assert (tmp_path / mission / "map.png").is_file() and (tmp_path / mission / "events.jsonl").is_file()
+    # the reconstruction's outputs (issue 3): the fused scene mesh, one cloud per object, O-Comp and O-RMS per
+    # object and averaged; GET /objects listed the objects with their completeness and tasks while it ran
+    assert (tmp_path / mission / "scene.ply").stat().st_size > 10_000
+    plys = sorted(p.name for p in (tmp_path / mission / "objects").glob("*.ply"))
+    assert plys and all(name.split("-", 1)[0].isdigit() for name in plys)
+    per_object = metrics["objects"]
+    assert per_object and all({"instance", "category", "o_comp", "o_rms"} <= set(o) for o in per_object)
+    assert 0.0 < metrics["o_comp"] <= 100.0 and metrics["o_rms"] > 0.0
+    assert objects and {"instance", "category", "points", "completeness", "tasks", "status",
+                        "viewpoint_candidates", "viewpoint_rejections"} <= set(objects[0])
+    assert any(o["completeness"] is not None for o in objects)
     for agent_log in ("agent-r0.log", "agent-r1.log"):
         log = (tmp_path / mission / "logs" / agent_log).read_text()
         assert "dropped bad path message" in log and "Traceback" not in log
