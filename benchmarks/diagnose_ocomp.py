@@ -249,7 +249,7 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
 
     from agent.core import reconstruction_views
     from agent.params import AgentParams
-    from center.completion import GeometricCompleter, LearnedCompleter, UnionCompleter
+    from center.core.objects import make_completer
     from center.generation import ObjectObservation, ReconstructionParams, generate_reconstruction_tasks
     from center.planning import PlanningGrid
     from sim_agents.params import HAND_CAMERA, BodySpec
@@ -267,14 +267,7 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
     scan_normals = {int(i): np.asarray(n, dtype=np.float64) for i, _, _, n in st["observations"]}
     cats = {int(i): c for i, c, _, _ in st["observations"]}
     params = ReconstructionParams(**{"robot_radius_m": st["robot_radius_m"], **overrides})
-    if completer_name == "oracle":
-        completer: Any = _OracleCompleter(scene.gt_samples)
-    elif completer_name == "union":
-        completer = UnionCompleter([LearnedCompleter(), GeometricCompleter()])
-    elif completer_name == "geometric":
-        completer = GeometricCompleter()
-    else:
-        completer = LearnedCompleter()
+    completer = _OracleCompleter(scene.gt_samples) if completer_name == "oracle" else make_completer(completer_name)
     rc = scene.raycasting_scene()
     n_obj = len(scene.gt_samples)
     gt = {int(i): np.asarray(p, dtype=np.float64) for i, p in scene.gt_samples.items()}

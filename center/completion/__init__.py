@@ -3,8 +3,8 @@
 A completer turns an object's partial scan into a plausible complete cloud; the incompleteness score of
 each completed point is its distance to the scan (:func:`nearest_distances`). Two implementations:
 :class:`GeometricCompleter` (symmetry + bounding box, no weights) and :class:`LearnedCompleter`
-(a small PCN shipped as ``weights/pcn_small.pt``); :class:`UnionCompleter` scores against several at once. torch is imported only when the learned completer is
-first used, so symmetry-only callers stay light.
+(a small PCN shipped as ``weights/pcn_small.pt``); :class:`UnionCompleter` scores against several at
+once. torch is imported only when the learned completer is first used, so symmetry-only callers stay light.
 """
 
 from __future__ import annotations

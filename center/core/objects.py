@@ -399,14 +399,13 @@ class ObjectReconstruction:
         if not state.complete and self.history.no_more_tasks(state.instance):
             return "given up (no gain from the last tasks)"
         search = state.view_search
-        if not state.complete and state.reason == "incomplete" and not state.pending and search is not None:
-            main = search.main_reason()
-            if main is not None and main[0] == "low_coverage":
-                return "incomplete, no reachable view would see enough of what is missing"
-            if main is not None:
-                return (f"incomplete, no reachable viewpoint ({main[1]:.0%} of {search.candidates} candidates: "
-                        f"{main[0].replace('_', ' ')})")
-        return state.reason or "not assessed"
+        main = search.main_reason() if search is not None and state.reason == "incomplete" and not state.pending else None
+        if main is None:
+            return state.reason or "not assessed"
+        if main[0] == "low_coverage":
+            return "incomplete, no reachable view would see enough of what is missing"
+        return (f"incomplete, no reachable viewpoint ({main[1]:.0%} of {search.candidates} candidates: "
+                f"{main[0].replace('_', ' ')})")
 
     def clouds(self) -> dict[int, np.ndarray]:
         return {i: self.map.points(i) for i in self.map.instance_ids()}

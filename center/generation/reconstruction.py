@@ -143,11 +143,9 @@ class ViewSearch:
 
     def main_reason(self) -> tuple[str, float] | None:
         """The reason that rejected most candidates and its share of them (None when none was rejected)."""
-        total = sum(self.rejected.values())
-        if total == 0:
-            return None
         name = max(VIEW_REJECTIONS, key=lambda k: self.rejected.get(k, 0))
-        return name, self.rejected[name] / max(self.candidates, 1)
+        count = self.rejected.get(name, 0)
+        return (name, count / max(self.candidates, 1)) if count else None
 
 
 @dataclass(frozen=True)
