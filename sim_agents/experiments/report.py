@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import figures, stats, tables, timeshare
+from . import evidence, figures, stats, tables, timeshare
 from .suite import METHOD_LABELS, Suite, available_methods, load_detail, suite_scene
 
 
@@ -37,7 +37,10 @@ def write_bench_report(out_dir: Path, suite: Suite, records: Sequence[dict[str, 
         written += tables.fleet_table(records, suite.fleet_methods, suite.fleet_size, fleet_counts,
                                       available, suite.fleet_seeds).write(out_dir, "fleet")
     reports = stats.evaluate(records, sizes, robots, available)
-    written += stats.write_orderings(reports, out_dir, robots)
+    by_group = evidence.groups(records, shares.csv_rows, robots)
+    found = {rep.claim.id: evidence.explain(rep.claim.id, stats.failing_scopes(rep), by_group, robots)
+             for rep in reports if rep.verdict != "yes"}
+    written += stats.write_orderings(reports, out_dir, robots, found)
     if draw:
         written += _figures(out_dir, suite, records)
         written.append(figures.timeshare_plot(shares.csv_rows, out_dir / "figures" / "timeshare.png", robots))

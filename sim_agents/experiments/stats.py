@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -205,12 +205,12 @@ def _p(v: float) -> str:
 WHY: dict[str, str] = {
     "dong-tc": "our Dong runs exploration tasks only (as the issue defines it: frontier tasks, one sensor "
                "setup), so it never spends time on slow reconstruction scans; Ours' extra time is its "
-               "reconstruction tasks (a quarter of its robot time; compare NoRe, the same exploration without "
-               "them, and Ours' O-Comp gain). On small scenes the task flow's lead is short: Ours' last "
-               "exploration task ends about 10 s before Dong's mission does and the views of the objects found "
-               "last take about 7 s more (timeshare.md); Ours also makes about a quarter more exploration views "
-               "than Dong (a round comes whenever a robot runs dry and covers the frontier no queued view targets "
-               "yet), and fewer views cost more reconstruction views later (BENCHMARKS.md, sessions 20 and 25)",
+               "reconstruction tasks (compare NoRe, the same exploration without them, and Ours' O-Comp gain). "
+               "On small scenes the task flow's lead is short: Dong's robots wait for each other, but Ours' "
+               "last exploration task ends little before Dong's mission does and the views of the objects found "
+               "last come after it; Ours also makes more exploration views than Dong (a round comes whenever a "
+               "robot runs dry and covers the frontier no queued view targets yet), and fewer views cost more "
+               "reconstruction views later (BENCHMARKS.md, sessions 20 and 25)",
     "dong-tc25": "see 'Ours below Dong in T-C': the two do different amounts of work",
     "dong-tlb": "Ours' idle time is mostly the tail of the mission, when the last robots finish tasks the "
                 "idle ones could not reach sooner (the work queued behind them is shared out again: "
@@ -231,11 +231,10 @@ WHY: dict[str, str] = {
     "nbo1-dc": "NBO×1's distance is divided by the fleet size: one robot walks each corridor once, a fleet "
                "walks its shared corridors once per robot",
     "nbo4-tc": "an isolated robot only explores its own region and the longest region decides (a robot "
-               "done with its region idles); the regions' sizes and the seeds vary so much that the gap is not "
-               "significant",
+               "done with its region idles); the regions' sizes vary with the scene, and so does the gap",
     "nbo4-dc": "an isolated robot only travels within its own region and never crosses the others'",
-    "noflow-tc": "NoFlow's robots idle over 40 % of their time (T-LB ~0.45 against Ours' ~0.01), but planning in "
-                 "batches on a fuller map they drive a third less (Ours' robots, never waiting, also take views of "
+    "noflow-tc": "NoFlow's robots wait for the slowest of each synchronous round, but planning in "
+                 "batches on a fuller map they drive less (Ours' robots, never waiting, also take views of "
                  "frontiers another robot's scans would soon have opened): on a scene with little to reconstruct "
                  "the waiting is paid back in distance (BENCHMARKS.md, session 24)",
     "noex-tc": "NoEx's robots see only what the hand camera sees (1.5 m, narrow): obstacles above the "
@@ -245,7 +244,18 @@ WHY: dict[str, str] = {
 """The mechanism behind each claim when it fails in our runs (the report cites it; BENCHMARKS.md has the data)."""
 
 
-def orderings_markdown(reports: Sequence[ClaimReport], robots: int) -> str:
+def failing_scopes(rep: ClaimReport) -> list[str]:
+    """The size classes a failing claim's figures should be read on: those with pairs where it does not hold,
+    else (a pooled claim failing on classes that each hold) every class with pairs."""
+    per_size = [r for r in rep.results if r.scope != "all" and r.n > 0]
+    return [r.scope for r in per_size if r.holds != "yes"] or [r.scope for r in per_size]
+
+
+def orderings_markdown(reports: Sequence[ClaimReport], robots: int,
+                       evidence: Mapping[str, str] | None = None) -> str:
+    """The report; ``evidence`` maps a claim's id to the figures of these runs behind its failure
+    (``evidence.explain``), printed after the mechanism (``WHY``)."""
+    evidence = evidence or {}
     lines = ["# Orderings (the issue's bar)", "",
              f"Runs with {robots} robots, paired by (size class, seed). Test: paired t-test over seeds "
              "(`scipy.stats.ttest_rel`, one-sided), the Wilcoxon signed-rank test (`scipy.stats.wilcoxon`, "
@@ -276,8 +286,10 @@ def orderings_markdown(reports: Sequence[ClaimReport], robots: int) -> str:
     if not failing:
         lines.append("Every ordering holds.")
     for rep in failing:
+        found = evidence.get(rep.claim.id)
         lines.append(f"- **{rep.claim.text}**: {rep.verdict}{_notes(rep)}"
-                     + f". Why: {WHY.get(rep.claim.id, 'not analysed yet')}.")
+                     + f". Why: {WHY.get(rep.claim.id, 'not analysed yet')}."
+                     + (f" In these runs: {found}." if found else ""))
     return "\n".join(lines) + "\n"
 
 
@@ -292,13 +304,16 @@ def _notes(rep: ClaimReport) -> str:
     return " (" + "; ".join(f"{r.scope}: {r.note}" for r in rep.results if r.note) + ")"
 
 
-def write_orderings(reports: Sequence[ClaimReport], out_dir: Path, robots: int) -> list[Path]:
-    """``orderings.md`` and ``orderings.json`` (every test with its pairs)."""
+def write_orderings(reports: Sequence[ClaimReport], out_dir: Path, robots: int,
+                    evidence: Mapping[str, str] | None = None) -> list[Path]:
+    """``orderings.md`` and ``orderings.json`` (every test with its pairs, and a failing claim's figures)."""
     out_dir = Path(out_dir)
+    evidence = evidence or {}
     md = out_dir / "orderings.md"
-    md.write_text(orderings_markdown(reports, robots), encoding="utf-8")
+    md.write_text(orderings_markdown(reports, robots, evidence), encoding="utf-8")
     js = out_dir / "orderings.json"
     data = [{"claim": asdict(rep.claim), "verdict": rep.verdict, "results": [_clean(asdict(r)) for r in rep.results]}
+            | ({"evidence": evidence[rep.claim.id]} if evidence.get(rep.claim.id) else {})
             for rep in reports]
     js.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     return [md, js]
