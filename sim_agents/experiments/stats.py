@@ -229,7 +229,10 @@ WHY: dict[str, str] = {
                "one-view-at-a-time loop re-assesses an object after every view, so it judges objects complete "
                "after fewer views than Ours' batches of three (its O-Comp is lower)",
     "nbo1-dc": "NBO×1's distance is divided by the fleet size: one robot walks each corridor once, a fleet "
-               "walks its shared corridors once per robot",
+               "walks its shared corridors once per robot. (The paper's text divides both T-C and D-C, but its "
+               "Table 2 gives NBO×1 a D-C within 15 % of NBO×4's in every class, as if its distance were not "
+               "divided; the figures that follow give the one robot's undivided distance too, that reading's "
+               "comparison)",
     "nbo4-tc": "an isolated robot only explores its own region and the longest region decides (a robot "
                "done with its region idles); the regions' sizes vary with the scene, and so does the gap",
     "nbo4-dc": "an isolated robot only travels within its own region and never crosses the others'",
