@@ -13,12 +13,18 @@ keeps a sample only when a camera could stand in free space and see it:
   at more grazing angles); the sample is observable when at least one of them runs ``min_free`` metres
   (the hand camera's minimum range: no camera sees anything closer) before it meets a *front* face — a
   first hit on a back face means the pushed point lies inside a closed solid — or escapes the mesh
-  altogether above floor level.
+  altogether above floor level;
+* and a camera could stand on the free part of that ray (from ``min_free`` to its hit) at least
+  ``camera_clearance`` above the floor: no camera sits on the floor (the body's arm reaches down to 0.1 m).
+  Without it the underside of a bed frame 12 cm up counted as seen — its rays run down to the floor 0.2 m
+  off, where a camera would stand 5 cm high — and made 28 % of a bed's samples, so no planner got a bed
+  past ~72 %.
 
-This is geometry only (works for user meshes with consistent outward winding too); it does not ask
-whether a robot can bring a camera there — that is the planner's job, and what O-Comp then measures.
-On generated scenes about 18 % of the faces' area is unobservable (sofas and beds against walls the
-most, tables the least).
+This is geometry only but for that clearance (it works for user meshes with consistent outward winding
+too); it does not ask whether a robot can bring a camera there — that is the planner's job, and what
+O-Comp then measures.
+On generated scenes about a fifth of the faces' area is unobservable (19 % over small and medium
+seeds 0-2: sofas and beds against walls the most, tables the least).
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ EXPOSURE_RAYS = 24
 EXPOSURE_OFFSET_M = 1e-3
 EXPOSURE_MIN_FREE_M = 0.2
 EXPOSURE_MAX_INCIDENCE_DEG = 70.0
+EXPOSURE_CAMERA_CLEARANCE_M = 0.1
 _FIRST_SHARE = 0.8  # typical observable share of generated furniture
 _MARGIN = 1.1
 _MAX_ROUNDS = 4
@@ -68,6 +75,7 @@ def exposed_mask(
     min_free: float = EXPOSURE_MIN_FREE_M,
     max_incidence_deg: float = EXPOSURE_MAX_INCIDENCE_DEG,
     floor_z: float = 0.0,
+    camera_clearance: float = EXPOSURE_CAMERA_CLEARANCE_M,
 ) -> np.ndarray:
     """Which surface points (N,3) with outward normals (N,3) a camera could see (module docstring)."""
     import open3d as o3d
@@ -99,6 +107,11 @@ def exposed_mask(
         missed = ~np.isfinite(t_hit)
         front = np.einsum("nkj,nkj->nk", dirs, hit_normals) < 0.0
         free = (front & (t_hit >= min_free)) | (missed & above_floor[todo, None])
+        # the ray's height is linear in its length: the highest camera spot on [min_free, hit) is at one end
+        oz, dz = origins[todo, None, 2], dirs[:, :, 2]
+        far = oz + np.where(missed, 1e6, t_hit) * dz
+        room = np.maximum(oz + min_free * dz, np.where(dz > 0.0, far, -np.inf)) >= floor_z + camera_clearance
+        free &= room
         seen[todo] = free.any(axis=1)
     return seen
 

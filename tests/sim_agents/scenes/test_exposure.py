@@ -81,3 +81,18 @@ def test_generated_scene_ground_truth_leaves_out_hidden_faces(small_scene: Scene
         plain = sample_surface(small_scene.vertices, tris, 2000, np.random.default_rng(1))
         plain_low.append((plain[:, 2] < 0.005).mean())
     assert max(plain_low) > 0.05  # plain sampling would have put samples there
+
+
+def test_an_underside_only_a_camera_on_the_floor_could_see_is_hidden() -> None:
+    """A bed frame's underside 12 cm up: every free ray runs down to the floor, where a camera would stand
+    below 0.1 m. The same slab half a metre up has an underside a camera can look up at."""
+    low = _floor_and_parts([((-1.0, -1.0, 0.12), (1.0, 1.0, 0.3))])
+    high = _floor_and_parts([((-1.0, -1.0, 0.5), (1.0, 1.0, 0.7))])
+    under = np.array([[0.0, 0.0, 0.0], [0.5, -0.3, 0.0], [0.9, 0.9, 0.0]])
+    down = np.tile([0, 0, -1.0], (3, 1))
+    assert not exposed_mask(low, under + [0, 0, 0.12], down).any()
+    assert exposed_mask(low, under + [0, 0, 0.12], down, camera_clearance=0.0).all()  # the old test's answer
+    assert exposed_mask(high, under + [0, 0, 0.5], down).all()
+    # the low slab's sides still see out (their upward rays leave the mesh)
+    side = np.array([[1.0, 0.0, 0.17], [1.0, 0.5, 0.25]])
+    assert exposed_mask(low, side, np.tile([1.0, 0, 0], (2, 1))).all()
