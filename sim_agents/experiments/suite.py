@@ -75,6 +75,9 @@ class Suite:
     The fleet sweep runs ``fleet_methods x fleet_robots`` on ``fleet_size`` with ``fleet_seeds``; its runs
     at a robot count of the main matrix are the same runs (done once). ``overrides`` are extra
     ``LockstepConfig`` fields for every run; ``figure_seed`` picks the scene of the Gantt and path figures.
+    ``method_seeds`` narrows the main matrix for some methods: method -> size class -> the seeds it runs
+    there (a size class it does not list, none), so that the slow ablations need not run on every seed of
+    the methods the orderings pair most (the ``record`` suite).
     """
 
     name: str
@@ -90,14 +93,18 @@ class Suite:
     overrides: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
     max_sim_s: float = 3600.0
     figure_seed: int | None = None
+    method_seeds: dict[str, dict[str, tuple[int, ...]]] = field(default_factory=dict, hash=False, compare=False)
 
     def __post_init__(self) -> None:
-        for m in (*self.methods, *self.fleet_methods):
+        for m in (*self.methods, *self.fleet_methods, *self.method_seeds):
             if m not in ALL_METHODS:
                 raise ValueError(f"unknown method {m!r} (one of {', '.join(ALL_METHODS)})")
-        for s in (*self.sizes, self.fleet_size):
+        limited_sizes = [s for by_size in self.method_seeds.values() for s in by_size]
+        for s in (*self.sizes, self.fleet_size, *limited_sizes):
             if s not in (*SIZES, FIXTURE):
                 raise ValueError(f"unknown size class {s!r} (one of {', '.join((*SIZES, FIXTURE))})")
+        if any(s < 0 for by_size in self.method_seeds.values() for seeds in by_size.values() for s in seeds):
+            raise ValueError("seeds must be >= 0")
         if not self.methods or not self.sizes or not self.seeds or not self.robots:
             raise ValueError("a suite needs at least one method, size, seed and robot count")
         if any(r < 1 for r in (*self.robots, *self.fleet_robots)):
@@ -128,12 +135,17 @@ class Suite:
     def runs(self) -> list[RunSpec]:
         """Every run of the suite, deduplicated, the slowest (largest scene, most robots) first."""
         specs = {RunSpec(m, s, seed, r) for m in self.methods for s in self.sizes for seed in self.seeds
-                 for r in self.robots}
+                 for r in self.robots if self.runs_seed(m, s, seed)}
         if self.has_fleet:
             specs |= {RunSpec(m, self.fleet_size, seed, r) for m in self.fleet_methods for seed in self.fleet_seeds
                       for r in self.fleet_robots}
         order = {s: i for i, s in enumerate((FIXTURE, *SIZES))}
         return sorted(specs, key=lambda r: (-order[r.size], -r.robots, r.method, r.seed))
+
+    def runs_seed(self, method: str, size: str, seed: int) -> bool:
+        """Whether the main matrix runs ``method`` on (``size``, ``seed``): ``method_seeds`` allows it."""
+        by_size = self.method_seeds.get(method)
+        return by_size is None or seed in by_size.get(size, ())
 
     def start_poses_needed(self) -> dict[str, int]:
         """The most robots any run asks of each size class."""
@@ -156,6 +168,9 @@ class Suite:
                 changes["fleet_size"] = changes["sizes"][-1]
         if seeds is not None:
             changes["seeds"] = tuple(dict.fromkeys(seeds))
+            changes["method_seeds"] = {m: {size: tuple(x for x in allowed if x in changes["seeds"])
+                                           for size, allowed in by_size.items()}
+                                       for m, by_size in self.method_seeds.items()}
             changes["fleet_seeds"] = tuple(s for s in self.fleet_seeds if s in changes["seeds"]) or (
                 changes["seeds"][:1] if self.fleet_seeds else ())
             changes["figure_seed"] = None
@@ -170,7 +185,26 @@ class Suite:
         return replace(self, **changes)
 
 
+RECORD_SEEDS: tuple[int, ...] = tuple(range(20))
+RECORD_METHOD_SEEDS: dict[str, dict[str, tuple[int, ...]]] = {
+    "noflow": {"small": tuple(range(10)), "medium": tuple(range(5))},
+    "noex": {"small": tuple(range(5)), "medium": tuple(range(3))},
+    "nbo1": {"small": tuple(range(5)), "medium": tuple(range(5))},
+    "nbo4": {"small": tuple(range(5)), "medium": tuple(range(5))},
+    "nore": {"medium": tuple(range(3))},
+    "nosw-1e3r": {"medium": tuple(range(3))},
+    "nosw-2e2r": {"medium": (0,)},
+    "nosw-3e1r": {"medium": (0,)},
+}
+"""The matrix of BENCHMARKS.md's table of record: Ours and Dong on every seed of every class (the orderings
+that pair them are the closest), the others on what sessions 22-29 ran them on."""
+
 SUITES: dict[str, Suite] = {
+    "record": Suite(
+        "record", "the table of record (BENCHMARKS.md): Ours and Dong on 20 seeds of each size class; NoFlow, "
+        "NoEx, NBO×1, NBO×4 on small and medium seeds 0-4 to 0-9; NoRe and NoSw on medium seeds 0-2; fleet sweep "
+        "2/4/8/16 robots on medium seed 0 (about 3.5 h on 2 cores)",
+        seeds=RECORD_SEEDS, fleet_robots=(2, 4, 8, 16), fleet_seeds=(0,), method_seeds=RECORD_METHOD_SEEDS),
     "paper": Suite(
         "paper", "every method, the three size classes, 5 seeds, 4 robots; fleet sweep 2/4/8/16 robots on medium",
         seeds=(0, 1, 2, 3, 4), fleet_robots=(2, 4, 8, 16), fleet_seeds=(0, 1, 2)),
@@ -375,6 +409,9 @@ def folder_suite(out_dir: Path) -> Suite | None:
         for name in tuples:
             if name in data:
                 data[name] = tuple(data[name])
+        if "method_seeds" in data:
+            data["method_seeds"] = {m: {size: tuple(seeds) for size, seeds in by_size.items()}
+                                    for m, by_size in data["method_seeds"].items()}
         suite = Suite(**data)
     except (json.JSONDecodeError, TypeError, ValueError) as exc:
         raise ValueError(f"{path} is not a suite file: {exc}") from None
@@ -391,7 +428,13 @@ def folder_suite(out_dir: Path) -> Suite | None:
     methods = {*suite.methods, *(r["method"] for r in main)}
     sizes = {*suite.sizes, *(r["size"] for r in main)}
     fleet_methods = {*suite.fleet_methods, *(r["method"] for r in fleet)}
+    method_seeds = {m: {size: set(seeds) for size, seeds in by_size.items()} for m, by_size in suite.method_seeds.items()}
+    for r in main:  # a run the narrowed matrix leaves out is still one of the folder's
+        if r["method"] in method_seeds:
+            method_seeds[r["method"]].setdefault(r["size"], set()).add(r["seed"])
     return replace(suite, methods=tuple(m for m in ALL_METHODS if m in methods),
+                   method_seeds={m: {size: tuple(sorted(seeds)) for size, seeds in by_size.items()}
+                                 for m, by_size in method_seeds.items()},
                    sizes=tuple(s for s in size_order if s in sizes),
                    seeds=tuple(sorted({*suite.seeds, *(r["seed"] for r in main)})),
                    fleet_methods=tuple(m for m in ALL_METHODS if m in fleet_methods),

@@ -33,6 +33,45 @@ def test_narrowing_a_suite() -> None:
     assert S.SUITES["quick"].config_tag() != S.SUITES["smoke"].config_tag()
 
 
+def test_the_record_suite_runs_the_slow_methods_on_fewer_seeds() -> None:
+    """The table of record: Ours and Dong on 20 seeds of each class, the ablations on the seeds sessions ran
+    them on; ``--seeds`` narrows both."""
+    record = S.SUITES["record"]
+    runs = record.runs()
+    count: dict[tuple[str, str], int] = {}
+    for r in runs:
+        if r.robots == 4:
+            count[(r.method, r.size)] = count.get((r.method, r.size), 0) + 1
+    assert all(count[(m, s)] == 20 for m in ("ours", "dong") for s in S.SIZES)
+    assert count[("noflow", "small")] == 10 and count[("noflow", "medium")] == 5 and ("noflow", "large") not in count
+    assert count[("noex", "medium")] == 3 and count[("nore", "medium")] == 3 and ("nore", "small") not in count
+    assert count[("nosw-3e1r", "medium")] == 1 and count[("nbo4", "small")] == 5
+    assert sum(count.values()) == 171
+    assert len(runs) == 171 + 3 * 3  # fleet: ours/noflow/dong on medium seed 0 at 2, 8 and 16 robots
+    assert record.runs_seed("noex", "small", 4) and not record.runs_seed("noex", "small", 5)
+    assert record.runs_seed("ours", "large", 19)
+    narrow = record.narrowed(seeds=[3, 4, 12], fleet_robots=())
+    assert {r.key for r in narrow.runs() if r.method == "noflow"} == {"noflow_small_s3_r4", "noflow_small_s4_r4",
+                                                                       "noflow_medium_s3_r4", "noflow_medium_s4_r4"}
+    assert record.config_tag() == S.SUITES["paper"].config_tag()  # what runs is the same; the matrix differs
+    with pytest.raises(ValueError, match="unknown size class"):
+        S.Suite("x", "", method_seeds={"ours": {"huge": (0,)}})
+
+
+def test_a_folder_suite_keeps_the_method_seeds_and_widens_them(tmp_path) -> None:
+    made = S.SUITES["record"].narrowed(methods=["ours", "noex"], sizes=["small"], seeds=[0, 1, 7], fleet_robots=())
+    assert {r.key for r in made.runs()} == {"ours_small_s0_r4", "ours_small_s1_r4", "ours_small_s7_r4",
+                                            "noex_small_s0_r4", "noex_small_s1_r4"}
+    S.write_suite_file(tmp_path, made)
+    tag = made.config_tag()
+    # noex seed 7 is outside the record's seeds for it, but the folder holds it (run with --seeds by hand)
+    lines = [_record("noex", "small", 7, 4, tag), _record("ours", "small", 0, 4, tag)]
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines), encoding="utf-8")
+    got = S.folder_suite(tmp_path)
+    assert got is not None and got.method_seeds["noex"]["small"] == (0, 1, 7)
+    assert "noex_small_s7_r4" in {r.key for r in got.runs()}
+
+
 def test_extra_start_poses_keep_the_first_ones() -> None:
     scene = two_room_scene(samples_per_object=50)
     poses = S.extend_start_poses(scene, 14, seed=0)
