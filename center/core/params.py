@@ -105,11 +105,13 @@ class MissionParams:
     recon_min_points: int = 150
     """Object points (2 cm voxels) before an object is assessed for reconstruction tasks: a first glimpse of
     an object is left to exploration, which often sees it properly on its way."""
-    recon_min_points_final: int = 30
+    recon_min_points_final: int = 150
     """The same for the end check (the round that decides whether the mission ends): every object seen with
-    at least this many points is assessed there. Why: an object only glimpsed (a lamp in a corner seen from
-    the doorway, 130 points) was never assessed under ``recon_min_points`` and the mission ended with it at
-    31 % O-Comp; at the end no exploration is left to see it better."""
+    at least this many points is assessed there. Below ``recon_min_points`` it lets the end check look at
+    objects only glimpsed (a lamp in a corner seen from a doorway, 130 points, ended a thorough mission at
+    31 % O-Comp, never assessed; at the end no exploration is left to see it better): the thorough profile
+    sets 30. Not the default: on medium seeds 0-19 at 30 the default profile gained 0.7 O-Comp points for
+    8 % more T-C (five missions 1.0-1.7 min longer; BENCHMARKS.md, session 29)."""
     recon_history_gain: str = "completeness"
     """What a finished reconstruction task must raise for the viewpoint history to count it as useful:
     ``completeness`` (the share of the predicted surface observed; it moves with the completer's

@@ -74,6 +74,7 @@ def test_a_run_config_with_mission_and_reconstruction_tables_loads_for_the_cente
     repo = Path(__file__).resolve().parents[2]
     s = CenterSettings.from_file(repo / "configs" / "thorough-reconstruction.toml")
     assert s.mission_params["recon_give_up_after"] == 3
+    assert s.mission_params["recon_min_points_final"] == 30  # the end check looks at objects only glimpsed
     assert s.reconstruction_params["completeness_test"] == "coverage"
     both = tmp_path / "both.toml"
     both.write_text("mission_params = {}\n[mission]\nrecon_min_gain = 0.1\n")

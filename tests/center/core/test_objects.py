@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -270,8 +271,9 @@ def test_an_object_only_glimpsed_is_assessed_by_the_end_check(monkeypatch) -> No
     mission's end: from ``recon_min_points_final`` points it is assessed there (a lamp seen from a doorway
     with 130 points once ended a mission at 31 % O-Comp, never assessed)."""
     comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    assert comp.params.recon_min_points_final == comp.params.recon_min_points  # the default: no lower floor
+    comp.params = dataclasses.replace(comp.params, recon_min_points_final=30)  # the thorough profile's
     p = comp.params
-    assert p.recon_min_points_final < p.recon_min_points
     comp.states[5].points = (p.recon_min_points_final + p.recon_min_points) // 2
     assert comp.plan(None, None) == []
     assert comp.plan(None, None, every_object=True) == []  # a relaxed or synchronous round: not yet
