@@ -46,6 +46,12 @@ def add_bench_command(sub: Any, count: Any, seed: Any, positive_float: Any) -> N
     bench.add_argument("--report-only", action="store_true",
                        help="run nothing: rewrite the tables and figures from the runs already in --out (without "
                        "--suite: every run there of the settings in its suite.json)")
+    bench.add_argument("--rescore", action="store_true",
+                       help="run nothing: score the runs in --out again from their saved object clouds, against "
+                       "this build's ground truth (and --tau), then rewrite the report as --report-only does; "
+                       "runs saved without clouds keep their scores")
+    bench.add_argument("--tau", type=positive_float, default=None, metavar="M",
+                       help="with --rescore: O-Comp's distance threshold in metres (default 0.05, the paper's)")
 
 
 def bench_command(args: argparse.Namespace) -> int:
@@ -64,6 +70,12 @@ def bench_command(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / "bench" / date.today().isoformat()
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} is not a folder")
+    if args.tau is not None and not args.rescore:
+        raise UsageError("--tau is for --rescore (a run is scored at the paper's 0.05 m)")
+    if args.rescore:
+        if not out.is_dir():
+            raise UsageError(f"--rescore: no folder {out}")
+        args.report_only = True
     suite = SUITES[args.suite or "quick"]
     if args.report_only and args.suite is None:
         try:
@@ -93,6 +105,13 @@ def bench_command(args: argparse.Namespace) -> int:
                              "settings: pass the --suite, --methods, --sizes, --seeds and --config they were run "
                              "with" + ("" if args.suite or (out / SUITE_FILE).exists()
                                       else f" (the folder has no {SUITE_FILE} to read them from)"))
+        if args.rescore:
+            from center.evaluation.objects import DEFAULT_TAU
+            from sim_agents.experiments.rescore import rescore_records
+
+            scored = rescore_records(out, records, DEFAULT_TAU if args.tau is None else args.tau)
+            records = scored.records
+            print(scored.summary())
         result = SuiteResult(out, suite, records, 0, len(records), (), 0.0)
     else:
         result = run_suite(suite, out, jobs=args.jobs, progress=not args.no_progress)

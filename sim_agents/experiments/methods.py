@@ -36,7 +36,9 @@ class MethodRun:
     """One finished run: ``metrics`` as in ``metrics.json``; events and trails for the figures.
 
     ``trails`` maps robot id to a list of (sim_time, x, y); ``tasks`` lists every task a robot was given
-    as dicts (robot, id, kind, x, y, done) in path order.
+    as dicts (robot, id, kind, x, y, done) in path order. ``clouds`` are the reconstructed object points
+    the run was scored on (instance -> (N,3)) and ``matching`` how their instances meet the ground truth's
+    (``object_metrics``), so that a run can be scored again without running it (``rescore``).
     """
 
     method: str
@@ -47,6 +49,8 @@ class MethodRun:
     events: list[dict[str, Any]] = field(default_factory=list)
     trails: dict[str, list[tuple[float, float, float]]] = field(default_factory=dict)
     tasks: list[dict[str, Any]] = field(default_factory=list)
+    clouds: dict[int, np.ndarray] = field(default_factory=dict)
+    matching: str = "id"
 
 
 def run_method(scene: Scene, method: str, robots: int = 4, seed: int = 0, out_dir: Path | None = None,
@@ -100,7 +104,9 @@ def _run_single(scene: Scene, method: str, robots: int, seed: int, out_dir: Path
                 progress: Progress | None, max_sim_s: float, overrides: dict[str, Any]) -> MethodRun:
     result, events = _single(scene, method, robots, seed, out_dir, progress, max_sim_s, overrides)
     trails, tasks = _trails_and_tasks(result)
-    return MethodRun(method, scene.name, robots, seed, result.metrics, events, trails, tasks)
+    matching = "id" if result.core.params.segmenter == "ground_truth" else "overlap"  # as object_figures
+    return MethodRun(method, scene.name, robots, seed, result.metrics, events, trails, tasks,
+                     result.core.objects.clouds(), matching)
 
 
 def _divided(run: MethodRun, fleet: int) -> MethodRun:
@@ -109,7 +115,8 @@ def _divided(run: MethodRun, fleet: int) -> MethodRun:
     m["t_c_min"] = m["t_c_min"] / fleet
     m["d_c_m"] = m["d_c_m"] / fleet
     m["method"], m["robots_count"], m["divided_by"] = "nbo1", fleet, fleet
-    return MethodRun("nbo1", run.scene, fleet, run.seed, m, run.events, run.trails, run.tasks)
+    return MethodRun("nbo1", run.scene, fleet, run.seed, m, run.events, run.trails, run.tasks, run.clouds,
+                     run.matching)
 
 
 # ---------------------------------------------------------------------- NBO x4
@@ -133,7 +140,17 @@ def _run_isolated(scene: Scene, robots: int, seed: int, out_dir: Path | None, pr
         trails.update(tr)
         tasks.extend(ts)
     events.sort(key=lambda e: e.get("t", 0.0))
-    return MethodRun("nbo4", scene.name, robots, seed, _merged_metrics(scene, results, seed), events, trails, tasks)
+    return MethodRun("nbo4", scene.name, robots, seed, _merged_metrics(scene, results, seed), events, trails, tasks,
+                     merged_clouds(results))
+
+
+def merged_clouds(results: list[LockstepResult]) -> dict[int, np.ndarray]:
+    """The isolated missions' object points, united per instance (NBO x4 is scored on them)."""
+    clouds: dict[int, list[np.ndarray]] = {}
+    for res in results:
+        for inst, pts in res.core.objects.clouds().items():
+            clouds.setdefault(inst, []).append(pts)
+    return {i: np.vstack(c) for i, c in clouds.items()}
 
 
 def _merged_metrics(scene: Scene, results: list[LockstepResult], seed: int) -> dict[str, Any]:
@@ -144,17 +161,14 @@ def _merged_metrics(scene: Scene, results: list[LockstepResult], seed: int) -> d
     truth = reachable_free_area(scene)
     cells = truth.cell_centres()
     known = np.zeros(len(cells), dtype=bool)
-    clouds: dict[int, list[np.ndarray]] = {}
     robots: list[dict[str, Any]] = []
     times = []
     for k, res in enumerate(results):
         known |= res.core.map.known_at(cells)
-        for inst, pts in res.core.objects.clouds().items():
-            clouds.setdefault(inst, []).append(pts)
         times.append(res.metrics["t_c_min"] * 60.0)
         robots.extend({**r, "id": f"r{k}"} for r in res.metrics["robots"])
     t_max = max(times)
-    merged = {i: np.vstack(c) for i, c in clouds.items()}
+    merged = merged_clouds(results)
     scores = object_metrics(merged, truth.objects, DEFAULT_TAU, matching="id") if truth.objects else []
     o_comp, o_rms = mean_scores(scores) if scores else (None, None)
     dist = np.array([r["distance_m"] for r in robots], dtype=float)

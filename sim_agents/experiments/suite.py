@@ -318,12 +318,35 @@ def execute_run(spec: RunSpec, overrides: dict[str, Any], max_sim_s: float, runs
         with gzip.open(tmp, "wt", encoding="utf-8") as fh:
             json.dump(detail, fh, default=_json_default)
         tmp.replace(path)
-        record.update(status="ok", scene=run.scene, metrics=_strip(run.metrics), detail=str(path.name))
+        clouds = save_clouds(Path(runs_dir) / f"{spec.key}{CLOUDS_SUFFIX}", run.clouds, run.matching)
+        record.update(status="ok", scene=run.scene, metrics=_strip(run.metrics), detail=str(path.name),
+                      clouds=clouds.name)
     except Exception as exc:  # a failing run is a result, not the end of the suite
         record.update(status="failed", error=f"{type(exc).__name__}: {exc}",
                       traceback=traceback.format_exc(limit=8))
     record["wall_s"] = time.perf_counter() - t0
     return json.loads(json.dumps(record, default=_json_default))
+
+
+CLOUDS_SUFFIX = ".clouds.npz"
+"""A run's reconstructed object points, next to its detail file (what ``rescore`` scores again)."""
+
+
+def save_clouds(path: Path, clouds: dict[int, np.ndarray], matching: str) -> Path:
+    """Write a run's object clouds (float32 per instance) and how they meet the ground truth's instances."""
+    arrays = {f"i{int(inst)}": np.asarray(pts, dtype=np.float32).reshape(-1, 3) for inst, pts in clouds.items()}
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez_compressed(fh, matching=np.array(matching), **arrays)
+    tmp.replace(path)
+    return path
+
+
+def load_clouds(path: Path) -> tuple[dict[int, np.ndarray], str]:
+    """(instance -> points, matching) as :func:`save_clouds` wrote them."""
+    with np.load(path, allow_pickle=False) as data:
+        clouds = {int(k[1:]): data[k].astype(np.float64) for k in data.files if k.startswith("i")}
+        return clouds, str(data["matching"])
 
 
 def _strip(metrics: dict[str, Any]) -> dict[str, Any]:

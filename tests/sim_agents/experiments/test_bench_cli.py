@@ -52,7 +52,8 @@ def test_smoke_suite_writes_everything_and_resumes(tmp_path, capsys: pytest.Capt
     assert sorted(r["key"] for r in records) == ["noflow_fixture_s0_r2", "noflow_fixture_s1_r2",
                                                  "ours_fixture_s0_r2", "ours_fixture_s1_r2"]
     assert all(r["status"] == "ok" and r["metrics"]["terminated"] and r["wall_s"] > 0 for r in records)
-    assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(f"{r['key']}.json.gz" for r in records)
+    assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(
+        [f"{r['key']}.json.gz" for r in records] + [f"{r['key']}.clouds.npz" for r in records])
     figures = sorted(p.name for p in (out / "figures").iterdir())
     assert figures == ["gantt_ours_noflow_fixture_s0.png", "paths_fixture_s0.png", "timeshare.png"]
     table3 = (out / "table3.md").read_text()
@@ -63,6 +64,29 @@ def test_smoke_suite_writes_everything_and_resumes(tmp_path, capsys: pytest.Capt
     assert main(["bench", "--suite", "smoke", "--out", str(out), "--no-progress"]) == 0  # in-process: no pool
     assert "0 run now, 4 resumed" in capsys.readouterr().out
     assert len((out / "runs.jsonl").read_text().splitlines()) == 4  # nothing re-run
+
+    # the saved clouds score the same at the same tau, lower at a tighter one; a run without them keeps its score
+    before = {r["key"]: r["metrics"] for r in records}
+    assert main(["bench", "--out", str(out), "--rescore", "--no-progress"]) == 0
+    assert "rescored 4 runs, O-Comp +0.00 points on average" in capsys.readouterr().out
+    from sim_agents.experiments.suite import load_records
+    again = {r["key"]: r for r in load_records(out)}
+    for key, rec in again.items():
+        assert rec["metrics"]["o_comp"] == pytest.approx(before[key]["o_comp"], abs=1e-9), key
+        assert rec["rescored"]["tau"] == 0.05 and rec["rescored"]["o_comp_before"] == before[key]["o_comp"]
+    (out / "runs" / "ours_fixture_s1_r2.clouds.npz").unlink()
+    assert main(["bench", "--out", str(out), "--rescore", "--tau", "0.01", "--no-progress"]) == 0
+    assert "rescored 3 runs" in (text := capsys.readouterr().out) and "1 saved without their object clouds" in text
+    tight = {r["key"]: r["metrics"] for r in load_records(out)}
+    for key in before:
+        if key == "ours_fixture_s1_r2":
+            assert tight[key]["o_comp"] == pytest.approx(before[key]["o_comp"]) and tight[key]["o_comp_tau_m"] == 0.05
+        else:
+            assert tight[key]["o_comp"] < before[key]["o_comp"] and tight[key]["o_comp_tau_m"] == 0.01
+    rows = {line.split(",")[0]: line.split(",") for line in (out / "runs.csv").read_text().splitlines()[1:]}
+    assert float(rows["ours_fixture_s0_r2"][7]) == pytest.approx(tight["ours_fixture_s0_r2"]["o_comp"], rel=1e-4)
+    assert main(["bench", "--out", str(out), "--tau", "0.01"]) == 2  # --tau without --rescore
+    assert "--tau is for --rescore" in capsys.readouterr().err
 
 
 def test_a_config_file_reaches_every_run_and_bad_ones_are_usage_errors(tmp_path, capsys) -> None:

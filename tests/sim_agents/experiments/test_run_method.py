@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from center.evaluation.objects import mean_scores, object_metrics
 from sim_agents.experiments import EXPERIMENT_METHODS, run_method
 from sim_agents.experiments.methods import split_regions
 from sim_agents.scenes import Scene, two_room_scene
@@ -72,6 +73,10 @@ def test_nbo4_runs_isolated_regions_and_merges_them(scene: Scene) -> None:
     assert m["explored_fraction"] >= max(r["explored_fraction"] for r in m["regions"])  # the union
     assert m["explored_fraction"] > 0.95
     assert 0.0 <= m["t_lb"] < 1.0 and m["o_comp"] > 0.0
+    # the united clouds are what it was scored on (saved with the run, for bench --rescore)
+    again = object_metrics(run.clouds, {int(i): np.asarray(p, float) for i, p in scene.gt_samples.items()},
+                           m["o_comp_tau_m"], matching=run.matching)
+    assert mean_scores(again)[0] == pytest.approx(m["o_comp"])
 
 
 def test_nbo1_is_one_robot_with_time_and_distance_shared_by_the_fleet(scene: Scene) -> None:
