@@ -1,4 +1,5 @@
-"""The experiment figures (matplotlib, Agg): the mode Gantt chart (Fig. 9), path plots (Figs. 10-11), fleet plot.
+"""The experiment figures (matplotlib, Agg): the mode Gantt chart (Fig. 9), path plots (Figs. 10-11), fleet plot,
+where the robot time goes, and the orderings run by run.
 
 Everything is drawn from what a run saved: its mission events (modes, idle/busy, planning rounds), its
 robot trails and its tasks; the floor plan under the paths comes from the scene generator's ground truth.
@@ -235,6 +236,57 @@ def timeshare_plot(rows: Sequence[dict[str, Any]], path: Path, robots: int) -> P
               fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.06), ncol=4, frameon=False)
     ax.grid(axis="x", alpha=0.3)
     ax.margins(x=0.03)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+SIZE_COLOURS = {"small": "#2ca02c", "medium": "#ff7f0e", "large": "#9467bd", "fixture": "#7f7f7f"}
+_CLIP = (-100.0, 200.0)
+
+
+def margin_percent(a: float, b: float, relation: str) -> float:
+    """How far ``a`` is on the claimed side of ``b``, in % of ``b``: positive when ``a < b`` for a "less"
+    claim (``a > b`` for "greater"), so that right of zero always reads "as claimed"."""
+    if b == 0:
+        return 0.0
+    d = (b - a) if relation == "less" else (a - b)
+    return 100.0 * d / abs(b)
+
+
+def orderings_plot(claims: Sequence[tuple[str, str, str, dict[str, Sequence[tuple[int, float, float]]]]],
+                   path: Path) -> Path:
+    """One row per claim (label, verdict, relation, size class -> (seed, a, b) pairs): every pair's margin
+    (:func:`margin_percent`), coloured by size class, the mean of each class as a bar; right of the zero
+    line the pair is ordered as claimed. Margins beyond the axis are drawn at its edge (a ▸ / ◂ marker)."""
+    fig, ax = plt.subplots(figsize=(9.0, 1.0 + 0.55 * max(len(claims), 1)))
+    rng = np.random.default_rng(0)
+    sizes_seen: set[str] = set()
+    for row, (_label, _verdict, relation, by_size) in enumerate(claims):
+        scopes = [s for s in by_size if by_size[s]]
+        for k, size in enumerate(scopes):
+            m = np.array([margin_percent(a, b, relation) for _, a, b in by_size[size]], dtype=float)
+            y = row + 0.22 * (k - (len(scopes) - 1) / 2)
+            colour = SIZE_COLOURS.get(size, "#333333")
+            clipped = np.clip(m, *_CLIP)
+            inside = clipped == m
+            ax.scatter(clipped[inside], y + rng.uniform(-0.06, 0.06, inside.sum()), s=9, color=colour, alpha=0.7,
+                       linewidths=0)
+            for x in clipped[~inside]:
+                ax.scatter([x], [y], s=22, color=colour, marker=">" if x > 0 else "<")
+            ax.plot([np.clip(m.mean(), *_CLIP)] * 2, [y - 0.09, y + 0.09], color=colour, lw=2.5)
+            sizes_seen.add(size)
+    ax.axvline(0.0, color="black", lw=1.0)
+    ax.set_yticks(range(len(claims)), [f"{label}  [{verdict}]" for label, verdict, _, _ in claims], fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(_CLIP[0] - 5, _CLIP[1] + 5)
+    ax.set_xlabel("margin of each paired run, % of B (right of 0: ordered as claimed; bar: mean of the class)")
+    ax.set_title("The orderings, run by run", fontsize=10)
+    ax.grid(axis="x", alpha=0.3)
+    if sizes_seen:
+        ax.legend(handles=[Line2D([], [], color=SIZE_COLOURS.get(s, "#333333"), marker="o", lw=0, label=s)
+                           for s in SIZE_COLOURS if s in sizes_seen], fontsize=8, loc="center right")
+    else:
+        ax.text(0.5, 0.5, "no paired runs", ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
     return _save(fig, path)
 

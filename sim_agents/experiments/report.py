@@ -44,6 +44,9 @@ def write_bench_report(out_dir: Path, suite: Suite, records: Sequence[dict[str, 
     if draw:
         written += _figures(out_dir, suite, records)
         written.append(figures.timeshare_plot(shares.csv_rows, out_dir / "figures" / "timeshare.png", robots))
+        claims = [(rep.claim.text, rep.verdict, rep.claim.relation,
+                   {r.scope: r.pairs for r in rep.results if r.scope != "all"}) for rep in reports]
+        written.append(figures.orderings_plot(claims, out_dir / "figures" / "orderings.png"))
     return written
 
 

@@ -55,7 +55,7 @@ def test_smoke_suite_writes_everything_and_resumes(tmp_path, capsys: pytest.Capt
     assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(
         [f"{r['key']}.json.gz" for r in records] + [f"{r['key']}.clouds.npz" for r in records])
     figures = sorted(p.name for p in (out / "figures").iterdir())
-    assert figures == ["gantt_ours_noflow_fixture_s0.png", "paths_fixture_s0.png", "timeshare.png"]
+    assert figures == ["gantt_ours_noflow_fixture_s0.png", "orderings.png", "paths_fixture_s0.png", "timeshare.png"]
     table3 = (out / "table3.md").read_text()
     assert "| fixture | NoFlow |" in table3 and "not run in this suite" in table3  # smoke runs 2 methods
     timeshare = (out / "timeshare.md").read_text()

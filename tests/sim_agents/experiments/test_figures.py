@@ -79,3 +79,18 @@ def test_timeshare_plot_png(tmp_path) -> None:
            "turnaround_s": 0.0, "waiting_s": 8.0, "other_s": 30.0}
     assert _png(figures.timeshare_plot([row, {**row, "method": "dong"}], tmp_path / "share.png", robots=2))
     assert _png(figures.timeshare_plot([], tmp_path / "none.png", robots=4))  # a suite with no saved details
+
+
+def test_a_margin_is_positive_when_ordered_as_claimed() -> None:
+    assert figures.margin_percent(3.0, 4.0, "less") == pytest.approx(25.0)  # Ours 3 min against Dong's 4
+    assert figures.margin_percent(5.0, 4.0, "less") == pytest.approx(-25.0)
+    assert figures.margin_percent(80.0, 75.0, "greater") == pytest.approx(100 * 5 / 75)
+    assert figures.margin_percent(1.0, 0.0, "less") == 0.0
+
+
+def test_orderings_plot_png(tmp_path) -> None:
+    claims = [("Ours below Dong in T-C", "yes", "less", {"small": [(0, 3.0, 4.0), (1, 2.5, 2.4)], "medium": []}),
+              ("Ours below NBO×1 in D-C", "no", "less", {"small": [(0, 150.0, 20.0)]}),  # -650 %: at the edge
+              ("NoEx above Ours in T-C", "yes", "greater", {"medium": [(0, 9.0, 3.0)]})]
+    assert _png(figures.orderings_plot(claims, tmp_path / "orderings.png"))
+    assert _png(figures.orderings_plot([], tmp_path / "none.png"))
