@@ -202,7 +202,8 @@ that pair them are the closest), the others on what sessions 22-29 ran them on."
 SUITES: dict[str, Suite] = {
     "record": Suite(
         "record", "the table of record (BENCHMARKS.md): Ours and Dong on 20 seeds of each size class; NoFlow, "
-        "NoEx, NBO×1, NBO×4 on small and medium seeds 0-4 to 0-9; NoRe and NoSw on medium seeds 0-2; fleet sweep "
+        "NoEx, NBO×1, NBO×4 on small and medium seeds 0-2 to 0-9; NoRe and NoSw(1E3R) on medium seeds 0-2, the other "
+        "NoSw on medium seed 0; fleet sweep "
         "2/4/8/16 robots on medium seed 0 (about 3.5 h on 2 cores)",
         seeds=RECORD_SEEDS, fleet_robots=(2, 4, 8, 16), fleet_seeds=(0,), method_seeds=RECORD_METHOD_SEEDS),
     "paper": Suite(
