@@ -99,10 +99,20 @@ def _label(method: str) -> str:
     return METHOD_LABELS.get(method, method)
 
 
-def _dong_tc(size: str, g: Mapping[tuple[str, str], Group]) -> list[str]:
-    ours, dong, nore = g.get(("ours", size)), g.get(("dong", size)), g.get(("nore", size))
-    if ours is None or dong is None:
-        return []
+@dataclass(frozen=True)
+class _Pair:
+    """What a claim's figures read on one size class: Ours, the method it is compared with (None for a
+    threshold claim), every method's group there and the fleet size."""
+
+    ours: Group
+    other: Group | None
+    here: Mapping[str, Group]
+    robots: int
+
+
+def _dong_tc(p: _Pair) -> list[str]:
+    ours, dong, nore = p.ours, p.other, p.here.get("nore")
+    assert dong is not None
     out = [f"T-C {ours.t_c_min:.2f} against {dong.t_c_min:.2f} min"]
     recon = ours.fraction("reconstruction_s")
     if _ok(recon):
@@ -129,10 +139,9 @@ def _dong_tc(size: str, g: Mapping[tuple[str, str], Group]) -> list[str]:
     return out
 
 
-def _nbo1_tc(size: str, g: Mapping[tuple[str, str], Group], robots: int) -> list[str]:
-    ours, nbo = g.get(("ours", size)), g.get(("nbo1", size))
-    if ours is None or nbo is None:
-        return []
+def _nbo1_tc(p: _Pair) -> list[str]:
+    ours, nbo, robots = p.ours, p.other, p.robots
+    assert nbo is not None
     out = [f"NBO×1's one robot took {nbo.t_c_min * robots:.2f} min (÷ {robots} = {nbo.t_c_min:.2f}) against "
            f"Ours' {ours.t_c_min:.2f} with {robots} robots, {robots * nbo.t_c_min / ours.t_c_min:.1f}× as long, "
            f"for O-Comp {nbo.o_comp:.1f} against {ours.o_comp:.1f} %"]
@@ -142,80 +151,77 @@ def _nbo1_tc(size: str, g: Mapping[tuple[str, str], Group], robots: int) -> list
     return out
 
 
-def _nbo1_dc(size: str, g: Mapping[tuple[str, str], Group], robots: int) -> list[str]:
-    ours, nbo = g.get(("ours", size)), g.get(("nbo1", size))
-    if ours is None or nbo is None:
-        return []
+def _nbo1_dc(p: _Pair) -> list[str]:
+    ours, nbo, robots = p.ours, p.other, p.robots
+    assert nbo is not None
     driven = nbo.robot_distance_m if _ok(nbo.robot_distance_m) else nbo.d_c_m * robots
     return [f"NBO×1's one robot drove {driven:.0f} m (÷ {robots} = {nbo.d_c_m:.0f}); Ours' {robots} robots "
             f"{ours.d_c_m:.0f} m together, {ours.d_c_m / robots:.0f} m each"]
 
 
-def _nbo4(size: str, g: Mapping[tuple[str, str], Group], metric: str) -> list[str]:
-    ours, nbo = g.get(("ours", size)), g.get(("nbo4", size))
-    if ours is None or nbo is None:
-        return []
-    if metric == "d_c_m":
-        return [f"NBO×4's robots drove {nbo.d_c_m:.0f} m together against Ours' {ours.d_c_m:.0f}"]
-    return [f"T-C {ours.t_c_min:.2f} against {nbo.t_c_min:.2f} min; NBO×4's robots waited "
-            f"{_pct(nbo.fraction('waiting_s'))} of their time for the last region (T-LB {nbo.t_lb:.3f})"]
+def _nbo4_tc(p: _Pair) -> list[str]:
+    assert p.other is not None
+    return [f"T-C {p.ours.t_c_min:.2f} against {p.other.t_c_min:.2f} min; NBO×4's robots waited "
+            f"{_pct(p.other.fraction('waiting_s'))} of their time for the last region (T-LB {p.other.t_lb:.3f})"]
 
 
-def _noflow(size: str, g: Mapping[tuple[str, str], Group]) -> list[str]:
-    ours, nf = g.get(("ours", size)), g.get(("noflow", size))
-    if ours is None or nf is None:
-        return []
+def _nbo4_dc(p: _Pair) -> list[str]:
+    assert p.other is not None
+    return [f"NBO×4's robots drove {p.other.d_c_m:.0f} m together against Ours' {p.ours.d_c_m:.0f}"]
+
+
+def _noflow(p: _Pair) -> list[str]:
+    ours, nf = p.ours, p.other
+    assert nf is not None
     return [f"T-C {nf.t_c_min:.2f} against Ours' {ours.t_c_min:.2f} min; NoFlow's robots waited "
             f"{_pct(nf.fraction('waiting_s'))} of their time (T-LB {nf.t_lb:.3f} against {ours.t_lb:.3f}) and drove "
             f"{nf.d_c_m:.0f} m against Ours' {ours.d_c_m:.0f}"]
 
 
-def _noex(size: str, g: Mapping[tuple[str, str], Group]) -> list[str]:
-    ours, ne = g.get(("ours", size)), g.get(("noex", size))
-    if ours is None or ne is None:
-        return []
-    return [f"T-C {ne.t_c_min:.2f} against Ours' {ours.t_c_min:.2f} min; NoEx explored {_pct(ne.explored)} of the "
-            f"floor against Ours' {_pct(ours.explored)}"]
+def _noex(p: _Pair) -> list[str]:
+    assert p.other is not None
+    return [f"T-C {p.other.t_c_min:.2f} against Ours' {p.ours.t_c_min:.2f} min; NoEx explored "
+            f"{_pct(p.other.explored)} of the floor against Ours' {_pct(p.ours.explored)}"]
 
 
-def _ours_alone(size: str, g: Mapping[tuple[str, str], Group], other: str | None, metric: str) -> list[str]:
-    ours, b = g.get(("ours", size)), (None if other is None else g.get((other, size)))
-    if ours is None:
-        return []
-    out = []
-    if metric == "t_lb":
-        out.append(f"Ours' T-LB {ours.t_lb:.3f}" + ("" if b is None else f" against {_label(b.method)}'s {b.t_lb:.3f}"))
-        ex, end = ((ours.share or {}).get(k) for k in ("exploration_end_s", "end_s"))
-        if isinstance(ex, (int, float)) and isinstance(end, (int, float)):
-            out.append(f"its last exploration task ended at {ex:.0f} s of {end:.0f}")
-    elif b is not None:
-        out.append(f"O-Comp {ours.o_comp:.1f} against {b.o_comp:.1f} %; Ours made "
-                   f"{ours.per_run('reconstruction'):.1f} reconstruction tasks a run")
+def _tlb(p: _Pair) -> list[str]:
+    ours, b = p.ours, p.other
+    out = [f"Ours' T-LB {ours.t_lb:.3f}" + ("" if b is None else f" against {_label(b.method)}'s {b.t_lb:.3f}")]
+    ex, end = ((ours.share or {}).get(k) for k in ("exploration_end_s", "end_s"))
+    if isinstance(ex, (int, float)) and isinstance(end, (int, float)):
+        out.append(f"its last exploration task ended at {ex:.0f} s of {end:.0f}")
     return out
 
 
-def _figures_for(claim_id: str, robots: int) -> Callable[[str, Mapping[tuple[str, str], Group]], list[str]] | None:
-    table: dict[str, Callable[[str, Mapping[tuple[str, str], Group]], list[str]]] = {
-        "dong-tc": _dong_tc, "dong-tc25": _dong_tc,
-        "nbo1-tc": lambda s, g: _nbo1_tc(s, g, robots), "nbo1-dc": lambda s, g: _nbo1_dc(s, g, robots),
-        "nbo4-tc": lambda s, g: _nbo4(s, g, "t_c_min"), "nbo4-dc": lambda s, g: _nbo4(s, g, "d_c_m"),
-        "noflow-tc": _noflow, "noex-tc": _noex,
-        "dong-tlb": lambda s, g: _ours_alone(s, g, "dong", "t_lb"),
-        "ours-tlb": lambda s, g: _ours_alone(s, g, None, "t_lb"),
-        "dong-ocomp": lambda s, g: _ours_alone(s, g, "dong", "o_comp"),
-    }
-    return table.get(claim_id)
+def _ocomp(p: _Pair) -> list[str]:
+    assert p.other is not None
+    return [f"O-Comp {p.ours.o_comp:.1f} against {p.other.o_comp:.1f} %; Ours made "
+            f"{p.ours.per_run('reconstruction'):.1f} reconstruction tasks a run"]
+
+
+FIGURES: dict[str, tuple[str | None, Callable[[_Pair], list[str]]]] = {
+    "dong-tc": ("dong", _dong_tc), "dong-tc25": ("dong", _dong_tc),
+    "nbo1-tc": ("nbo1", _nbo1_tc), "nbo1-dc": ("nbo1", _nbo1_dc),
+    "nbo4-tc": ("nbo4", _nbo4_tc), "nbo4-dc": ("nbo4", _nbo4_dc),
+    "noflow-tc": ("noflow", _noflow), "noex-tc": ("noex", _noex),
+    "dong-tlb": ("dong", _tlb), "ours-tlb": (None, _tlb), "dong-ocomp": ("dong", _ocomp),
+}
+"""Claim id -> (the method Ours is compared with, None for a threshold; the figures of one size class)."""
 
 
 def explain(claim_id: str, scopes: Sequence[str], by_group: Mapping[tuple[str, str], Group], robots: int) -> str:
     """The figures behind ``claim_id`` on each of ``scopes`` (the size classes where it fails), one clause per
     size class ("small: …; medium: …"), or "" when these runs hold none of them."""
-    figures = _figures_for(claim_id, robots)
-    if figures is None:
+    if claim_id not in FIGURES:
         return ""
+    other, figures = FIGURES[claim_id]
     parts = []
     for size in scopes:
-        found = figures(size, by_group)
+        ours, b = by_group.get(("ours", size)), None if other is None else by_group.get((other, size))
+        if ours is None or (other is not None and b is None):
+            continue
+        here = {m: grp for (m, s), grp in by_group.items() if s == size}
+        found = figures(_Pair(ours, b, here, robots))
         if found:
             parts.append(f"{size}: " + ", ".join(found))
     return "; ".join(parts)
