@@ -56,19 +56,21 @@ def rescore_records(out_dir: Path, records: Sequence[dict[str, Any]], tau: float
     out_dir = Path(out_dir)
     result = RescoreResult(records=[])
     appended: list[dict[str, Any]] = []
-    for rec in records:
+    now: dict[int, dict[str, Any]] = {}
+    # scene by scene (``suite_scene`` keeps four): every method's run of one scene is scored before the next
+    for i in sorted(range(len(records)), key=lambda i: (str(records[i].get("size")), int(records[i].get("seed", 0)))):
+        rec = records[i]
         name = rec.get("clouds")
         path = out_dir / "runs" / str(name)
+        now[i] = rec
         if rec.get("status") != "ok":
-            result.records.append(rec)
             continue
         if not name or not path.exists():
             result.without_clouds.append(rec["key"])
-            result.records.append(rec)
             continue
         clouds, matching = load_clouds(path)
         scene = suite_scene(rec["size"], int(rec["seed"]))
-        truth = {int(i): np.asarray(p, dtype=np.float64) for i, p in scene.gt_samples.items()}
+        truth = {int(inst): np.asarray(pts, dtype=np.float64) for inst, pts in scene.gt_samples.items()}
         categories = {int(o.instance_id): o.category for o in scene.objects}
         scores = object_metrics(clouds, truth, tau, matching=matching)  # type: ignore[arg-type]
         o_comp, o_rms = mean_scores(scores) if scores else (None, None)
@@ -81,9 +83,10 @@ def rescore_records(out_dir: Path, records: Sequence[dict[str, Any]], tau: float
                             "o_rms_before": before.get("o_rms")}}
         _update_detail(out_dir, rec, {**figures, "objects": objects})
         appended.append(new)
-        result.records.append(new)
+        now[i] = new
         result.rescored.append(rec["key"])
         result.changes.append((rec["key"], before.get("o_comp"), figures["o_comp"]))
+    result.records = [now[i] for i in range(len(records))]
     if appended:
         with open(out_dir / "runs.jsonl", "a", encoding="utf-8") as fh:
             for rec in appended:
