@@ -393,8 +393,10 @@ class AgentCore:
             self._track_turn(now)
             return
         if task.kind is TaskKind.RECONSTRUCTION and task.viewpoint is not None:
-            views = reconstruction_views(task.viewpoint, task.target, self.params.recon_frames,
-                                         math.radians(self.params.recon_spread_deg))
+            # the center's views were checked against its map (none in a wall); a task without them
+            # (a center that does not plan them) gets the agent's own neighbours, unchecked
+            views = [tuple(v) for v in task.views] if task.views else reconstruction_views(
+                task.viewpoint, task.target, self.params.recon_frames, math.radians(self.params.recon_spread_deg))
             self._progress = _Progress(phase=Phase.SWEEPING, until=now, views=views)
         else:
             tilts = self.driver.head_tilts(self.params.sweep_frames)

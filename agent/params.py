@@ -26,9 +26,10 @@ class AgentParams:
     hand_period_s: float = 0.5
     """Hand-camera frames while a reconstructor moves around its object (continuous, overlapping)."""
     recon_frames: int = 3
-    """Frames at a reconstruction viewpoint: the viewpoint itself and neighbours rotated about the target."""
+    """Frames at a reconstruction viewpoint whose task names no ``views`` (the center plans them): the
+    viewpoint itself and neighbours rotated about the target."""
     recon_spread_deg: float = 12.0
-    """Rotation about the target's vertical axis between neighbouring reconstruction frames."""
+    """Rotation about the target's vertical axis between those neighbouring frames."""
     reroute_wait_s: float = 3.0
     """After a failed task, how long to wait for the center's routes from where the robot stopped before
     driving the next route from its far start anyway (a center that is away sends none)."""

@@ -299,8 +299,8 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
         if not result.tasks:
             break
         for t in result.tasks:
-            for vp in reconstruction_views(t.viewpoint, t.target, agent.recon_frames,
-                                           math.radians(agent.recon_spread_deg)):
+            for vp in t.views or reconstruction_views(t.viewpoint, t.target, agent.recon_frames,
+                                                      math.radians(agent.recon_spread_deg)):
                 x, y, z, th, ph = vp
                 d = math.hypot(x - t.base_x, y - t.base_y)
                 if d > spec_body.arm_reach_m:

@@ -100,6 +100,12 @@ class Task(WireModel):
     target_instance: int | None = None
     viewpoint: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] | None = None
     target: tuple[FiniteFloat, FiniteFloat, FiniteFloat] | None = None
+    views: list[tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]] | None = \
+        Field(default=None, min_length=1, max_length=16)
+    """A reconstruction task's hand-camera views (x, y, z, theta, phi), ``viewpoint`` first: the overlapping
+    frames the arm takes from the base pose, each checked by the center like the viewpoint (not in a wall
+    or the object, sight line clear, within the arm's reach). None: the agent takes ``viewpoint`` and its
+    own neighbours rotated about ``target``."""
     route: list[tuple[FiniteFloat, FiniteFloat]] = Field(default_factory=list, max_length=20_000)
     mode: Mode | None = None
     """The mode to run it in; None = the kind's own (exploration: explorer, reconstruction: reconstructor).

@@ -668,7 +668,7 @@ class MissionCore:
                             viewpoint=planned.viewpoint, target=planned.target, target_instance=planned.instance,
                             z=planned.viewpoint[2] if planned.viewpoint else None,
                             phi=planned.viewpoint[4] if planned.viewpoint else None, mode=planned.mode,
-                            theta_tolerance=planned.theta_tolerance)
+                            theta_tolerance=planned.theta_tolerance, views=planned.views)
                 if planned.kind is TaskKind.RECONSTRUCTION:
                     self.objects.task_created(task)
                 else:
@@ -769,7 +769,8 @@ class MissionCore:
             for plan in plans:
                 vp = plan.viewpoint
                 task = Task(id="fill", kind=TaskKind.RECONSTRUCTION, x=plan.x, y=plan.y, theta=plan.theta,
-                            viewpoint=vp, target=plan.target, target_instance=plan.instance, z=vp[2], phi=vp[4])
+                            viewpoint=vp, target=plan.target, target_instance=plan.instance, z=vp[2], phi=vp[4],
+                            views=plan.wire_views)
                 moved = self.planner.reroute(snapshot, robot, None, [task])
                 if not moved:
                     continue

@@ -88,13 +88,20 @@ class ReconPlan:
     viewpoint: tuple[float, float, float, float, float]
     target: tuple[float, float, float]
     coverage: float
+    views: tuple[tuple[float, float, float, float, float], ...] = ()
+    """The hand-camera frames, ``viewpoint`` first (``ReconstructionTask.views``); empty: the agent's own."""
 
     @classmethod
     def of(cls, task: Any) -> ReconPlan:
         """The plan of one generated ``ReconstructionTask``."""
         return cls(int(task.instance), float(task.base_x), float(task.base_y), float(task.base_theta),
                    tuple(float(v) for v in task.viewpoint), tuple(float(v) for v in task.target),
-                   float(task.coverage))
+                   float(task.coverage), tuple(tuple(float(x) for x in v) for v in task.views))
+
+    @property
+    def wire_views(self) -> list[tuple[float, float, float, float, float]] | None:
+        """``Task.views``: None when there are none (the agent takes its own)."""
+        return [tuple(v) for v in self.views] or None  # type: ignore[misc]
 
 
 def tsdf_params(params: MissionParams) -> TSDFParams:
@@ -317,7 +324,8 @@ class ObjectReconstruction:
         self.task_withdrawn(task.id)
         if info is None or task.viewpoint is None or task.target is None:
             return
-        plan = ReconPlan(info[0], task.x, task.y, task.theta, tuple(task.viewpoint), tuple(task.target), 0.0)
+        plan = ReconPlan(info[0], task.x, task.y, task.theta, tuple(task.viewpoint), tuple(task.target), 0.0,
+                         tuple(tuple(v) for v in task.views or ()))
         self._released.append((plan, self._offers()))
 
     def _offers(self) -> int:

@@ -34,6 +34,7 @@ class PlannedTask:
     instance: int | None = None  # reconstruction: the object
     mode: Mode | None = None  # the mode to run it in, when the method overrides the kind's own
     theta_tolerance: float | None = None  # exploration: how far the base may stop short of theta (radians)
+    views: list[tuple[float, float, float, float, float]] | None = None  # reconstruction: the hand camera's frames
 
 
 @dataclass(frozen=True)
@@ -148,7 +149,8 @@ class ExplorationPlanner:
             recon = [r for r, ok in zip(recon, self.params.region_of(where), strict=True) if ok]
         for r in recon:
             generated.append(PlannedTask(TaskKind.RECONSTRUCTION, r.x, r.y, r.theta, np.zeros((0, 2)),
-                                         np.zeros((0, 2)), r.viewpoint, r.target, r.instance))
+                                         np.zeros((0, 2)), r.viewpoint, r.target, r.instance,
+                                         views=r.wire_views))
         if self.params.mode_policy == "reconstructor":
             generated = [replace(t, mode=Mode.RECONSTRUCTOR) for t in generated]
         appended: dict[str, list[PlannedTask]] = {}

@@ -21,7 +21,9 @@ Per object (steps mirror the paper):
    sight to q not through an occupied cell.  Coverage =
    sum of the current scores of the C points inside the candidate's frustum
    (reconstructor range and FOV), front-facing and not self-occluded (coarse z-buffer).
-   Take the best, zero the scores it covers, repeat until ``max_tasks_per_object``,
+   Take the best, with its neighbours rotated about q's vertical axis (the task's overlapping
+   frames, ``views_per_task``) that pass the same tests from its base, zero the scores it covers
+   (the neighbours' too with ``neighbour_coverage``), repeat until ``max_tasks_per_object``,
    the best coverage is too small, or no apex yields a reachable candidate.
 4. Candidates near viewpoints the :class:`ViewpointHistory` blocked are skipped, and
    objects it gave up on get no tasks.
@@ -62,7 +64,10 @@ __all__ = [
     "generate_reconstruction_tasks",
     "incompleteness_scores",
     "look_at",
+    "neighbour_angles",
+    "neighbour_views",
     "orient_normals_by_scan",
+    "rotated_about",
     "sample_uniform_surface",
     "score_object",
     "visible_points",
@@ -102,7 +107,8 @@ class ReconstructionTask:
     in [0, 2 pi), phi elevation in [-pi/2, pi/2], positive up; the camera looks from the
     viewpoint toward ``target``, roll 0).  ``target``: the apex point q it aims at.
     ``coverage``: sum of normalised incompleteness scores it is expected to observe;
-    ``score_points``: how many points of the predicted cloud that is.
+    ``score_points``: how many points of the predicted cloud that is (the neighbour views' included
+    when ``neighbour_coverage``).
     """
 
     instance: int
@@ -113,6 +119,9 @@ class ReconstructionTask:
     target: tuple[float, float, float]
     coverage: float
     score_points: int
+    views: tuple[tuple[float, float, float, float, float], ...] = ()
+    """The hand-camera frames to take from the base, ``viewpoint`` first, then the neighbours that passed
+    the viewpoint's tests (``neighbour_views``); empty: ``viewpoint`` alone, as built before views."""
 
 
 VIEW_REJECTIONS: tuple[str, ...] = (
@@ -559,6 +568,87 @@ def _select_bases(
     return base, has
 
 
+def rotated_about(q: np.ndarray, cam: np.ndarray, theta: float, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cameras (A, 3) and yaws (A,) of ``cam`` turned by ``angles`` about the vertical axis through ``q``.
+
+    The camera keeps its height and horizontal distance to q, so it keeps looking at q with the same
+    elevation: the overlapping frames of one reconstruction view (the paper's "sufficient overlap
+    between adjacent scanning frames").
+    """
+    c, s_ = np.cos(angles), np.sin(angles)
+    vx, vy = cam[0] - q[0], cam[1] - q[1]
+    cams = np.column_stack([q[0] + c * vx - s_ * vy, q[1] + s_ * vx + c * vy, np.full(len(angles), cam[2])])
+    return cams, np.mod(theta + angles, _TWO_PI)
+
+
+def neighbour_angles(count: int, spread: float) -> np.ndarray:
+    """Turns of a view's neighbours about its target: +1, -1, +2, -2, ... times ``spread`` (``count`` - 1)."""
+    return np.array([sgn * k * spread for k in range(1, count) for sgn in (1.0, -1.0)][: max(count - 1, 0)])
+
+
+@dataclass(frozen=True, eq=False)
+class _Surroundings:
+    """What one object's camera tests look at: its predicted cloud, observed surface, the map's obstacles."""
+
+    tree: cKDTree  # the completed cloud C
+    footprint: cKDTree  # C's xy
+    scan: np.ndarray
+    scan_normals: np.ndarray
+    scan_tree: cKDTree | None
+    obstacles: _Obstacles
+    box: np.ndarray  # the object's xy box with the line-of-sight margin: its own cells block no sight line
+    params: ReconstructionParams
+
+    def clear_of_surface(self, cams: np.ndarray) -> np.ndarray:
+        return self.tree.query(cams, k=1)[0] >= self.params.camera_clearance_m
+
+    def outside_object(self, cams: np.ndarray) -> np.ndarray:
+        return ~behind_observed_surface(cams, self.scan, self.scan_normals, self.params.inside_test_radius_m,
+                                        scan_tree=self.scan_tree)
+
+    def over_free_floor(self, cams: np.ndarray) -> np.ndarray:
+        """The arm holds the camera over seen-free floor, or over the object itself (a table top seen from
+        above); a camera over an occupied or unknown cell elsewhere is inside a wall or another object (the
+        2D map only knows a wall's face: its inside is unknown)."""
+        res = self.obstacles.resolution
+        over_object = self.footprint.query(cams[:, :2], distance_upper_bound=res)[0] <= res
+        return self.obstacles.free_at(cams[:, 0], cams[:, 1]) | over_object
+
+    def sight_clear(self, cams: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return ~self.obstacles.segments_blocked(cams[:, :2], np.broadcast_to(q[:2], (len(cams), 2)), self.box)
+
+    def arm_holds(self, cams: np.ndarray, base: np.ndarray) -> np.ndarray:
+        """The arm reaches each camera from ``base`` and its segment crosses no occupied cell.
+
+        (Not ``base_behind_camera``: that rule picks the base for the viewpoint; a neighbour turned 12
+        degrees about the target leaves the base a little to the side of where it was behind the camera,
+        and the half-plane test dropped half of a small scene's neighbours for a body that barely edges
+        into the frame.)"""
+        d = np.hypot(cams[:, 0] - base[0], cams[:, 1] - base[1])
+        ok = (d >= self.params.arm_min_reach_m) & (d <= self.params.arm_reach_m)
+        idx = np.nonzero(ok)[0]
+        if idx.size:
+            ok[idx] = ~self.obstacles.segments_blocked(np.broadcast_to(base, (idx.size, 2)), cams[idx, :2], self.box)
+        return ok
+
+
+def neighbour_views(q: np.ndarray, cam: np.ndarray, theta: float, phi: float, base: np.ndarray,
+                    around: _Surroundings) -> np.ndarray:
+    """(k, 5) neighbours of the view (cam, theta, phi) of target q that pass the viewpoint's tests.
+
+    Each neighbour is taken from the same base: the arm must reach it, and the camera must be clear of
+    the predicted surface, outside the observed one, over free floor (not in a wall) and see q.
+    """
+    p = around.params
+    angles = neighbour_angles(p.views_per_task, np.radians(p.view_spread_deg))
+    if angles.size == 0:
+        return np.zeros((0, 5))
+    cams, thetas = rotated_about(q, cam, theta, angles)
+    ok = (around.clear_of_surface(cams) & around.outside_object(cams) & around.over_free_floor(cams)
+          & around.sight_clear(cams, q) & around.arm_holds(cams, base))
+    return np.column_stack([cams, thetas, np.full(len(angles), phi)])[ok]
+
+
 # ---------------------------------------------------------------------- selection
 def _select_viewpoints(
     obs: ObjectObservation,
@@ -578,12 +668,12 @@ def _select_viewpoints(
             ok = np.all(np.isfinite(pts), axis=1) & np.all(np.isfinite(nrm), axis=1)
             normals = orient_normals_by_scan(cloud, normals, sc.raw <= sc.dead_band, pts[ok], nrm[ok])
     tree = cKDTree(cloud)
-    footprint = cKDTree(cloud[:, :2])
     scan, scan_normals = _observed_with_normals(obs)
-    scan_tree = cKDTree(scan) if len(scan) else None
     allowed = planning.traversable & ~_object_block_mask(planning, cloud, params)
     m = params.los_object_margin_m
     box = np.array([cloud[:, 0].min() - m, cloud[:, 1].min() - m, cloud[:, 0].max() + m, cloud[:, 1].max() + m])
+    around = _Surroundings(tree, cKDTree(cloud[:, :2]), scan, scan_normals, cKDTree(scan) if len(scan) else None,
+                           obstacles, box, params)
     scores = sc.scores.copy()
     limit = params.max_tasks_per_object
     if obs.taken is not None and len(obs.taken):
@@ -618,19 +708,14 @@ def _select_viewpoints(
             if history is not None:
                 vps = np.column_stack([cams, theta, phi])
                 keep = passing(keep, ~history.is_blocked(obs.instance, vps), "history")
-            keep = passing(keep, tree.query(cams, k=1)[0] >= params.camera_clearance_m, "too_close")
-            keep = passing(keep, ~behind_observed_surface(cams, scan, scan_normals, params.inside_test_radius_m,
-                                                          scan_tree=scan_tree), "inside_object")
-            # the arm holds the camera over seen-free floor, or over the object itself (a table top seen
-            # from above); a camera over an occupied or unknown cell elsewhere is inside a wall or another
-            # object (the 2D map only knows a wall's face: its inside is unknown)
-            over_object = footprint.query(cams[:, :2], distance_upper_bound=obstacles.resolution)[0] <= obstacles.resolution
-            keep = passing(keep, obstacles.free_at(cams[:, 0], cams[:, 1]) | over_object, "not_over_free_floor")
+            keep = passing(keep, around.clear_of_surface(cams), "too_close")
+            keep = passing(keep, around.outside_object(cams), "inside_object")
+            keep = passing(keep, around.over_free_floor(cams), "not_over_free_floor")
             idx = np.nonzero(keep)[0]
             if idx.size:
-                los = obstacles.segments_blocked(cams[idx, :2], np.broadcast_to(q[:2], (idx.size, 2)), box)
-                rejected["line_of_sight"] += int(np.count_nonzero(los))
-                idx = idx[~los]
+                sight = around.sight_clear(cams[idx], q)
+                rejected["line_of_sight"] += int(np.count_nonzero(~sight))
+                idx = idx[sight]
             if idx.size == 0:
                 continue
             f, _, _ = camera_frames(theta[idx], phi[idx])
@@ -650,18 +735,25 @@ def _select_viewpoints(
         if cov < min_cov:
             rejected["low_coverage"] += reachable
             break
+        neighbours = neighbour_views(q, cam, float(th), float(ph), base, around)
+        if params.neighbour_coverage and len(neighbours):
+            covered = covered | visible_points(neighbours[:, :3], neighbours[:, 3], neighbours[:, 4], cloud, normals,
+                                               params).any(axis=0)
+            cov = float(scores[covered].sum())
         scores[covered] = 0.0
         bt = float(np.mod(np.arctan2(cam[1] - base[1], cam[0] - base[0]), _TWO_PI))
+        viewpoint = (float(cam[0]), float(cam[1]), float(cam[2]), float(th), float(ph))
         tasks.append(
             ReconstructionTask(
                 instance=int(obs.instance),
                 base_x=float(base[0]),
                 base_y=float(base[1]),
                 base_theta=0.0 if bt >= _TWO_PI else bt,
-                viewpoint=(float(cam[0]), float(cam[1]), float(cam[2]), float(th), float(ph)),
+                viewpoint=viewpoint,
                 target=(float(q[0]), float(q[1]), float(q[2])),
                 coverage=cov,
                 score_points=int(np.count_nonzero(covered & (sc.scores > 0))),
+                views=(viewpoint, *(tuple(float(v) for v in n) for n in neighbours)),
             )
         )
     return tasks, search

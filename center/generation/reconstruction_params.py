@@ -154,6 +154,17 @@ class ReconstructionParams:
     max_apex_tries: int = 24
     apex_exclusion_radius_m: float = 0.25
 
+    views_per_task: int = 3
+    """Hand-camera frames a task asks for (``ReconstructionTask.views``): its viewpoint and neighbours
+    rotated about the target's vertical axis by +1, -1, +2, ... times ``view_spread_deg``, each kept only
+    when it passes the viewpoint's own tests from the task's base. Why: the agent used to take the
+    neighbours unchecked, and near a wall they put the camera inside it (32 empty frames in a small
+    mission, an arm driven into a wall on a real robot)."""
+    view_spread_deg: float = 12.0
+    neighbour_coverage: bool = False
+    """Count what the kept neighbour views will see as covered when the object's next views are chosen
+    (False: only the viewpoint's own coverage counts, the neighbours' frames are a bonus)."""
+
     def __post_init__(self) -> None:
         if self.completeness_test not in ("mean_score", "coverage"):
             raise ValueError(f"completeness_test must be 'mean_score' or 'coverage', got {self.completeness_test!r}")
@@ -230,6 +241,10 @@ class ReconstructionParams:
             raise ValueError("max_tasks_per_object must be >= 0 and max_apex_tries >= 1")
         if self.max_objects_per_round is not None and self.max_objects_per_round < 0:
             raise ValueError("max_objects_per_round must be >= 0 or None")
+        if not 1 <= self.views_per_task <= 16:
+            raise ValueError(f"views_per_task must be in [1, 16] (a task's views on the wire), got {self.views_per_task}")
+        if not 0.0 < self.view_spread_deg < 90.0:
+            raise ValueError(f"view_spread_deg must be in (0, 90), got {self.view_spread_deg}")
 
     @property
     def apex_range_m(self) -> float:

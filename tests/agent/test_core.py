@@ -219,6 +219,25 @@ def test_reconstruction_task_scans_the_object_with_the_hand_camera(make_agent) -
     assert agent.stats.busy_s > 0.9 / 0.2
 
 
+def test_a_reconstruction_task_s_views_are_the_frames_taken_at_its_viewpoint(make_agent) -> None:
+    """The center plans the frames (``Task.views``, checked against its map); the agent takes exactly
+    those, in order, and none of its own rotated neighbours."""
+    agent, driver, out = make_agent(pose=(0.8, 3.4, 0.0), recon_frames=3, hand_period_s=0.5)
+    views = [(1.1, 2.5, 1.1, 0.0, -0.6), (1.1, 2.4, 1.0, 0.2, -0.5)]
+    task = Task(id="rec", kind=TaskKind.RECONSTRUCTION, x=0.8, y=2.5, theta=0.0, viewpoint=views[0],
+                target=(1.6, 2.5, 0.75), target_instance=1, route=[(0.8, 2.5)], views=views)
+    agent.on_path(_path(0, task))
+    run_for(agent, driver, 30.0)
+    assert agent.index == 1
+    hand = [f for f in out.of("depth") if f.sensor == "hand" and f.task_id == "rec"]
+    at_base = [f for f in hand if math.hypot(f.pose.x - 0.8, f.pose.y - 2.5) < 1e-6]
+    cams = [np.asarray(f.camera_pose)[:3, 3] for f in at_base]
+    distinct = [c for i, c in enumerate(cams) if i == 0 or not np.allclose(c, cams[i - 1])]  # the arm holds a view
+    assert len(distinct) == 2
+    for cam, view in zip(distinct, views, strict=True):
+        assert np.allclose(cam, view[:3], atol=1e-6)
+
+
 def test_a_restarted_agent_skips_what_the_center_counts_as_finished(make_agent) -> None:
     agent, _, _ = make_agent()
     tasks = [Task(id=i, kind=TaskKind.EXPLORATION, x=1.5, y=4.2, theta=0.0) for i in ("a", "b", "c")]

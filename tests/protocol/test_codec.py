@@ -27,7 +27,8 @@ def _messages() -> list[p.Message]:
             p.Task(id="t2", kind=p.TaskKind.EXPLORATION, x=1, y=2, theta=1.0, route=[(0.0, 0.0), (1.0, 2.0)],
                    theta_tolerance=0.4),
             p.Task(id="t3", kind=p.TaskKind.RECONSTRUCTION, x=1, y=2, theta=1.0, z=0.8, phi=-0.4,
-                   target_instance=5, viewpoint=(1.5, 2.2, 0.8, 1.0, -0.4), target=(2.0, 2.5, 0.5)),
+                   target_instance=5, viewpoint=(1.5, 2.2, 0.8, 1.0, -0.4), target=(2.0, 2.5, 0.5),
+                   views=[(1.5, 2.2, 0.8, 1.0, -0.4), (1.6, 2.1, 0.8, 1.2, -0.4)]),
         ]),
         p.LidarScan(mission_id="m", robot_id="r1", seq=9, sim_time=1.0, pose=POSE,
                     angles=np.linspace(-math.pi, math.pi, 360, dtype=np.float32),
@@ -100,6 +101,19 @@ def test_bad_heading_tolerance_is_refused(value: object) -> None:
     with pytest.raises(p.ProtocolError) as err:
         p.decode(msgpack.packb(raw), p.TaskPath)
     assert err.value.reason == "schema"
+
+
+@pytest.mark.parametrize("value", [[], [[0.0, 0.0, 1.0, 0.0, 0.0]] * 17, [[0.0, 0.0, 1.0, float("nan"), 0.0]],
+                                   [[0.0, 0.0, 1.0]], "views"])
+def test_bad_reconstruction_views_are_refused(value: object) -> None:
+    """A task's hand-camera views: 1 to 16 finite 5-DOF poses, or none at all (the agent's own)."""
+    raw = msgpack.unpackb(p.encode(_messages()[1]))
+    raw["tasks"][2]["views"] = value
+    with pytest.raises(p.ProtocolError) as err:
+        p.decode(msgpack.packb(raw), p.TaskPath)
+    assert err.value.reason == "schema"
+    raw["tasks"][2]["views"] = None
+    assert p.decode(msgpack.packb(raw), p.TaskPath).tasks[2].views is None
 
 
 def test_wildcard_robot_id_is_refused() -> None:

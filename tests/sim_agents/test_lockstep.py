@@ -8,6 +8,7 @@ from typing import Any
 
 import pytest
 
+from protocol import TaskKind
 from sim_agents.experiments.suite import SMALL_CAMERAS
 from sim_agents.lockstep import LockstepConfig, run_lockstep
 from sim_agents.scenes import generate_scene, two_room_scene
@@ -66,8 +67,11 @@ def test_reconstruction_tasks_raise_object_completeness() -> None:
     # the paper's exploration score: the view gain's fewer, closer views leave the explorers at 92 % of this
     # tiny scene's three objects, too near the ceiling for a margin between the two missions
     paper = {"w_gain": 0.0}
-    ours = run_lockstep(scene, LockstepConfig(robots=2, seed=0, mission=mission, exploration=paper), "ours",
-                        None).metrics
+    run = run_lockstep(scene, LockstepConfig(robots=2, seed=0, mission=mission, exploration=paper), "ours", None)
+    ours = run.metrics
+    # every reconstruction task names the hand camera's frames the center checked, its viewpoint first
+    recon = [t for r in run.core.robots.values() for t in r.path if t.kind is TaskKind.RECONSTRUCTION]
+    assert recon and all(t.views and tuple(t.views[0]) == tuple(t.viewpoint) for t in recon)
     nore = run_lockstep(scene, LockstepConfig(robots=2, seed=0, method="nore", mission=mission, exploration=paper),
                         "nore", None).metrics
     assert ours["terminated"] and nore["terminated"]

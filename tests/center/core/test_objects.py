@@ -162,7 +162,7 @@ def _task(task_id: str, plan: ReconPlan):
     from protocol import Task, TaskKind
 
     return Task(id=task_id, kind=TaskKind.RECONSTRUCTION, x=plan.x, y=plan.y, theta=plan.theta,
-                viewpoint=plan.viewpoint, target=plan.target, target_instance=plan.instance)
+                viewpoint=plan.viewpoint, target=plan.target, target_instance=plan.instance, views=plan.wire_views)
 
 
 def test_fill_views_come_from_the_least_complete_objects_with_none_pending(monkeypatch) -> None:
@@ -175,7 +175,7 @@ def test_fill_views_come_from_the_least_complete_objects_with_none_pending(monke
         calls.append(([o.instance for o in observations], params.tau))
         tasks = [SimpleNamespace(instance=o.instance, base_x=1.0, base_y=float(o.instance), base_theta=0.0,
                                  viewpoint=(1.2, float(o.instance), 0.8, 0.0, -0.3), target=(1.8, 2.0, 0.5),
-                                 coverage=2.0) for o in observations]
+                                 coverage=2.0, views=()) for o in observations]
         return SimpleNamespace(objects=[], tasks=tasks)
 
     comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
@@ -206,7 +206,8 @@ def test_fill_views_also_come_from_the_objects_nearest_each_waiting_robot(monkey
     def generator(observations, *_args, **_kw):
         seen.append([o.instance for o in observations])
         tasks = [SimpleNamespace(instance=o.instance, base_x=0.0, base_y=0.0, base_theta=0.0,
-                                 viewpoint=(0.0, 0.0, 0.8, 0.0, -0.3), target=(0.5, 0.0, 0.5), coverage=1.0)
+                                 viewpoint=(0.0, 0.0, 0.8, 0.0, -0.3), target=(0.5, 0.0, 0.5), coverage=1.0,
+                                 views=())
                  for o in observations]
         return SimpleNamespace(objects=[], tasks=tasks)
 
@@ -241,6 +242,21 @@ def test_a_lost_robots_view_is_offered_again_unless_its_object_got_complete(monk
     comp.task_created(task.model_copy(update={"id": "t5"}))
     comp.task_released(task.model_copy(update={"id": "t5"}))
     assert comp.plan(None, None) == []
+
+
+def test_a_lost_robots_view_is_offered_again_with_its_frames(monkeypatch) -> None:
+    """The hand camera's frames the center checked go with the plan: on the wire, back from a lost robot's
+    task, and out again; a plan without them sends none (the agent takes its own)."""
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    comp.states[5].dirty = False
+    views = ((1.2, 2.0, 0.8, 0.0, -0.3), (1.25, 2.1, 0.8, 0.2, -0.3))
+    plan = ReconPlan(5, 1.0, 2.0, 0.0, views[0], (1.8, 2.0, 0.5), 3.0, views)
+    task = _task("t4", plan)
+    assert task.views == [views[0], views[1]]
+    comp.task_created(task)
+    comp.task_released(task)
+    assert [p.views for p in comp.plan(None, None)] == [views]
+    assert ReconPlan(5, 1.0, 2.0, 0.0, views[0], (1.8, 2.0, 0.5), 3.0).wire_views is None
 
 
 def test_get_objects_says_why_an_incomplete_object_gets_no_view(monkeypatch) -> None:

@@ -16,7 +16,9 @@ from center.generation import (
     camera_frames,
     estimate_normals,
     generate_reconstruction_tasks,
+    neighbour_angles,
     orient_normals_by_scan,
+    rotated_about,
     score_object,
     visible_points,
 )
@@ -179,6 +181,66 @@ def test_wall_next_to_object_rejects_bases_behind_it(full, half) -> None:
         disc = np.column_stack([t.base_x + 0.3 * np.cos(ang), t.base_y + 0.3 * np.sin(ang)])
         iy, ix = g.world_to_cell(disc)
         assert np.all(g.state()[iy, ix] == FREE)
+
+
+def test_a_task_names_its_views_the_viewpoint_first_each_looking_at_the_target(full, half, room) -> None:
+    """The hand camera's frames of a task: the viewpoint, then neighbours turned +12 and -12 degrees about
+    the target's vertical axis (same height and horizontal distance, so the same elevation), each within
+    the arm's reach of the task's base and over seen-free floor."""
+    p = ReconstructionParams()
+    res = run([ObjectObservation(1, "box", half)], FixedCompleter(full), room)
+    g, _ = room
+    assert res.tasks
+    for t in res.tasks:
+        assert 1 <= len(t.views) <= p.views_per_task
+        assert t.views[0] == t.viewpoint
+        v = np.asarray(t.views)
+        q = np.asarray(t.target)
+        dist = np.hypot(v[:, 0] - q[0], v[:, 1] - q[1])
+        assert np.allclose(dist, dist[0]) and np.allclose(v[:, 2], t.viewpoint[2]) and np.allclose(v[:, 4], t.viewpoint[4])
+        assert np.allclose(np.cos(v[:, 3]), (q[0] - v[:, 0]) / dist, atol=1e-6)  # each looks at the target
+        reach = np.hypot(v[:, 0] - t.base_x, v[:, 1] - t.base_y)
+        assert np.all((reach >= p.arm_min_reach_m - 1e-9) & (reach <= p.arm_reach_m + 1e-9))
+        iy, ix = g.world_to_cell(v[:, :2])
+        assert np.all(g.state()[iy, ix] == FREE)
+        turns = np.mod(v[1:, 3] - v[0, 3] + np.pi, 2 * np.pi) - np.pi
+        assert set(np.round(np.degrees(turns), 6)) <= {12.0, -12.0}
+    assert max(len(t.views) for t in res.tasks) == 3  # in the open room the neighbours are kept
+    one = run([ObjectObservation(1, "box", half)], FixedCompleter(full), room, views_per_task=1)
+    assert all(t.views == (t.viewpoint,) for t in one.tasks)
+
+
+def test_a_neighbour_view_in_a_wall_is_left_out(full, half) -> None:
+    """A wall 0.3 m behind the box's unseen face: a viewpoint in the gap has a neighbour, turned about the
+    target, inside the wall. The task leaves it out (the agent used to take it: an empty frame, and on a
+    real robot an arm driven into the wall); every view it keeps is over seen-free floor."""
+    wall = (3.6, 0.0, 3.75, 4.0)
+    g = make_grid([(0, 0, 6, 4)], ROOM_WALLS + [BOX_FOOT, wall])
+    pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
+    res = generate_reconstruction_tasks([ObjectObservation(1, "box", half)], FixedCompleter(full), pg,
+                                        ReconstructionParams(), occupancy=g)
+    assert res.tasks
+    dropped_in_wall = 0
+    for t in res.tasks:
+        kept = np.asarray(t.views)
+        iy, ix = g.world_to_cell(kept[:, :2])
+        assert np.all(g.state()[iy, ix] == FREE)
+        vp = np.asarray(t.viewpoint)
+        unchecked, _ = rotated_about(np.asarray(t.target), vp[:3], vp[3], neighbour_angles(3, np.radians(12.0)))
+        iy, ix = g.world_to_cell(unchecked[:, :2])
+        dropped_in_wall += int(np.count_nonzero(g.state()[iy, ix] == OCCUPIED))
+    assert dropped_in_wall >= 1
+
+
+def test_neighbour_coverage_counts_what_the_neighbours_see(full, half, room) -> None:
+    """With ``neighbour_coverage`` the first task (chosen by its viewpoint's own coverage, so the same one)
+    counts its neighbours' frames as covered too: more score points, and the next views aim elsewhere."""
+    obs = [ObjectObservation(1, "box", half)]
+    alone = run(obs, FixedCompleter(full), room)
+    counted = run(obs, FixedCompleter(full), room, neighbour_coverage=True)
+    assert alone.tasks[0].viewpoint == counted.tasks[0].viewpoint and len(counted.tasks[0].views) > 1
+    assert counted.tasks[0].score_points > alone.tasks[0].score_points
+    assert counted.tasks[0].coverage > alone.tasks[0].coverage
 
 
 def test_unreachable_object_gets_no_tasks(full, half) -> None:
@@ -449,6 +511,10 @@ def test_params_validation() -> None:
         ReconstructionParams(arm_min_height=1.5)
     with pytest.raises(ValueError):
         ReconstructionParams(cone_half_angle_deg=95)
+    for bad in ({"views_per_task": 0}, {"views_per_task": 17}, {"view_spread_deg": 0.0},
+                {"view_spread_deg": float("nan")}):
+        with pytest.raises(ValueError, match="views_per_task|view_spread_deg"):
+            ReconstructionParams(**bad)
     assert ReconstructionParams().apex_range_m == pytest.approx(3.0)
 
 
