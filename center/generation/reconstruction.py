@@ -637,15 +637,26 @@ def neighbour_views(q: np.ndarray, cam: np.ndarray, theta: float, phi: float, ba
     """(k, 5) neighbours of the view (cam, theta, phi) of target q that pass the viewpoint's tests.
 
     Each neighbour is taken from the same base: the arm must reach it, and the camera must be clear of
-    the predicted surface, outside the observed one, over free floor (not in a wall) and see q.
+    the predicted surface, outside the observed one, over free floor (not in a wall) and see q. A
+    neighbour that fails is tried again at ``neighbour_retry_fraction`` of its turn (nearer the
+    viewpoint, which passed), and left out when that fails too.
     """
     p = around.params
     angles = neighbour_angles(p.views_per_task, np.radians(p.view_spread_deg))
     if angles.size == 0:
         return np.zeros((0, 5))
-    cams, thetas = rotated_about(q, cam, theta, angles)
-    ok = (around.clear_of_surface(cams) & around.outside_object(cams) & around.over_free_floor(cams)
-          & around.sight_clear(cams, q) & around.arm_holds(cams, base))
+
+    def passing(turns: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        cams, thetas = rotated_about(q, cam, theta, turns)
+        ok = (around.clear_of_surface(cams) & around.outside_object(cams) & around.over_free_floor(cams)
+              & around.sight_clear(cams, q) & around.arm_holds(cams, base))
+        return cams, thetas, ok
+
+    cams, thetas, ok = passing(angles)
+    if p.neighbour_retry_fraction > 0.0 and not ok.all():
+        again = np.nonzero(~ok)[0]
+        c2, t2, ok2 = passing(angles[again] * p.neighbour_retry_fraction)
+        cams[again[ok2]], thetas[again[ok2]], ok[again[ok2]] = c2[ok2], t2[ok2], True
     return np.column_stack([cams, thetas, np.full(len(angles), phi)])[ok]
 
 

@@ -161,6 +161,8 @@ class ReconstructionParams:
     neighbours unchecked, and near a wall they put the camera inside it (32 empty frames in a small
     mission, an arm driven into a wall on a real robot)."""
     view_spread_deg: float = 12.0
+    neighbour_retry_fraction: float = 0.5
+    """A neighbour view that fails a test is tried again turned this share of its angle (0: left out)."""
     neighbour_coverage: bool = False
     """Count what the kept neighbour views will see as covered when the object's next views are chosen
     (False: only the viewpoint's own coverage counts, the neighbours' frames are a bonus)."""
@@ -243,6 +245,8 @@ class ReconstructionParams:
             raise ValueError("max_objects_per_round must be >= 0 or None")
         if not 1 <= self.views_per_task <= 16:
             raise ValueError(f"views_per_task must be in [1, 16] (a task's views on the wire), got {self.views_per_task}")
+        if not 0.0 <= self.neighbour_retry_fraction < 1.0:
+            raise ValueError(f"neighbour_retry_fraction must be in [0, 1), got {self.neighbour_retry_fraction}")
         if not 0.0 < self.view_spread_deg < 90.0:
             raise ValueError(f"view_spread_deg must be in (0, 90), got {self.view_spread_deg}")
 

@@ -204,32 +204,45 @@ def test_a_task_names_its_views_the_viewpoint_first_each_looking_at_the_target(f
         iy, ix = g.world_to_cell(v[:, :2])
         assert np.all(g.state()[iy, ix] == FREE)
         turns = np.mod(v[1:, 3] - v[0, 3] + np.pi, 2 * np.pi) - np.pi
-        assert set(np.round(np.degrees(turns), 6)) <= {12.0, -12.0}
+        assert set(np.round(np.degrees(turns), 6)) <= {12.0, -12.0, 6.0, -6.0}  # 6: turned back from a wall
     assert max(len(t.views) for t in res.tasks) == 3  # in the open room the neighbours are kept
     one = run([ObjectObservation(1, "box", half)], FixedCompleter(full), room, views_per_task=1)
     assert all(t.views == (t.viewpoint,) for t in one.tasks)
 
 
-def test_a_neighbour_view_in_a_wall_is_left_out(full, half) -> None:
-    """A wall 0.3 m behind the box's unseen face: a viewpoint in the gap has a neighbour, turned about the
-    target, inside the wall. The task leaves it out (the agent used to take it: an empty frame, and on a
-    real robot an arm driven into the wall); every view it keeps is over seen-free floor."""
-    wall = (3.6, 0.0, 3.75, 4.0)
+def test_a_neighbour_view_in_a_wall_is_turned_back_or_left_out(full, half) -> None:
+    """A wall 0.35 m behind the box's unseen face: a viewpoint in the gap has a neighbour, turned 12 degrees
+    about the target, inside the wall. The task tries it again at half the turn, and leaves it out when that
+    fails too (the agent used to take it: an empty frame, and on a real robot an arm driven into the wall);
+    every view it keeps is over seen-free floor."""
+    wall = (3.65, 0.0, 3.8, 4.0)
     g = make_grid([(0, 0, 6, 4)], ROOM_WALLS + [BOX_FOOT, wall])
     pg = PlanningGrid.from_occupancy(g, robot_radius=0.3, coarse_resolution=0.1)
-    res = generate_reconstruction_tasks([ObjectObservation(1, "box", half)], FixedCompleter(full), pg,
-                                        ReconstructionParams(), occupancy=g)
-    assert res.tasks
-    dropped_in_wall = 0
-    for t in res.tasks:
+    obs = [ObjectObservation(1, "box", half)]
+
+    def tasks(**kw):
+        return generate_reconstruction_tasks(obs, FixedCompleter(full), pg, ReconstructionParams(**kw), occupancy=g).tasks
+
+    retried, plain = tasks(), tasks(neighbour_retry_fraction=0.0)
+    assert retried and [t.viewpoint for t in retried] == [t.viewpoint for t in plain]
+    in_wall = 0
+    for t in retried:
         kept = np.asarray(t.views)
         iy, ix = g.world_to_cell(kept[:, :2])
         assert np.all(g.state()[iy, ix] == FREE)
         vp = np.asarray(t.viewpoint)
         unchecked, _ = rotated_about(np.asarray(t.target), vp[:3], vp[3], neighbour_angles(3, np.radians(12.0)))
         iy, ix = g.world_to_cell(unchecked[:, :2])
-        dropped_in_wall += int(np.count_nonzero(g.state()[iy, ix] == OCCUPIED))
-    assert dropped_in_wall >= 1
+        in_wall += int(np.count_nonzero(g.state()[iy, ix] == OCCUPIED))
+    assert in_wall >= 1
+
+    def turns(t) -> set[float]:
+        v = np.asarray(t.views)
+        return set(np.round(np.degrees(np.mod(v[1:, 3] - v[0, 3] + np.pi, 2 * np.pi) - np.pi), 6))
+
+    assert set().union(*(turns(t) for t in retried)) == {6.0, 12.0, -12.0}  # one turned back to 6 degrees
+    assert set().union(*(turns(t) for t in plain)) == {12.0, -12.0}
+    assert sum(len(t.views) for t in retried) == sum(len(t.views) for t in plain) + 1
 
 
 def test_neighbour_coverage_counts_what_the_neighbours_see(full, half, room) -> None:
@@ -512,8 +525,8 @@ def test_params_validation() -> None:
     with pytest.raises(ValueError):
         ReconstructionParams(cone_half_angle_deg=95)
     for bad in ({"views_per_task": 0}, {"views_per_task": 17}, {"view_spread_deg": 0.0},
-                {"view_spread_deg": float("nan")}):
-        with pytest.raises(ValueError, match="views_per_task|view_spread_deg"):
+                {"view_spread_deg": float("nan")}, {"neighbour_retry_fraction": 1.0}):
+        with pytest.raises(ValueError, match="views_per_task|view_spread_deg|neighbour_retry_fraction"):
             ReconstructionParams(**bad)
     assert ReconstructionParams().apex_range_m == pytest.approx(3.0)
 
