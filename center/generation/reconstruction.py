@@ -65,7 +65,6 @@ __all__ = [
     "incompleteness_scores",
     "look_at",
     "neighbour_angles",
-    "neighbour_views",
     "orient_normals_by_scan",
     "rotated_about",
     "sample_uniform_surface",
@@ -121,7 +120,7 @@ class ReconstructionTask:
     score_points: int
     views: tuple[tuple[float, float, float, float, float], ...] = ()
     """The hand-camera frames to take from the base, ``viewpoint`` first, then the neighbours that passed
-    the viewpoint's tests (``neighbour_views``); empty: ``viewpoint`` alone, as built before views."""
+    the viewpoint's tests (``_neighbour_views``); empty: ``viewpoint`` alone, as built before views."""
 
 
 VIEW_REJECTIONS: tuple[str, ...] = (
@@ -622,8 +621,8 @@ class _Surroundings:
 
         (Not ``base_behind_camera``: that rule picks the base for the viewpoint; a neighbour turned 12
         degrees about the target leaves the base a little to the side of where it was behind the camera,
-        and the half-plane test dropped half of a small scene's neighbours for a body that barely edges
-        into the frame.)"""
+        and the half-plane test dropped 11 of the two-room mission's 24 neighbours for a body that barely
+        edges into the frame.)"""
         d = np.hypot(cams[:, 0] - base[0], cams[:, 1] - base[1])
         ok = (d >= self.params.arm_min_reach_m) & (d <= self.params.arm_reach_m)
         idx = np.nonzero(ok)[0]
@@ -632,7 +631,7 @@ class _Surroundings:
         return ok
 
 
-def neighbour_views(q: np.ndarray, cam: np.ndarray, theta: float, phi: float, base: np.ndarray,
+def _neighbour_views(q: np.ndarray, cam: np.ndarray, theta: float, phi: float, base: np.ndarray,
                     around: _Surroundings) -> np.ndarray:
     """(k, 5) neighbours of the view (cam, theta, phi) of target q that pass the viewpoint's tests.
 
@@ -746,7 +745,7 @@ def _select_viewpoints(
         if cov < min_cov:
             rejected["low_coverage"] += reachable
             break
-        neighbours = neighbour_views(q, cam, float(th), float(ph), base, around)
+        neighbours = _neighbour_views(q, cam, float(th), float(ph), base, around)
         if params.neighbour_coverage and len(neighbours):
             covered = covered | visible_points(neighbours[:, :3], neighbours[:, 3], neighbours[:, 4], cloud, normals,
                                                params).any(axis=0)
