@@ -19,6 +19,7 @@ import json
 import multiprocessing
 import os
 import queue
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -276,9 +277,25 @@ _PROGRESS: Any = None
 """The worker's queue for (key, sim_s) progress reports (set by the pool initializer)."""
 
 
-def _init_worker(progress_queue: Any) -> None:
+def _exit_with_parent(parent: int, period_s: float = 1.0) -> None:
+    """End this worker once the suite's process is gone (killed, or stopped by SIGTERM).
+
+    Why: the pool never stops a running worker, and an orphaned one goes on taking runs from the queue
+    it still holds: two workers of a killed suite ran beside the next one for two hours (session 30).
+    """
+    def watch() -> None:
+        while True:
+            time.sleep(period_s)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _init_worker(progress_queue: Any, parent: int) -> None:
     global _PROGRESS
     _PROGRESS = progress_queue
+    _exit_with_parent(parent)
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = "1"
     try:
@@ -513,7 +530,7 @@ def _run_pool(suite: Suite, todo: list[RunSpec], out_dir: Path, runs_dir: Path, 
     sim_now: dict[str, float] = {}
     try:
         with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(progress_queue,)) as pool:
+                                 initargs=(progress_queue, os.getpid())) as pool:
             futures: dict[Future[dict[str, Any]], RunSpec] = {
                 pool.submit(execute_run, spec, suite.overrides, suite.max_sim_s, str(runs_dir), need[spec.size],
                             config): spec for spec in todo}

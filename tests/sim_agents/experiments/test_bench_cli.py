@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -112,3 +116,59 @@ def test_a_config_file_reaches_every_run_and_bad_ones_are_usage_errors(tmp_path,
         err = capsys.readouterr().err
         assert len(err.strip().splitlines()) == 1 and says in err, err
     assert not (tmp_path / "o").exists()  # nothing ran
+
+
+def _pool_workers(root: int) -> list[int]:
+    """Pids of the process pool's workers under ``root`` (from /proc: their command line runs spawn_main)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [root]
+    while todo:
+        for pid in children.get(todo.pop(), []):
+            todo.append(pid)
+            try:
+                if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    found.append(pid)
+            except OSError:
+                continue
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def test_a_killed_suite_takes_its_workers_with_it(tmp_path) -> None:
+    """SIGKILL the suite while its worker runs a mission: the worker ends within seconds instead of going on
+    with the runs it holds (the pool never stops a running worker)."""
+    proc = subprocess.Popen([sys.executable, "-m", "asyncscan", "bench", "--suite", "smoke", "--jobs", "1",
+                             "--no-progress", "--out", str(tmp_path / "b")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while not workers and time.monotonic() < deadline:
+            time.sleep(0.2)
+            workers = _pool_workers(proc.pid)
+        assert workers, "no pool worker started"
+        time.sleep(2.0)  # inside its first run
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+        deadline = time.monotonic() + 10
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not [w for w in workers if _alive(w)], "workers outlived the suite"
+    finally:
+        for w in workers:
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
