@@ -238,8 +238,8 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
           completer_name: str = "learned", rounds: int = 1) -> dict[str, Any]:
     """Replay reconstruction-task generation on a saved final state, rendering its tasks, ``rounds`` times.
 
-    Every object of the state is assessed each round (no viewpoint history); each task's frames (the
-    agent's ``reconstruction_views``) are rendered with the simulated hand camera, the arm clamped as the
+    Every object of the state is assessed each round (no viewpoint history); each task's frames (its
+    ``views``, as the agent takes them) are rendered with the simulated hand camera, the arm clamped as the
     simulated body clamps it, the hit points join their objects' scans (2 cm voxels) and the next round
     generates on those.  Returns the O-Comp points gained (against the saved scans) per round.  A proxy
     of what the tasks add, without driving: TSDF fusion and depth noise are left out.
@@ -247,8 +247,6 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
     import math
     import pickle
 
-    from agent.core import reconstruction_views
-    from agent.params import AgentParams
     from center.core.objects import make_completer
     from center.generation import ObjectObservation, ReconstructionParams, generate_reconstruction_tasks
     from center.planning import PlanningGrid
@@ -260,7 +258,6 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
         st = pickle.load(f)
     scene = generate_scene(size, seed)
     spec_body = BodySpec(**body)
-    agent = AgentParams()
     planning = PlanningGrid.from_occupancy(st["grid"], robot_radius=st["robot_radius"],
                                            coarse_resolution=st["planning_resolution"])
     scans = {int(i): np.asarray(p, dtype=np.float64) for i, _, p, _ in st["observations"]}
@@ -299,8 +296,7 @@ def probe(state_path: Path, size: str, seed: int, overrides: dict[str, Any], bod
         if not result.tasks:
             break
         for t in result.tasks:
-            for vp in t.views or reconstruction_views(t.viewpoint, t.target, agent.recon_frames,
-                                                      math.radians(agent.recon_spread_deg)):
+            for vp in t.views:
                 x, y, z, th, ph = vp
                 d = math.hypot(x - t.base_x, y - t.base_y)
                 if d > spec_body.arm_reach_m:

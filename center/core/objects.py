@@ -101,7 +101,7 @@ class ReconPlan:
     @property
     def wire_views(self) -> list[tuple[float, float, float, float, float]] | None:
         """``Task.views``: None when there are none (the agent takes its own)."""
-        return [tuple(v) for v in self.views] or None  # type: ignore[misc]
+        return list(self.views) or None
 
 
 def tsdf_params(params: MissionParams) -> TSDFParams:

@@ -118,9 +118,9 @@ class ReconstructionTask:
     target: tuple[float, float, float]
     coverage: float
     score_points: int
-    views: tuple[tuple[float, float, float, float, float], ...] = ()
+    views: tuple[tuple[float, float, float, float, float], ...]
     """The hand-camera frames to take from the base, ``viewpoint`` first, then the neighbours that passed
-    the viewpoint's tests (``_neighbour_views``); empty: ``viewpoint`` alone, as built before views."""
+    the viewpoint's tests (``_neighbour_views``)."""
 
 
 VIEW_REJECTIONS: tuple[str, ...] = (

@@ -94,24 +94,22 @@ def test_bad_pose_is_refused(field: str, value: object) -> None:
     assert err.value.reason == "schema"
 
 
-@pytest.mark.parametrize("value", [-0.1, 3.5, float("nan"), "wide"])
-def test_bad_heading_tolerance_is_refused(value: object) -> None:
+@pytest.mark.parametrize(("task", "field", "value"), [
+    *((1, "theta_tolerance", v) for v in (-0.1, 3.5, float("nan"), "wide")),
+    # a task's hand-camera views: 1 to 16 finite 5-DOF poses, or none at all (the agent's own)
+    *((2, "views", v) for v in ([], [[0.0, 0.0, 1.0, 0.0, 0.0]] * 17, [[0.0, 0.0, 1.0, float("nan"), 0.0]],
+                               [[0.0, 0.0, 1.0]], "views")),
+])
+def test_bad_task_field_is_refused(task: int, field: str, value: object) -> None:
     raw = msgpack.unpackb(p.encode(_messages()[1]))
-    raw["tasks"][1]["theta_tolerance"] = value
+    raw["tasks"][task][field] = value
     with pytest.raises(p.ProtocolError) as err:
         p.decode(msgpack.packb(raw), p.TaskPath)
     assert err.value.reason == "schema"
 
 
-@pytest.mark.parametrize("value", [[], [[0.0, 0.0, 1.0, 0.0, 0.0]] * 17, [[0.0, 0.0, 1.0, float("nan"), 0.0]],
-                                   [[0.0, 0.0, 1.0]], "views"])
-def test_bad_reconstruction_views_are_refused(value: object) -> None:
-    """A task's hand-camera views: 1 to 16 finite 5-DOF poses, or none at all (the agent's own)."""
+def test_a_reconstruction_task_may_name_no_views() -> None:
     raw = msgpack.unpackb(p.encode(_messages()[1]))
-    raw["tasks"][2]["views"] = value
-    with pytest.raises(p.ProtocolError) as err:
-        p.decode(msgpack.packb(raw), p.TaskPath)
-    assert err.value.reason == "schema"
     raw["tasks"][2]["views"] = None
     assert p.decode(msgpack.packb(raw), p.TaskPath).tasks[2].views is None
 
