@@ -116,31 +116,6 @@ def end_heading(waypoints: np.ndarray, start: tuple[float, float, float], theta:
     return theta + max(-tolerance, min(tolerance, off))
 
 
-def reconstruction_views(
-    viewpoint: tuple[float, float, float, float, float],
-    target: tuple[float, float, float] | None,
-    count: int,
-    spread: float,
-) -> list[tuple[float, float, float, float, float]]:
-    """The viewpoint and neighbours rotated about the target's vertical axis, all looking at it.
-
-    Neighbouring frames overlap (the paper's reconstructor scans "with sufficient overlap between
-    adjacent scanning frames"); without a target the neighbours only turn the camera's yaw.
-    """
-    x, y, z, theta, phi = viewpoint
-    offsets = [0.0] + [s * k * spread for k in range(1, count) for s in (1, -1)][: count - 1]
-    views = []
-    for a in offsets:
-        if target is None:
-            views.append((x, y, z, theta + a, phi))
-            continue
-        tx, ty, _ = target
-        c, s_ = math.cos(a), math.sin(a)
-        vx, vy = x - tx, y - ty
-        views.append((tx + c * vx - s_ * vy, ty + s_ * vx + c * vy, z, theta + a, phi))
-    return views
-
-
 class AgentCore:
     """Executes a robot's task path on a ``Driver`` and reports through ``send``."""
 
@@ -392,12 +367,10 @@ class AgentCore:
             self._emit_lidar(now)
             self._track_turn(now)
             return
-        if task.kind is TaskKind.RECONSTRUCTION and task.viewpoint is not None:
-            # the center's views were checked against its map (none in a wall); a task without them
-            # (a center that does not plan them) gets the agent's own neighbours, unchecked
-            views = [tuple(v) for v in task.views] if task.views else reconstruction_views(
-                task.viewpoint, task.target, self.params.recon_frames, math.radians(self.params.recon_spread_deg))
-            self._progress = _Progress(phase=Phase.SWEEPING, until=now, views=views)
+        if task.kind is TaskKind.RECONSTRUCTION:
+            # exactly the center's frames: each checked against its map (none in a wall or the object)
+            assert task.views is not None  # the wire model refuses a reconstruction task without them
+            self._progress = _Progress(phase=Phase.SWEEPING, until=now, views=[tuple(v) for v in task.views])
         else:
             tilts = self.driver.head_tilts(self.params.sweep_frames)
             self._progress = _Progress(phase=Phase.SWEEPING, until=now, tilts=list(tilts))

@@ -25,11 +25,6 @@ class AgentParams:
     """Head frames during the initial 360-degree turn."""
     hand_period_s: float = 0.5
     """Hand-camera frames while a reconstructor moves around its object (continuous, overlapping)."""
-    recon_frames: int = 3
-    """Frames at a reconstruction viewpoint whose task names no ``views`` (the center plans them): the
-    viewpoint itself and neighbours rotated about the target."""
-    recon_spread_deg: float = 12.0
-    """Rotation about the target's vertical axis between those neighbouring frames."""
     reroute_wait_s: float = 3.0
     """After a failed task, how long to wait for the center's routes from where the robot stopped before
     driving the next route from its far start anyway (a center that is away sends none)."""
@@ -63,8 +58,8 @@ class AgentParams:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.sweep_frames < 1 or self.turnaround_frames < 1 or self.recon_frames < 1:
-            raise ValueError("sweep_frames, turnaround_frames and recon_frames must be >= 1")
+        if self.sweep_frames < 1 or self.turnaround_frames < 1:
+            raise ValueError("sweep_frames and turnaround_frames must be >= 1")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> AgentParams:

@@ -104,8 +104,8 @@ class Task(WireModel):
         Field(default=None, min_length=1, max_length=16)
     """A reconstruction task's hand-camera views (x, y, z, theta, phi), ``viewpoint`` first: the overlapping
     frames the arm takes from the base pose, each checked by the center like the viewpoint (not in a wall
-    or the object, sight line clear, within the arm's reach). None: the agent takes ``viewpoint`` and its
-    own neighbours rotated about ``target``."""
+    or the object, sight line clear, within the arm's reach). Required on a reconstruction task, refused on
+    any other: the agent takes exactly these frames and plans none of its own."""
     route: list[tuple[FiniteFloat, FiniteFloat]] = Field(default_factory=list, max_length=20_000)
     mode: Mode | None = None
     """The mode to run it in; None = the kind's own (exploration: explorer, reconstruction: reconstructor).
@@ -118,6 +118,21 @@ class Task(WireModel):
     """Radians either side of ``theta`` the base may end at: an exploration view's camera still frames all
     the frontier it is meant to observe anywhere in that range, so the robot turns only as far as the
     range's near edge (in-place turns are a third of a robot's standing time). None: exactly ``theta``."""
+
+    @model_validator(mode="after")
+    def _camera_fields_match_kind(self) -> Task:
+        """A reconstruction task is the arm's frames at one base pose: without its viewpoint, target and
+        views an agent could only guess them (unchecked against the center's map); another kind's views
+        would never be taken."""
+        if self.kind is TaskKind.RECONSTRUCTION:
+            missing = [name for name in ("viewpoint", "target", "views") if getattr(self, name) is None]
+            if missing:
+                raise ValueError(f"reconstruction task {self.id!r} names no {', '.join(missing)}")
+            if tuple(self.views[0]) != tuple(self.viewpoint):
+                raise ValueError(f"reconstruction task {self.id!r}: its first view is not its viewpoint")
+        elif self.views is not None:
+            raise ValueError(f"{self.kind} task {self.id!r} names views: only a reconstruction task has them")
+        return self
 
     @property
     def run_mode(self) -> Mode:

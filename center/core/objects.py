@@ -88,8 +88,8 @@ class ReconPlan:
     viewpoint: tuple[float, float, float, float, float]
     target: tuple[float, float, float]
     coverage: float
-    views: tuple[tuple[float, float, float, float, float], ...] = ()
-    """The hand-camera frames, ``viewpoint`` first (``ReconstructionTask.views``); empty: the agent's own."""
+    views: tuple[tuple[float, float, float, float, float], ...]
+    """The hand-camera frames, ``viewpoint`` first (``ReconstructionTask.views``): ``Task.views``."""
 
     @classmethod
     def of(cls, task: Any) -> ReconPlan:
@@ -99,9 +99,9 @@ class ReconPlan:
                    float(task.coverage), tuple(tuple(float(x) for x in v) for v in task.views))
 
     @property
-    def wire_views(self) -> list[tuple[float, float, float, float, float]] | None:
-        """``Task.views``: None when there are none (the agent takes its own)."""
-        return list(self.views) or None
+    def wire_views(self) -> list[tuple[float, float, float, float, float]]:
+        """``Task.views``, as the wire model takes them."""
+        return list(self.views)
 
 
 def tsdf_params(params: MissionParams) -> TSDFParams:
@@ -322,10 +322,10 @@ class ObjectReconstruction:
         """A task of a lost robot: withdrawn from it, its viewpoint offered to the others."""
         info = self._task_info.get(task.id)
         self.task_withdrawn(task.id)
-        if info is None or task.viewpoint is None or task.target is None:
+        if info is None or task.views is None:  # not one of this mission's reconstruction tasks
             return
         plan = ReconPlan(info[0], task.x, task.y, task.theta, tuple(task.viewpoint), tuple(task.target), 0.0,
-                         tuple(tuple(v) for v in task.views or ()))
+                         tuple(tuple(v) for v in task.views))
         self._released.append((plan, self._offers()))
 
     def _offers(self) -> int:

@@ -144,7 +144,9 @@ def test_backing_out_can_be_turned_off(make_agent) -> None:
 def test_reconstruction_task_switches_mode(make_agent) -> None:
     agent, driver, out = make_agent()
     x, y, _ = driver.pose()
-    task = Task(id="r", kind=TaskKind.RECONSTRUCTION, x=x + 0.5, y=y, theta=0.0, z=0.8, phi=0.0)
+    view = (x + 0.8, y, 0.8, 0.0, 0.0)
+    task = Task(id="r", kind=TaskKind.RECONSTRUCTION, x=x + 0.5, y=y, theta=0.0, z=0.8, phi=0.0, viewpoint=view,
+                target=(x + 1.3, y, 0.8), views=[view])
     agent.on_path(_path(0, task))
     run_for(agent, driver, 2.0)
     assert agent.mode is Mode.RECONSTRUCTOR and agent.robot_state() is RobotState.SWITCHING
@@ -195,11 +197,12 @@ def test_status_is_periodic_and_lidar_streams_while_moving(make_agent) -> None:
 
 
 def test_reconstruction_task_scans_the_object_with_the_hand_camera(make_agent) -> None:
-    agent, driver, out = make_agent(pose=(0.8, 3.4, 0.0), recon_frames=3, hand_period_s=0.5)
-    # look at the table (instance 1, centred at (2.0, 2.5), top at 0.75 m) from its west side
-    task = Task(id="rec", kind=TaskKind.RECONSTRUCTION, x=0.8, y=2.5, theta=0.0,
-                viewpoint=(1.1, 2.5, 1.1, 0.0, -0.6), target=(1.6, 2.5, 0.75), target_instance=1,
-                route=[(0.8, 2.5)])
+    agent, driver, out = make_agent(pose=(0.8, 3.4, 0.0), hand_period_s=0.5)
+    # look at the table (instance 1, centred at (2.0, 2.5), top at 0.75 m) from its west side, then from
+    # either side turned 12 degrees about the target
+    views = [(1.6 - 0.5 * math.cos(a), 2.5 - 0.5 * math.sin(a), 1.1, a, -0.6) for a in (0.0, 0.21, -0.21)]
+    task = Task(id="rec", kind=TaskKind.RECONSTRUCTION, x=0.8, y=2.5, theta=0.0, viewpoint=views[0],
+                target=(1.6, 2.5, 0.75), target_instance=1, route=[(0.8, 2.5)], views=views)
     agent.on_path(_path(0, task))
     run_for(agent, driver, 30.0)
     assert agent.index == 1 and agent.mode is Mode.RECONSTRUCTOR
@@ -221,8 +224,8 @@ def test_reconstruction_task_scans_the_object_with_the_hand_camera(make_agent) -
 
 def test_a_reconstruction_task_s_views_are_the_frames_taken_at_its_viewpoint(make_agent) -> None:
     """The center plans the frames (``Task.views``, checked against its map); the agent takes exactly
-    those, in order, and none of its own rotated neighbours."""
-    agent, driver, out = make_agent(pose=(0.8, 3.4, 0.0), recon_frames=3, hand_period_s=0.5)
+    those, in order, and none of its own."""
+    agent, driver, out = make_agent(pose=(0.8, 3.4, 0.0), hand_period_s=0.5)
     views = [(1.1, 2.5, 1.1, 0.0, -0.6), (1.1, 2.4, 1.0, 0.2, -0.5)]
     task = Task(id="rec", kind=TaskKind.RECONSTRUCTION, x=0.8, y=2.5, theta=0.0, viewpoint=views[0],
                 target=(1.6, 2.5, 0.75), target_instance=1, route=[(0.8, 2.5)], views=views)
@@ -261,7 +264,7 @@ def test_a_transit_drives_fast_as_an_explorer_then_switches_near_the_viewpoint(m
     route = [(0.8, 4.2), (3.2, 4.2), (3.2, 2.5)]  # 4.1 m from the start to the table's east side
     task = Task(id="far", kind=TaskKind.RECONSTRUCTION, x=3.2, y=2.5, theta=math.pi,
                 viewpoint=(2.9, 2.5, 1.1, math.pi, -0.6), target=(2.4, 2.5, 0.75), target_instance=1,
-                route=route, transit_m=2.6)
+                views=[(2.9, 2.5, 1.1, math.pi, -0.6)], route=route, transit_m=2.6)
     agent, driver, out = make_agent()
     agent.on_path(_path(0, task))
     run_for(agent, driver, 2.0)

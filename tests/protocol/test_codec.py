@@ -96,9 +96,12 @@ def test_bad_pose_is_refused(field: str, value: object) -> None:
 
 @pytest.mark.parametrize(("task", "field", "value"), [
     *((1, "theta_tolerance", v) for v in (-0.1, 3.5, float("nan"), "wide")),
-    # a task's hand-camera views: 1 to 16 finite 5-DOF poses, or none at all (the agent's own)
-    *((2, "views", v) for v in ([], [[0.0, 0.0, 1.0, 0.0, 0.0]] * 17, [[0.0, 0.0, 1.0, float("nan"), 0.0]],
-                               [[0.0, 0.0, 1.0]], "views")),
+    # a reconstruction task's hand-camera views: 1 to 16 finite 5-DOF poses, the viewpoint first, never none
+    *((2, "views", v) for v in ([], [[1.5, 2.2, 0.8, 1.0, -0.4]] * 17, [[1.5, 2.2, 0.8, float("nan"), -0.4]],
+                               [[1.5, 2.2, 0.8]], "views", None, [[1.6, 2.1, 0.8, 1.2, -0.4]])),
+    # nor its viewpoint or target; and no other kind of task names views
+    (2, "viewpoint", None), (2, "target", None),
+    *((t, "views", [[1.0, 2.0, 0.8, 1.0, -0.4]]) for t in (0, 1)),
 ])
 def test_bad_task_field_is_refused(task: int, field: str, value: object) -> None:
     raw = msgpack.unpackb(p.encode(_messages()[1]))
@@ -106,12 +109,6 @@ def test_bad_task_field_is_refused(task: int, field: str, value: object) -> None
     with pytest.raises(p.ProtocolError) as err:
         p.decode(msgpack.packb(raw), p.TaskPath)
     assert err.value.reason == "schema"
-
-
-def test_a_reconstruction_task_may_name_no_views() -> None:
-    raw = msgpack.unpackb(p.encode(_messages()[1]))
-    raw["tasks"][2]["views"] = None
-    assert p.decode(msgpack.packb(raw), p.TaskPath).tasks[2].views is None
 
 
 def test_wildcard_robot_id_is_refused() -> None:

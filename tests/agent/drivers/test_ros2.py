@@ -150,7 +150,7 @@ def test_the_agent_runs_a_task_path_on_the_ros2_driver(ros2: tuple[Ros2Driver, F
         Task(id="t0", kind=TaskKind.TURNAROUND, x=1.0, y=1.0, theta=0.0),
         Task(id="e1", kind=TaskKind.EXPLORATION, x=3.0, y=2.0, theta=1.0, route=[(2.0, 1.5), (3.0, 2.0)]),
         Task(id="r1", kind=TaskKind.RECONSTRUCTION, x=4.0, y=2.0, theta=0.0, viewpoint=(4.3, 2.0, 0.6, 0.0, -0.2),
-             target=(5.0, 2.0, 0.4)),
+             target=(5.0, 2.0, 0.4), views=[(4.3, 2.0, 0.6, 0.0, -0.2)]),
     ]
     assert agent.on_path(TaskPath(mission_id="m", robot_id="tb3_1", revision=0, tasks=tasks))
     t = 0.0

@@ -132,6 +132,14 @@ class _StraightPlanner:
         return out
 
 
+def _plan(instance: int, x: float, y: float, coverage: float):
+    """A reconstruction plan of one frame, its camera 0.3 m east of the base looking at a point 0.8 m east."""
+    from center.core.objects import ReconPlan
+
+    viewpoint = (x + 0.3, y, 0.8, 0.0, -0.3)
+    return ReconPlan(instance, x, y, 0.0, viewpoint, (x + 0.8, y, 0.5), coverage, (viewpoint,))
+
+
 def _core_with_queue(queue: int, **params) -> MissionCore:
     from protocol import Pose2D, RobotState, RobotStatus, Task
 
@@ -168,7 +176,9 @@ def test_a_stolen_task_the_thief_cannot_reach_is_handed_back(monkeypatch) -> Non
 
     core = _core_with_queue(5)
     r0, r1 = core.robots["r0"], core.robots["r1"]
-    r0.path[4] = Task(id="t4", kind=TaskKind.RECONSTRUCTION, x=4.0, y=0.0, theta=0.0, target_instance=7)
+    view = _plan(7, 4.0, 0.0, 1.0)
+    r0.path[4] = Task(id="t4", kind=TaskKind.RECONSTRUCTION, x=4.0, y=0.0, theta=0.0, target_instance=7,
+                      viewpoint=view.viewpoint, target=view.target, views=view.wire_views)
     for task in r0.path:
         core._task_targets[task.id] = (task.x, task.y)
     released: list[str] = []
@@ -266,12 +276,11 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
     idle r1 gets the fill view it finishes within ``recon_fill_share`` of r0's remaining work and
     ``recon_fill_max_s`` with the most coverage per second (not the richer ones 8 m and 30 m away); nothing when
     r0 is nearly done, and nothing for a robot frozen to exploration."""
-    from center.core.objects import ReconPlan
     from protocol import Task
 
-    near = ReconPlan(11, 12.0, 0.0, 0.0, (12.3, 0.0, 0.8, 0.0, -0.3), (12.8, 0.0, 0.5), 2.0)
-    far = ReconPlan(12, 10.0, 30.0, 0.0, (10.3, 30.0, 0.8, 0.0, -0.3), (10.8, 30.0, 0.5), 9.0)
-    errand = ReconPlan(13, 10.0, 8.0, 0.0, (10.3, 8.0, 0.8, 0.0, -0.3), (10.8, 8.0, 0.5), 20.0)  # 33 s: over 30
+    near = _plan(11, 12.0, 0.0, 2.0)
+    far = _plan(12, 10.0, 30.0, 9.0)
+    errand = _plan(13, 10.0, 8.0, 20.0)  # 33 s: over 30
     asked: list[int] = []
     nearests: list[int] = []
 
@@ -313,10 +322,9 @@ def test_an_idle_robot_fills_the_wait_with_a_view_it_can_finish_in_time(monkeypa
 def _on_a_fill_view(monkeypatch, **params):
     """r0 drives its last 5 m (13 s of work), idle r1 takes a fill view of object 11 (yielding fill views, the
     default: the view may outlast r0's work)."""
-    from center.core.objects import ReconPlan
     from protocol import RobotState, Task
 
-    near = ReconPlan(11, 12.0, 0.0, 0.0, (12.3, 0.0, 0.8, 0.0, -0.3), (12.8, 0.0, 0.5), 2.0)
+    near = _plan(11, 12.0, 0.0, 2.0)
     core = _core_with_queue(0, **params)
     monkeypatch.setattr(core.objects, "fill_plans", lambda *_a: [near])
     r0, r1 = core.robots["r0"], core.robots["r1"]

@@ -402,7 +402,8 @@ def test_a_robot_whose_path_ends_on_an_object_has_it_in_focus() -> None:
     robot = RobotRecord("r0", 0.0, 0.0, 0.0)
     assert robot.focus_instance() is None
     robot.path.append(Task(id="t1", kind=TaskKind.RECONSTRUCTION, x=1.0, y=0.0, theta=0.0,
-                           viewpoint=(1.0, 0.0, 0.8, 0.0, 0.0), target=(1.5, 0.0, 0.5), target_instance=7))
+                           viewpoint=(1.0, 0.0, 0.8, 0.0, 0.0), target=(1.5, 0.0, 0.5), target_instance=7,
+                           views=[(1.0, 0.0, 0.8, 0.0, 0.0)]))
     assert robot.focus_instance() == 7
     robot.path.append(Task(id="t2", kind=TaskKind.EXPLORATION, x=2.0, y=0.0, theta=0.0))
     assert robot.focus_instance() is None

@@ -17,6 +17,12 @@ class Generated(Exception):
     """Raised by the stand-in generator: the object was handed to task generation."""
 
 
+def _plan(instance: int, x: float, y: float, coverage: float) -> ReconPlan:
+    """A reconstruction plan of one frame, its camera 0.2 m east of the base looking at a point 0.8 m east."""
+    viewpoint = (x + 0.2, y, 0.8, 0.0, -0.3)
+    return ReconPlan(instance, x, y, 0.0, viewpoint, (x + 0.8, y, 0.5), coverage, (viewpoint,))
+
+
 def _component(budget: int, tasks: int, monkeypatch) -> ObjectReconstruction:
     def generator(observations, *_args, **_kw):
         raise Generated([(o.instance, None if o.taken is None else o.taken.tolist()) for o in observations])
@@ -123,8 +129,8 @@ def test_plans_no_robot_got_are_offered_again(monkeypatch) -> None:
     object's scan grows), unless a task was made of it or its object got complete."""
     comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
     comp.states[5].dirty = False  # nothing to re-assess: only offers come out
-    plan = ReconPlan(5, 1.0, 2.0, 0.0, (1.2, 2.0, 0.8, 0.0, -0.3), (1.8, 2.0, 0.5), 3.0)
-    other = ReconPlan(5, 3.0, 2.0, 0.0, (3.2, 2.0, 0.8, 0.0, -0.3), (3.8, 2.0, 0.5), 2.0)
+    plan = _plan(5, 1.0, 2.0, 3.0)
+    other = _plan(5, 3.0, 2.0, 2.0)
     comp.plans_unassigned([plan, other])
     comp.plans_unassigned([plan])  # left out again: keeps the offers it has, no duplicate
     assert comp.plan(None, None) == [plan, other]
@@ -146,7 +152,7 @@ def test_plans_stay_on_offer_until_the_object_is_reassessed_when_asked(monkeypat
     monkeypatch.setattr(ObjectReconstruction, "refresh", lambda self: None)
     comp = ObjectReconstruction(MissionParams(mission_id="m", recon_reoffer_rounds=0))
     comp.states[5] = ObjectState(5, "sofa", points=5000, dirty=False)
-    plan = ReconPlan(5, 1.0, 2.0, 0.0, (1.2, 2.0, 0.8, 0.0, -0.3), (1.8, 2.0, 0.5), 3.0)
+    plan = _plan(5, 1.0, 2.0, 3.0)
     comp.plans_unassigned([plan])
     for _ in range(10):
         assert comp.plan(None, None) == [plan]
@@ -175,7 +181,8 @@ def test_fill_views_come_from_the_least_complete_objects_with_none_pending(monke
         calls.append(([o.instance for o in observations], params.tau))
         tasks = [SimpleNamespace(instance=o.instance, base_x=1.0, base_y=float(o.instance), base_theta=0.0,
                                  viewpoint=(1.2, float(o.instance), 0.8, 0.0, -0.3), target=(1.8, 2.0, 0.5),
-                                 coverage=2.0, views=()) for o in observations]
+                                 coverage=2.0, views=((1.2, float(o.instance), 0.8, 0.0, -0.3),))
+                 for o in observations]
         return SimpleNamespace(objects=[], tasks=tasks)
 
     comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
@@ -230,7 +237,7 @@ def test_a_lost_robots_view_is_offered_again_unless_its_object_got_complete(monk
     robots; once the others' scans complete its object, it is no longer offered."""
     comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
     comp.states[5].dirty = False  # nothing to re-assess: only offers come out
-    plan = ReconPlan(5, 1.0, 2.0, 0.0, (1.2, 2.0, 0.8, 0.0, -0.3), (1.8, 2.0, 0.5), 3.0)
+    plan = _plan(5, 1.0, 2.0, 3.0)
     task = _task("t4", plan)
     comp.task_created(task)
     comp.task_released(task)
@@ -246,7 +253,7 @@ def test_a_lost_robots_view_is_offered_again_unless_its_object_got_complete(monk
 
 def test_a_lost_robots_view_is_offered_again_with_its_frames(monkeypatch) -> None:
     """The hand camera's frames the center checked go with the plan: on the wire, back from a lost robot's
-    task, and out again; a plan without them sends none (the agent takes its own)."""
+    task, and out again."""
     comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
     comp.states[5].dirty = False
     views = ((1.2, 2.0, 0.8, 0.0, -0.3), (1.25, 2.1, 0.8, 0.2, -0.3))
@@ -256,7 +263,6 @@ def test_a_lost_robots_view_is_offered_again_with_its_frames(monkeypatch) -> Non
     comp.task_created(task)
     comp.task_released(task)
     assert [p.views for p in comp.plan(None, None)] == [views]
-    assert ReconPlan(5, 1.0, 2.0, 0.0, views[0], (1.8, 2.0, 0.5), 3.0).wire_views is None
 
 
 def test_get_objects_says_why_an_incomplete_object_gets_no_view(monkeypatch) -> None:

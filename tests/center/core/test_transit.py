@@ -12,7 +12,9 @@ SPEEDS = dict(explorer_speed=0.6, reconstructor_speed=0.2, approach_m=1.5, switc
 
 def _recon(tid: str, route: list[tuple[float, float]], mode: Mode | None = None) -> Task:
     x, y = route[-1]
-    return Task(id=tid, kind=TaskKind.RECONSTRUCTION, x=x, y=y, theta=0.0, route=route, mode=mode)
+    viewpoint = (x + 0.3, y, 0.8, 0.0, -0.3)
+    return Task(id=tid, kind=TaskKind.RECONSTRUCTION, x=x, y=y, theta=0.0, route=route, mode=mode,
+                viewpoint=viewpoint, target=(x + 0.8, y, 0.5), views=[viewpoint])
 
 
 def test_an_explorer_transits_whenever_the_route_outruns_the_approach() -> None:
