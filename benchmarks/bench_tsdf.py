@@ -1,7 +1,9 @@
-"""TSDF integration frames/s at 160x120, 320x240, 640x480 and ObjectMap ms/frame, on a medium scene.
+"""TSDF integration frames/s at 160x120, 320x240, 640x480 and ObjectMap ms/frame, on a medium scene; and
+growing the block map by 25 %: Open3D's ``reserve`` against ``TSDFMap._grow``, side by side.
 
-Run: ``.venv/bin/python benchmarks/bench_tsdf.py [--frames N] [--seed S]``. Frames are rendered first
-(not timed) from reachable poses x yaws of a generated medium apartment, then integrated in order.
+Run: ``.venv/bin/python benchmarks/bench_tsdf.py [--frames N] [--seed S] [--grow-blocks N ...]``. Frames are
+rendered first (not timed) from reachable poses x yaws of a generated medium apartment, then integrated in
+order. The growth is timed on maps of N random blocks with random values; both results are checked equal.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import math
 import time
 
 import numpy as np
+import open3d.core as o3c
 
 from center.mapping import (
     FrameView,
@@ -36,11 +39,40 @@ def _poses(scene, n: int) -> list[np.ndarray]:
     return out[:: max(1, len(out) // n)][:n]
 
 
+def _filled(n: int, rng: np.random.Generator) -> TSDFMap:
+    tsdf = TSDFMap(TSDFParams(block_count=n))
+    h = tsdf._grid.hashmap()
+    codes = rng.choice(400**3, n, replace=False)
+    keys = np.stack([codes % 400, codes // 400 % 400, codes // 160_000], axis=1).astype(np.int32) - 200
+    h.insert(o3c.Tensor(keys), [o3c.Tensor(rng.random((n, 8, 8, 8, 1), dtype=np.float32)) for _ in range(2)])
+    return tsdf
+
+
+def _grow(n: int) -> None:
+    """Grow a full map of ``n`` blocks by 25 %, both ways, and check both hold the same blocks and values."""
+    rng = np.random.default_rng(n)
+    a, b = _filled(n, rng), _filled(n, np.random.default_rng(n))
+    t0 = time.perf_counter()
+    a._grid.hashmap().reserve(int(n * 1.25))
+    t1 = time.perf_counter()
+    b._grow(int(n * 1.25))
+    t2 = time.perf_counter()
+    keys = o3c.Tensor(b._resident()[1])
+    (sa, _), (sb, _) = a._grid.hashmap().find(keys), b._grid.hashmap().find(keys)
+    same = all(np.array_equal(x.numpy()[sa.numpy()], y.numpy()[sb.numpy()])
+               for x, y in zip(a._grid.hashmap().value_tensors(), b._grid.hashmap().value_tensors(), strict=True))
+    print(f"grow {n} blocks by 25 %: Open3D reserve {t1 - t0:5.2f} s, TSDFMap._grow {t2 - t1:5.2f} s "
+          f"({(t1 - t0) / max(t2 - t1, 1e-9):4.1f}x), same blocks and values: {same}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--grow-blocks", type=int, nargs="*", default=[20_000, 40_000, 80_000])
     args = ap.parse_args()
+    for n in args.grow_blocks:
+        _grow(n)
     scene = generate_scene("medium", args.seed)
     rc = scene.raycasting_scene()
     poses = _poses(scene, args.frames)

@@ -443,7 +443,21 @@ class TSDFMap:
             grown = max(int(cap * (1.0 + self.params.block_growth)), need + 64)
             if self.params.resident_blocks:
                 grown = max(min(grown, self.params.resident_blocks), need + 64)
-            h.reserve(grown)
+            self._grow(grown)
+
+    def _grow(self, capacity: int, chunk: int = 8192) -> None:
+        """Move the blocks into a new grid of ``capacity`` blocks. Open3D's own ``reserve`` rehashes block
+        by block: 1.2 s for 20k blocks, 3 s for 40k, four times in a small mission (14 % of its wall time);
+        inserting the keys with their values into a fresh grid takes a tenth of that. In chunks, so that the
+        copy out of the old buffers adds at most ``chunk`` blocks to the two grids' memory."""
+        slots, keys, buffers = self._resident()
+        grid = self._new_grid(capacity)
+        h = grid.hashmap()
+        for a in range(0, len(slots), chunk):
+            sel = slots[a:a + chunk]
+            h.insert(o3d.core.Tensor(np.ascontiguousarray(keys[a:a + chunk])),
+                     [o3d.core.Tensor(np.ascontiguousarray(buf[sel])) for buf in buffers])
+        self._grid = grid
 
     # ------------------------------------------------------------------ paging
     def _make_room(self, blocks: o3d.core.Tensor) -> None:
@@ -471,16 +485,16 @@ class TSDFMap:
 
     def _page_in(self, codes: list[int]) -> None:
         assert self._pager is not None
-        h = self._grid.hashmap()
         tiles = [self._pager.read(code) for code in codes]
         keys = np.ascontiguousarray(np.concatenate([t.keys for t in tiles]))
-        self._reserve_for(len(keys))
+        self._reserve_for(len(keys))  # may move the blocks to a new grid: take its hash map after
+        h = self._grid.hashmap()
         h.insert(o3d.core.Tensor(keys), [o3d.core.Tensor(np.ascontiguousarray(np.concatenate(
             [t.values[i] for t in tiles]))) for i in range(len(h.value_tensors()))])
 
     def _resident(self) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
         """``(buffer slots, block keys, attribute buffers)`` of the resident blocks; the buffers are numpy
-        views of Open3D's memory (valid until the hash map is next reserved or written)."""
+        views of Open3D's memory (valid until the hash map is next grown or written)."""
         h = self._grid.hashmap()
         slots = h.active_buf_indices().numpy().astype(np.int64)
         return slots, h.key_tensor().numpy()[slots], [t.numpy() for t in h.value_tensors()]
