@@ -144,7 +144,9 @@ def _nbo1_tc(p: _Pair) -> list[str]:
     assert nbo is not None
     out = [f"NBO×1's one robot took {nbo.t_c_min * robots:.2f} min (÷ {robots} = {nbo.t_c_min:.2f}) against "
            f"Ours' {ours.t_c_min:.2f} with {robots} robots, {robots * nbo.t_c_min / ours.t_c_min:.1f}× as long, "
-           f"for O-Comp {nbo.o_comp:.1f} against {ours.o_comp:.1f} %"]
+           f"for O-Comp {nbo.o_comp:.1f} against {ours.o_comp:.1f} %",
+           f"Ours' fleet spent {robots * ours.t_c_min:.1f} robot-min in all against the one robot's "
+           f"{robots * nbo.t_c_min:.1f}"]
     rn, ro = nbo.per_run("reconstruction"), ours.per_run("reconstruction")
     if _ok(rn, ro):
         out.append(f"{rn:.1f} reconstruction tasks a run against Ours' {ro:.1f}")

@@ -224,10 +224,14 @@ WHY: dict[str, str] = {
                   "paper's completeness test (mean max-normalised score < 0.2) passes most objects after "
                   "exploration, so few reconstruction tasks are made (configs/thorough-reconstruction.toml "
                   "makes more, at several times the T-C)",
-    "nbo1-tc": "NBO×1's time is divided by the fleet size, as in the paper; the one robot pays no "
-               "coordination costs (mode switches between robots' queues, assignment detours), and its "
-               "one-view-at-a-time loop re-assesses an object after every view, so it judges objects complete "
-               "after fewer views than Ours' batches of three (its O-Comp is lower)",
+    "nbo1-tc": "NBO×1's time is divided by the fleet size, as in the paper, so Ours is below it only if its "
+               "fleet spends less robot time in all than the one robot alone: more than an n-fold speed-up "
+               "from n robots. The paper's NBO×1 allowed it (its robot took 6.2× Ours' time on small scenes, "
+               "87 robot-min against the fleet's 56: Liu's model-driven views and its back-and-forth between "
+               "glimpsed objects); ours is Ours' own robot with Ours' reconstruction tasks, each taken nearest "
+               "first, and it pays no coordination costs (mode switches between robots' queues, assignment "
+               "detours); its one-view-at-a-time loop re-assesses an object after every view, so it judges "
+               "objects complete after fewer views than Ours' batches of three (its O-Comp is lower)",
     "nbo1-dc": "NBO×1's distance is divided by the fleet size: one robot walks each corridor once, a fleet "
                "walks its shared corridors once per robot. (The paper's text divides both T-C and D-C, but its "
                "Table 2 gives NBO×1 a D-C within 15 % of NBO×4's in every class, as if its distance were not "

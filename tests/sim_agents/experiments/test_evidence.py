@@ -66,6 +66,7 @@ def test_nbo1_figures_undo_the_division_by_the_fleet_size() -> None:
     tc = evidence.explain("nbo1-tc", ["small"], g, 4)
     assert "NBO×1's one robot took 6.00 min (÷ 4 = 1.50) against Ours' 3.00 with 4 robots, 2.0× as long" in tc
     assert "O-Comp 74.0 against 80.0 %" in tc
+    assert "Ours' fleet spent 12.0 robot-min in all against the one robot's 6.0" in tc
     dc = evidence.explain("nbo1-dc", ["small"], g, 4)
     assert "drove 68 m (÷ 4 = 17); Ours' 4 robots 140 m together, 35 m each" in dc
 
