@@ -44,10 +44,6 @@ class MissionParams:
     """Task-flow: a robot with at most this many unfinished tasks asks for more."""
     tasks_per_robot: int = 2
     """Exploration viewpoints generated per planning round, per active robot."""
-    queue_cap: int = 0
-    """Task-flow: a round appends no task that would leave a robot more than this many unfinished ones (the
-    rest of its chain is cut, as the MDMTSP's long legs are, and planned again later from the map of then);
-    0: no bound. Long queues span rooms, and idle robots then steal their tails across the scene."""
     min_replan_interval_s: float = 2.0
     """While a robot waits with nothing to do, replan at most this often (simulated seconds)."""
     max_frontier_attempts: int = 2
@@ -259,8 +255,6 @@ class MissionParams:
             raise ValueError(f"recon_fill_share must be in (0, 1], got {self.recon_fill_share}")
         if self.recon_give_up_after < 1:
             raise ValueError(f"recon_give_up_after must be >= 1, got {self.recon_give_up_after}")
-        if isinstance(self.queue_cap, bool) or not isinstance(self.queue_cap, int) or self.queue_cap < 0:
-            raise ValueError(f"queue_cap must be an int >= 0, got {self.queue_cap!r}")
         if self.tasks_per_robot < 1 or self.depth_stride < 1:
             raise ValueError("tasks_per_robot and depth_stride must be >= 1")
         if self.explorer_speed <= 0 or self.reconstructor_speed <= 0:

@@ -199,8 +199,5 @@ class ExplorationPlanner:
                     continue
                 chain.append(replace(task, route=route))
                 prev = np.array([task.x, task.y])
-            cap = self.params.queue_cap
-            if cap and not self.params.synchronous:
-                chain = chain[: max(cap - slot.remaining, 0)]
             if chain:
                 appended[slot.id] = chain
