@@ -10,7 +10,10 @@ reported idle; of that, driving is the time its trail's length takes at the spee
 (its modes from the run's timeline; the mission's default speeds), at most the time between the samples, and
 the rest is standing (turning on the spot, sweeping the head, switching modes, scanning). The trail gets a
 sample only when the robot has moved, so one segment between two samples may hold a stand and then a drive.
-Time after a robot's last task end that it was not idle is counted as ``other``.
+Time after a robot's last task end that it was not idle is counted as ``other``. The trail's metres are
+attributed the same way, and the tasks an idle robot took from another's queue (``tasks_stolen``) are also
+counted apart: on small scenes the seeds where Ours lost to Dong were the ones where it drove 1.1-2.1x Dong's
+distance, a third of it to stolen tasks (BENCHMARKS.md, session 31).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ class KindTime:
     failed: int = 0
     seconds: float = 0.0
     driving_s: float = 0.0
+    metres: float = 0.0
 
     @property
     def standing_s(self) -> float:
@@ -52,6 +56,7 @@ class KindTime:
         self.failed += other.failed
         self.seconds += other.seconds
         self.driving_s += other.driving_s
+        self.metres += other.metres
 
 
 @dataclass
@@ -63,6 +68,8 @@ class TimeShare:
     waiting_s: float = 0.0
     other_s: float = 0.0
     kinds: dict[str, KindTime] = field(default_factory=dict)
+    stolen: KindTime = field(default_factory=KindTime)
+    """The tasks (of any kind) that an idle robot took from another robot's queue, once each."""
     end_s: float = 0.0
     """When the robots stopped (:func:`mission_end`)."""
     exploration_end_s: float | None = None
@@ -102,14 +109,17 @@ def time_share(detail: dict[str, Any], t_c_s: float, explorer_speed: float = _DE
     events = detail.get("events") or []
     trails = detail.get("trails") or {}
     lines = timeline(events, end=t_end).robots
-    ends: dict[str, list[tuple[float, str, bool]]] = {}
+    ends: dict[str, list[tuple[float, str, bool, str]]] = {}
+    stolen: set[str] = set()
     for e in events:
         if e.get("type") in ("task_done", "task_failed"):
             ends.setdefault(e["robot"], []).append((float(e["t"]), str(e.get("task_kind", "other")),
-                                                    e["type"] == "task_done"))
+                                                    e["type"] == "task_done", str(e.get("task", ""))))
+        elif e.get("type") == "tasks_stolen":
+            stolen.update(str(t) for t in e.get("tasks") or ())
     robots = sorted(set(trails) | set(lines))
     start = {rid: min(lines[rid].joined if rid in lines else 0.0, t_end) for rid in robots}
-    explored = [t for marks in ends.values() for t, kind, _ in marks if kind == "exploration"]
+    explored = [t for marks in ends.values() for t, kind, _, _ in marks if kind == "exploration"]
     out = TimeShare(robot_s=sum(t_end - start[rid] for rid in robots), end_s=t_end,
                     exploration_end_s=max(explored) if explored else None)
     for rid in robots:
@@ -121,12 +131,15 @@ def time_share(detail: dict[str, Any], t_c_s: float, explorer_speed: float = _DE
         seg_end = trail[1:, 0]
         drive = np.minimum(dt, dist / _mode_speeds(lines.get(rid), seg_end, explorer_speed, reconstructor_speed))
         prev = start[rid]
-        for t, kind, ok in sorted(ends.get(rid, [])):
-            k = out.kinds.setdefault(kind, KindTime())
+        for t, kind, ok, task_id in sorted(ends.get(rid, [])):
             busy = max(0.0, t - prev - _overlap(spans, prev, t))
             inside = (seg_end > prev) & (seg_end <= t)
             # moving aside while idle is no task's
-            k.add(KindTime(int(ok), int(not ok), busy, min(float(drive[inside].sum()), busy)))
+            spent = KindTime(int(ok), int(not ok), busy, min(float(drive[inside].sum()), busy),
+                             float(dist[inside].sum()))
+            out.kinds.setdefault(kind, KindTime()).add(spent)
+            if task_id in stolen:
+                out.stolen.add(spent)
             prev = t
         out.other_s += max(0.0, t_end - prev - _overlap(spans, prev, t_end))
     return out
@@ -147,7 +160,8 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
     took (pooled over the runs)."""
     header = ["Scenes", "Method", "Exploration: tasks/run × s", "Reconstruction: tasks/run × s",
               "Share: exploration / reconstruction / turnaround / waiting / other",
-              "Last exploration task ends / mission ends", "Turning in place", "n"]
+              "Last exploration task ends / mission ends", "Turning in place",
+              "Stolen tasks: tasks/run, share of the metres driven", "n"]
     table = Table("Where the robot time goes, by method and size class", header)
     for size in sizes:
         for method in methods:
@@ -163,9 +177,12 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                 continue
             total = sum(s.robot_s for s in shares) or 1.0
             kinds = {k: KindTime() for k in KINDS}
+            stolen = KindTime()
             for s in shares:
+                stolen.add(s.stolen)
                 for name, k in s.kinds.items():
                     kinds.setdefault(name, KindTime()).add(k)
+            metres = sum(k.metres for k in kinds.values())
             waiting, other = sum(s.waiting_s for s in shares), sum(s.other_s for s in shares)
             parts = [kinds[k].seconds for k in KINDS] + [waiting, other]
             # lockstep runs count their bodies' in-place turns (``turning_in_place_s``); older runs do not
@@ -176,14 +193,20 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                                _cell(kinds["reconstruction"], len(shares)),
                                " / ".join(f"{100 * p / total:.0f} %" for p in parts),
                                "–" if ex_end is None else f"{ex_end:.0f} / {end:.0f} s",
-                               "–" if turned is None else f"{100 * turned / total:.0f} %", str(len(shares))])
+                               "–" if turned is None else f"{100 * turned / total:.0f} %",
+                               "–" if not stolen.tasks + stolen.failed else
+                               f"{(stolen.tasks + stolen.failed) / len(shares):.1f}, "
+                               f"{100 * stolen.metres / max(metres, 1e-9):.0f} %", str(len(shares))])
             row: dict[str, Any] = {"scenes": size, "method": method, "robots": robots, "n": len(shares),
                                    "robot_s": total, "waiting_s": waiting, "other_s": other, "turning_s": turned,
                                    "exploration_end_s": None if ex_end is None else float(ex_end),
-                                   "end_s": None if end is None else float(end)}
+                                   "end_s": None if end is None else float(end), "metres": metres,
+                                   "stolen_tasks": stolen.tasks + stolen.failed, "stolen_s": stolen.seconds,
+                                   "stolen_metres": stolen.metres}
             for name, k in kinds.items():
                 row.update({f"{name}_tasks": k.tasks, f"{name}_failed": k.failed, f"{name}_s": k.seconds,
-                            f"{name}_driving_s": k.driving_s, f"{name}_standing_s": k.standing_s})
+                            f"{name}_driving_s": k.driving_s, f"{name}_standing_s": k.standing_s,
+                            f"{name}_metres": k.metres})
             table.csv_rows.append(row)
     table.notes = [f"{robots} robots. Tasks per run count done and failed ones. A robot's time between two of its "
                    "task ends belongs to the later task, less the spans it was idle; driving = the length of its "
@@ -194,5 +217,8 @@ def timeshare_table(records: Sequence[dict[str, Any]], load: Callable[[dict[str,
                    "simulated seconds (the robots' stop, not NBO×1's divided T-C); what lies between is "
                    "reconstruction and waiting alone. "
                    "Turning in place (toward a waypoint, to a view's heading, all round: part of driving and of "
-                   "standing) is counted by the simulated bodies, lockstep runs only (– where a run lacks it)."]
+                   "standing) is counted by the simulated bodies, lockstep runs only (– where a run lacks it). "
+                   "Stolen tasks: those an idle robot took from another's queue (done or failed, once each), and "
+                   "their share of the metres the trails drove (a task's metres: its robot's trail since its "
+                   "previous task end)."]
     return table

@@ -12,15 +12,17 @@ def _ev(t: float, kind: str, robot: str, **fields) -> dict:
 
 
 def _detail() -> dict:
-    """r0: drives 2 s (1.2 m), stands to 6 s, explores; idle 6-8; switches and stands to 14, drives 2 x 0.2 m
-    as a reconstructor, scans, reconstructs at 18; idle to the end. r1: stands, fails an exploration at 5."""
+    """r0: drives 2 s (1.2 m), stands to 6 s, explores; idle 6-8; takes r1's reconstruction task, switches and
+    stands to 14, drives 2 x 0.2 m as a reconstructor, scans, reconstructs at 18; idle to the end. r1: stands,
+    fails an exploration at 5."""
     events = [
         _ev(0.0, "robot_joined", "r0"), _ev(0.0, "robot_joined", "r1"),
-        _ev(5.0, "task_failed", "r1", task_kind="exploration"),
-        _ev(6.0, "task_done", "r0", task_kind="exploration"),
+        _ev(5.0, "task_failed", "r1", task="t1", task_kind="exploration"),
+        _ev(6.0, "task_done", "r0", task="t0", task_kind="exploration"),
         _ev(6.0, "robot_idle", "r0"), _ev(8.0, "robot_busy", "r0"),
+        _ev(8.0, "tasks_stolen", "r0", donor="r1", tasks=["t2"]),
         _ev(8.0, "mode_switched", "r0", mode="reconstructor", previous="explorer"),
-        _ev(18.0, "task_done", "r0", task_kind="reconstruction"),
+        _ev(18.0, "task_done", "r0", task="t2", task_kind="reconstruction"),
         _ev(18.0, "robot_idle", "r0"),
     ]
     trails = {"r0": [[0.0, 0.0, 0.0], [1.0, 0.6, 0.0], [2.0, 1.2, 0.0], [14.0, 1.4, 0.0], [15.0, 1.6, 0.0]],
@@ -38,6 +40,9 @@ def test_a_runs_time_splits_into_task_kinds_driving_standing_and_waiting() -> No
     # 12 s after the idle span; the 12 s segment 2->14 s moved 0.2 m: 1 s at the reconstructor's 0.2 m/s, not 12
     assert recon.tasks == 1 and recon.seconds == pytest.approx(10.0)
     assert recon.driving_s == pytest.approx(2.0)
+    assert explo.metres == pytest.approx(1.2) and recon.metres == pytest.approx(0.4)
+    assert (share.stolen.tasks, share.stolen.metres, share.stolen.seconds) == (1, pytest.approx(0.4),
+                                                                               pytest.approx(10.0))
     assert share.waiting_s == pytest.approx(2.0 + 2.0)  # r0 idle 6-8 and 18-20
     assert share.other_s == pytest.approx(15.0)  # r1 after its failure, not idle
     total = sum(k.seconds for k in share.kinds.values()) + share.waiting_s + share.other_s
@@ -58,8 +63,10 @@ def test_the_table_pools_runs_per_method_and_size_and_skips_runs_without_details
                             ["small"], robots=2)
     assert len(table.rows) == 2 and table.rows[0][:2] == ["small", "Ours"]
     assert table.rows[0][-1] == "2"
-    assert table.rows[0][-2] == "20 %" and table.csv_rows[0]["turning_s"] == pytest.approx(16.0)  # 16 of 80 s
-    assert table.rows[1][-2] == "–" and table.csv_rows[1]["turning_s"] is None  # a run without the count
+    assert table.rows[0][-3] == "20 %" and table.csv_rows[0]["turning_s"] == pytest.approx(16.0)  # 16 of 80 s
+    assert table.rows[1][-3] == "–" and table.csv_rows[1]["turning_s"] is None  # a run without the count
+    assert table.rows[0][-2] == "1.0, 25 %"  # one stolen task a run, 0.4 of its 1.6 m
+    assert table.csv_rows[0]["stolen_metres"] == pytest.approx(0.8) and table.csv_rows[0]["metres"] == 3.2
     assert table.rows[0][2] == "2.0 × 5.5 s (1.0 driving + 4.5 standing)"
     assert "28 % / 25 % / 0 % / 10 % / 38 %" == table.rows[0][4]
     assert table.rows[0][5] == "6 / 20 s"  # the last exploration task (r0's at 6 s) against the end
