@@ -13,7 +13,7 @@ sample only when the robot has moved, so one segment between two samples may hol
 Time after a robot's last task end that it was not idle is counted as ``other``. The trail's metres are
 attributed the same way, and the tasks an idle robot took from another's queue (``tasks_stolen``) are also
 counted apart: on small scenes the seeds where Ours lost to Dong were the ones where it drove 1.1-2.1x Dong's
-distance, a third of it to stolen tasks (BENCHMARKS.md, session 31).
+distance, and 29-34 % of Ours' metres go to stolen tasks (BENCHMARKS.md, session 31).
 """
 
 from __future__ import annotations
