@@ -125,8 +125,8 @@ class Task(WireModel):
         views an agent could only guess them (unchecked against the center's map); another kind's views
         would never be taken."""
         if self.kind is TaskKind.RECONSTRUCTION:
-            missing = [name for name in ("viewpoint", "target", "views") if getattr(self, name) is None]
-            if missing:
+            if self.viewpoint is None or self.target is None or self.views is None:
+                missing = [name for name in ("viewpoint", "target", "views") if getattr(self, name) is None]
                 raise ValueError(f"reconstruction task {self.id!r} names no {', '.join(missing)}")
             if tuple(self.views[0]) != tuple(self.viewpoint):
                 raise ValueError(f"reconstruction task {self.id!r}: its first view is not its viewpoint")
