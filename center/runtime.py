@@ -14,7 +14,7 @@ from protocol.transport import Transport, ZenohOptions, ZenohTransport
 
 from .api import ApiServer, create_app
 from .core.evaluation import GroundTruthArea
-from .core.events import EventLog, jsonl_sink
+from .core.events import EventLog, jsonl_sink, logged_task_ends
 from .core.metrics import mission_metrics
 from .core.mission import MissionCore, MissionState
 from .core.params import MissionParams
@@ -139,7 +139,9 @@ class CenterRuntime:
             raise ResumeError(f"no stored mission in {self.out_dir}")
         if settings.persist and not resume:
             self._move_old_store()
-        sink, self._close_sink = jsonl_sink(str(self.out_dir / "events.jsonl"))
+        events_path = str(self.out_dir / "events.jsonl")
+        logged_ends = logged_task_ends(events_path) if resume else set()
+        sink, self._close_sink = jsonl_sink(events_path)
         self.core = build_core(settings, EventLog(sink=sink))
         if self.core.params.reconstruction:
             _ = self.core.objects.completer  # load the model now, not in the middle of the first round
@@ -148,7 +150,7 @@ class CenterRuntime:
         if settings.persist or resume:
             self.store = MissionStore(self.out_dir, durable=settings.durable_store)
             if resume:
-                self.resumed = resume_mission(self.core, self.store, self.clock())
+                self.resumed = resume_mission(self.core, self.store, self.clock(), logged_ends)
             else:
                 self.store.put_meta("settings", settings.model_dump(mode="json") | {"epoch": self.clock.epoch})
                 self.store.put_meta("params", self.core.params.to_dict())

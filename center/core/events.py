@@ -31,6 +31,25 @@ class EventLog:
         return event
 
 
+def logged_task_ends(path: str) -> set[str]:
+    """The tasks whose end (``task_done`` / ``task_failed``) a log written by :func:`jsonl_sink` holds: what a
+    resumed center must not log again (its store may be a commit behind its log). Lines that do not parse
+    (a half-written last line of a killed center) are skipped; no file: none."""
+    ends: set[str] = set()
+    try:
+        with open(path, encoding="utf-8") as fh:
+            for line in fh:
+                try:
+                    event = json.loads(line)
+                except json.JSONDecodeError:
+                    continue
+                if isinstance(event, dict) and event.get("type") in ("task_done", "task_failed"):
+                    ends.add(str(event.get("task")))
+    except FileNotFoundError:
+        pass
+    return ends
+
+
 def jsonl_sink(path: str) -> tuple[Sink, Callable[[], None]]:
     """A sink that appends one JSON object per line, flushed per event (kept if the process dies)."""
     fh = open(path, "a", encoding="utf-8")  # noqa: SIM115 - closed by the returned closer

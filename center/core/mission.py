@@ -148,6 +148,7 @@ class MissionCore:
         self._task_seq = 0
         self._task_targets: dict[str, np.ndarray] = {}  # exploration task id -> frontier points it covers
         self._fill_ids: set[str] = set()  # fill views that give way to work and hold no end (recon_fill_yields)
+        self._logged_ends: set[str] = set()  # task ends the event log has from before a restart (``restore``)
         self._attempts: list[np.ndarray] = []  # frontier points targeted by finished tasks
         self.bumps = Bumps(ttl_s=self._bump_ttl())  # contacts with obstacles no sensor mapped (center/core/bumps.py)
         self._last_plan_time = -math.inf
@@ -580,8 +581,11 @@ class MissionCore:
 
     def _task_finished(self, robot: RobotRecord, task: Task) -> None:
         ok = task.id not in robot.failed
-        self.events.emit(self.now, "task_done" if ok else "task_failed", robot=robot.id, task=task.id,
-                         task_kind=str(task.kind), x=round(task.x, 3), y=round(task.y, 3))
+        if task.id in self._logged_ends:  # logged before a restart whose store was a commit behind the log
+            self._logged_ends.discard(task.id)
+        else:
+            self.events.emit(self.now, "task_done" if ok else "task_failed", robot=robot.id, task=task.id,
+                             task_kind=str(task.kind), x=round(task.x, 3), y=round(task.y, 3))
         targets = self._task_targets.pop(task.id, None)
         self._fill_ids.discard(task.id)
         if targets is not None and len(targets):
@@ -1289,13 +1293,18 @@ class MissionCore:
             "fill_ids": sorted(self._fill_ids),
         }
 
-    def restore(self, data: dict[str, Any], targets: dict[str, np.ndarray], now: float) -> None:
+    def restore(self, data: dict[str, Any], targets: dict[str, np.ndarray], now: float,
+                logged_ends: set[str] | None = None) -> None:
         """Carry on a persisted mission whose robots (``self.robots``) and scans are already back.
 
         ``data`` is a ``bookkeeping()`` taken before the stop, ``targets`` the stored frontier points per
         exploration task. Every robot gets a grace period (its silence while the center was away does
         not make it lost) and its current path again (agents ignore a revision they already have).
+        ``logged_ends``: the tasks whose end the event log already holds; the store can be a commit behind
+        the log, so a robot's status may report such a task finished again: its bookkeeping is redone, its
+        event not logged twice.
         """
+        self._logged_ends = set(logged_ends or ())
         self.now = max(self.now, now, float(data.get("now") or 0.0))
         state = MissionState(data.get("state", "running"))
         if state is MissionState.WAITING and self.robots:

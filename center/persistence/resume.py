@@ -69,8 +69,10 @@ def whole_path(store: MissionStore, latest: TaskPath) -> list[Task]:
     return [t for t in tasks if t is not None]
 
 
-def resume_mission(core: MissionCore, store: MissionStore, now: float) -> ResumeReport:
-    """Bring ``core`` (fresh, built from the stored parameters) to where the stored mission was."""
+def resume_mission(core: MissionCore, store: MissionStore, now: float,
+                   logged_ends: set[str] | None = None) -> ResumeReport:
+    """Bring ``core`` (fresh, built from the stored parameters) to where the stored mission was;
+    ``logged_ends``: the tasks whose end the mission's event log holds (``MissionCore.restore``)."""
     data = resumable_state(store)
     t0 = time.perf_counter()
     paths = store.latest_paths()
@@ -106,7 +108,7 @@ def resume_mission(core: MissionCore, store: MissionStore, now: float) -> Resume
     for rid, (x, y, theta, seen, lost) in final.items():
         robot = core.robots[rid]
         robot.x, robot.y, robot.theta, robot.last_seen, robot.lost = x, y, theta, seen, lost
-    core.restore(data, store.task_targets(), now)
+    core.restore(data, store.task_targets(), now, logged_ends)
     core.counters.scans = max(core.counters.scans, scans)  # the bookkeeping may be a commit behind the index
     report = ResumeReport(len(core.robots), scans, skipped, time.perf_counter() - t0)
     log.warning("resumed mission %s: %d robots, %d scans replayed in %.1f s (%d skipped)",
