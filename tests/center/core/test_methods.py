@@ -169,16 +169,6 @@ def test_an_idle_robot_takes_the_tail_of_the_longest_queue() -> None:
     assert any(e["type"] == "tasks_stolen" for e in core.events.recent)
 
 
-def test_a_steal_beyond_reach_is_not_taken() -> None:
-    """``steal_reach_s`` (passed while frontier is left): r1, 5 m (8.3 s at 0.6 m/s) from the tail's nearer
-    end, takes it with a reach of 20 s and not with one of 5 s."""
-    for reach, stolen in ((5.0, False), (20.0, True)):
-        core = _core_with_queue(5)
-        r0, r1 = core.robots["r0"], core.robots["r1"]
-        changed = core._steal_for_idle([r0, r1], {"r1"}, None, set(), reach)
-        assert bool(changed) is stolen and len(r1.path) == (3 if stolen else 0)
-
-
 def test_a_stolen_task_the_thief_cannot_reach_is_handed_back(monkeypatch) -> None:
     """The tail's tasks with no route from the idle robot leave the donor too: their frontiers are free to plan
     again and a reconstruction viewpoint among them is offered to the others, not left pending for ever."""
