@@ -686,8 +686,7 @@ class MissionCore:
                      if t.kind is TaskKind.RECONSTRUCTION}
             self.objects.plans_unassigned([p for p in recon if (p.instance, p.viewpoint) not in given])
         if self.params.work_stealing and not self.params.synchronous:
-            reach = self.params.steal_reach_s if self.params.steal_reach_s > 0 and outcome.frontier_count else None
-            changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended}, reach)
+            changed |= self._steal_for_idle(active, hungry, snapshot, {rid for rid in outcome.appended})
         explorations = sum(1 for t in outcome.tasks if t.kind is TaskKind.EXPLORATION)
         if self.params.tail_rebalance and explorations == 0 and not self.params.synchronous \
                 and self.params.mode_policy != "fixed":
@@ -718,7 +717,7 @@ class MissionCore:
         return out, generated
 
     def _steal_for_idle(self, active: list[RobotRecord], hungry: set[str], snapshot: Any,
-                        served: set[str], reach: float | None = None) -> set[str]:
+                        served: set[str]) -> set[str]:
         """An idle robot that got nothing this round takes the tail of the longest queue.
 
         The task-flow only appends, so near the end of a mission one robot can hold a long queue
@@ -728,16 +727,14 @@ class MissionCore:
         would reach the first stolen task sooner than the donor would (a single queued task far from
         the idle robot stays where it is). Frozen roles (NoSw) only trade within a role. A robot whose own
         task failed in the last ``steal_after_failure_s`` takes nothing: it may be wedged where it stands,
-        and what it took would fail with it. ``reach``: a tail whose first task the idle robot would not
-        start within that many seconds is not stolen (``steal_reach_s``). Returns the robots whose paths
-        changed.
+        and what it took would fail with it. Returns the robots whose paths changed.
         """
         changed: set[str] = set()
         calm = self.now - self.params.steal_after_failure_s
         idle = [r for r in sorted(active, key=lambda r: r.id)
                 if r.id in hungry and r.remaining == 0 and r.id not in served and r.failed_at <= calm]
         for robot in idle:
-            changed |= self._steal_tail(robot, active, snapshot, reach) or self._take_over(robot, active, snapshot)
+            changed |= self._steal_tail(robot, active, snapshot) or self._take_over(robot, active, snapshot)
         return changed
 
     def _fill_idle(self, active: list[RobotRecord], hungry: set[str], snapshot: Any, served: set[str]) -> set[str]:
@@ -920,8 +917,7 @@ class MissionCore:
         return [d for d in active if d.id != robot.id and not d.lost and d.acked_revision >= d.revision
                 and (role is None or self.role_of(d.id) is role)]
 
-    def _steal_tail(self, robot: RobotRecord, active: list[RobotRecord], snapshot: Any,
-                    reach: float | None = None) -> set[str]:
+    def _steal_tail(self, robot: RobotRecord, active: list[RobotRecord], snapshot: Any) -> set[str]:
         donors = [d for d in self._peers(robot, active)
                   if len(d.path) - d.task_index - 1 >= self.params.steal_min_queue]
         if not donors:
@@ -938,8 +934,7 @@ class MissionCore:
         if not moved:
             return set()
         taken = self._transited(robot, robot.path + moved, len(robot.path))
-        delay = self._steal_delay(robot, taken[-len(moved)])
-        if delay >= self._arrival_time(donor, keep_to) or (reach is not None and delay > reach):
+        if self._steal_delay(robot, taken[-len(moved)]) >= self._arrival_time(donor, keep_to):
             return set()
         robot.path = taken
         donor.path = donor.path[:keep_to]

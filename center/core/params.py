@@ -81,11 +81,6 @@ class MissionParams:
     steal_min_queue: int = 1
     """A queue is only split when it holds at least this many tasks beyond the one in progress (and the idle
     robot would reach the first of them before the donor would)."""
-    steal_reach_s: float = 0.0
-    """While frontier is left to explore, an idle robot steals a queue's tail only if it would start the first
-    stolen task within this many seconds (0: no bound). Mid-mission, new views come near every robot, and a
-    thief sent across the scene spends its time driving (on small scenes the seeds Ours lost to Dong were
-    those where it drove 1.1-2.1x Dong's distance); once nothing is left to explore, every steal may be taken."""
     steal_after_failure_s: float = 10.0
     """A robot steals no other robot's tasks (and gets no fill view) until this long after a task of its own
     failed: a robot wedged where it stands fails the tasks it takes (session 8's quick suite, 15 missions: 7 of
