@@ -447,8 +447,8 @@ class TSDFMap:
 
     def _grow(self, capacity: int, chunk: int = 8192) -> None:
         """Move the blocks into a new grid of ``capacity`` blocks. Open3D's own ``reserve`` rehashes block
-        by block: 1.1 s for 20k blocks, 2.5 s for 40k, four times in a small mission (14 % of its wall time);
-        inserting the keys with their values into a fresh grid takes a fifth of that (bench_tsdf.py). In
+        by block: 0.7 s for 20k blocks, 1.5 s for 40k, four times in a small mission (14 % of its wall time);
+        inserting the keys with their values into a fresh grid takes about a third of that (bench_tsdf.py). In
         chunks, so that the copy out of the old buffers adds at most ``chunk`` blocks to the two grids'
         memory."""
         slots, keys, buffers = self._resident()
