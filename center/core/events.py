@@ -43,8 +43,9 @@ def logged_task_ends(path: str) -> set[str]:
                     event = json.loads(line)
                 except json.JSONDecodeError:
                     continue
-                if isinstance(event, dict) and event.get("type") in ("task_done", "task_failed"):
-                    ends.add(str(event.get("task")))
+                if isinstance(event, dict) and event.get("type") in ("task_done", "task_failed") \
+                        and event.get("task") is not None:
+                    ends.add(str(event["task"]))
     except FileNotFoundError:
         pass
     return ends

@@ -20,6 +20,7 @@ def test_logged_task_ends_reads_what_the_sink_wrote(tmp_path: Path) -> None:
     log.emit(1.0, "task_done", robot="r0", task="t3")
     log.emit(2.0, "task_failed", robot="r1", task="t4")
     log.emit(3.0, "path_sent", robot="r0", revision=2)
+    log.emit(3.5, "task_done", robot="r0")  # names no task: nothing to skip later
     close()
     with open(path, "a", encoding="utf-8") as fh:
         fh.write(json.dumps(["not", "an", "event"]) + "\n" + '{"t": 4.0, "type": "task_do')  # killed mid-line
