@@ -99,6 +99,8 @@ class PlanningStats:
     tasks_generated: int = 0
     tasks_assigned: int = 0
     tasks_pruned: int = 0
+    """Tasks withdrawn before they were done: exploration views whose frontier got explored (``_prune_stale``),
+    reconstruction views of objects judged complete (``_prune_complete``)."""
     tasks_stolen: int = 0
     tasks_filled: int = 0
     """Views given to robots that would otherwise have waited (``MissionCore._fill_idle``)."""
@@ -654,6 +656,10 @@ class MissionCore:
         recon = self.objects.plan(snapshot.planning, snapshot.grid, assess_pending=self.params.recon_assess_pending,
                                   spare=spare, every_object=final_check or relaxed or self.params.synchronous,
                                   final_check=final_check)
+        if self.params.recon_withdraw_complete:  # after the round's assessments, which may judge objects complete
+            for robot in active:
+                if self._prune_complete(robot, snapshot):
+                    changed.add(robot.id)
         outcome: PlanOutcome = self.planner.plan(
             snapshot, active, hungry, self._attempt_points(final_check or relaxed), self._pending_points(active),
             self.params.tasks_per_robot * len(active), self.assigner, recon,
@@ -1179,7 +1185,28 @@ class MissionCore:
         for tid in stale:
             self._task_targets.pop(tid, None)
         self.planning.tasks_pruned += len(stale)
-        self.events.emit(self.now, "tasks_withdrawn", robot=robot.id, tasks=stale)
+        self.events.emit(self.now, "tasks_withdrawn", robot=robot.id, tasks=stale, reason="frontier explored")
+        return True
+
+    def _prune_complete(self, robot: RobotRecord, snapshot: Any) -> bool:
+        """Withdraw the robot's reconstruction tasks of objects judged complete (``recon_withdraw_complete``):
+        the unstarted ones, and the one in progress while the robot is still driving to it (its other tasks are
+        then routed from where it stands, as in a take-over). A yielding fill view stays: it is meant for
+        objects judged complete, and holds no end."""
+        driving = robot.remaining > 0 and robot.state is RobotState.MOVING
+        first = robot.task_index if driving else robot.task_index + 1
+        done = [t.id for t in robot.path[first:] if t.kind is TaskKind.RECONSTRUCTION
+                and t.id not in self._fill_ids and self.objects.judged_complete(t.target_instance)]
+        if not done:
+            return False
+        cut = robot.task_index if driving and robot.path[robot.task_index].id in done else robot.task_index + 1
+        rest = [t for t in robot.path[cut:] if t.id not in done]
+        start = robot.path[cut - 1] if cut > robot.task_index else None
+        self._replace_from(robot, cut, rest, self.planner.reroute(snapshot, robot, start, rest))
+        for tid in done:
+            self.objects.task_withdrawn(tid)
+        self.planning.tasks_pruned += len(done)
+        self.events.emit(self.now, "tasks_withdrawn", robot=robot.id, tasks=done, reason="object complete")
         return True
 
     def _mark_lost(self, robot: RobotRecord, why: str) -> None:

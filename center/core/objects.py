@@ -382,6 +382,11 @@ class ObjectReconstruction:
         self._awaiting = [(int(inst), tuple(float(v) for v in vp), None if before is None else float(before))
                           for inst, vp, before in data.get("awaiting", [])]
 
+    def judged_complete(self, instance: int | None) -> bool:
+        """Whether the object's last assessment passed the completeness test (``ObjectState.complete``)."""
+        state = self.states.get(instance) if instance is not None else None
+        return state is not None and state.complete
+
     def task_withdrawn(self, task_id: str) -> None:
         info = self._task_info.pop(task_id, None)
         if info is not None and info[0] in self.states:

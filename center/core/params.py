@@ -76,6 +76,14 @@ class MissionParams:
     a shelf, open on two diagonal cells only, cut a third of the apartment off, and Ours and Dong both
     ended with 68 % of the floor explored. The cells a robot drives through stay open (``trail_clearing``)."""
     prune_stale_tasks: bool = True
+    """Withdraw a robot's unstarted exploration tasks whose frontier is explored (by anyone's scans) since."""
+    recon_withdraw_complete: bool = True
+    """Withdraw a robot's reconstruction tasks of an object that a later assessment judged complete: those not
+    started, and the one it is still driving to (``MissionCore._prune_complete``). Why: near a mission's end an
+    object's views often wait in a queue, or are driven to across the scene, after other robots' scans have
+    made it complete; the views no longer decide anything and the mission waits for them (small seed 7: two
+    robots drove 20 m for 46 s to two views of an object judged complete while they were on their way, and
+    the mission ended 58 s later than without them). A view it is already taking is left to finish."""
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""
     steal_min_queue: int = 1

@@ -533,3 +533,55 @@ def test_a_robot_whose_task_just_failed_still_gets_some_of_the_work_left() -> No
     r1.failed_at = 95.0
     snap = SimpleNamespace(planning=_Euclidean(), grid=None)
     assert core._rebalance([r0, r1], snap) == {"r0", "r1"} and [t.id for t in r1.path] == ["t3", "t4", "t5", "t6"]
+
+
+def _queue_with_views(instances: tuple[int, ...], complete: set[int], **params) -> MissionCore:
+    """r0 runs t0 (exploration, here) with one reconstruction view queued per instance (t1, t2, ...) at x = 1, 2, ..."""
+    from center.core.objects import ObjectState
+    from protocol import Task
+
+    core = _core_with_queue(0, **params)
+    r0 = core.robots["r0"]
+    for k, instance in enumerate(instances, start=1):
+        view = _plan(instance, float(k), 0.0, 1.0)
+        r0.path.append(Task(id=f"t{k}", kind=TaskKind.RECONSTRUCTION, x=float(k), y=0.0, theta=0.0,
+                            target_instance=instance, viewpoint=view.viewpoint, target=view.target,
+                            views=view.wire_views))
+    for instance in instances:
+        core.objects.states[instance] = ObjectState(instance, complete=instance in complete)
+    return core
+
+
+def test_views_of_an_object_judged_complete_are_withdrawn_unstarted() -> None:
+    core = _queue_with_views((7, 8, 7), complete={7})
+    r0 = core.robots["r0"]
+    withdrawn: list[str] = []
+    core.objects.task_withdrawn = withdrawn.append  # type: ignore[method-assign]
+    assert core._prune_complete(r0, None)
+    assert [t.id for t in r0.path] == ["t0", "t2"]  # the view of the incomplete object 8 stays
+    assert r0.path[1].route[0] == (0.0, 0.0)  # routed again from the task before it
+    assert withdrawn == ["t1", "t3"] and core.planning.tasks_pruned == 2
+    event = [e for e in core.events.recent if e["type"] == "tasks_withdrawn"][-1]
+    assert event["tasks"] == ["t1", "t3"] and event["reason"] == "object complete"
+    assert not core._prune_complete(r0, None)  # nothing left to withdraw
+
+
+def test_the_view_a_robot_still_drives_to_goes_but_not_one_it_takes() -> None:
+    from protocol import RobotState
+
+    core = _queue_with_views((7, 8), complete={7})
+    r0 = core.robots["r0"]
+    r0.path = r0.path[1:]  # t1 (object 7, complete) is in progress, then t2 (object 8)
+    r0.x = 0.4
+    r0.state = RobotState.SCANNING  # at the viewpoint, taking it: left to finish
+    assert not core._prune_complete(r0, None)
+    r0.state = RobotState.MOVING  # on its way: the view goes, t2 is routed from where the robot stands
+    assert core._prune_complete(r0, None)
+    assert [t.id for t in r0.path] == ["t2"] and r0.path[0].route[0] == (0.4, 0.0)
+
+
+def test_a_fill_view_of_a_complete_object_stays() -> None:
+    core = _queue_with_views((7,), complete={7})
+    core._fill_ids.add("t1")  # fill views are meant for objects judged complete, and hold no end
+    assert not core._prune_complete(core.robots["r0"], None)
+    assert [t.id for t in core.robots["r0"].path] == ["t0", "t1"]

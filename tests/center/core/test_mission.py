@@ -347,8 +347,10 @@ def test_an_idle_robot_standing_off_its_next_route_gets_routes_from_where_it_sta
 
 def test_idle_robots_get_given_up_frontiers_again_before_every_robot_runs_dry(mini_mission) -> None:
     # the idle robot must not take the other's queue (by stealing or by the tail re-assignment), nor get a fill
-    # view of an object while it waits
-    mm = mini_mission(robots=2, work_stealing=False, tail_rebalance=False, recon_fill_nearest=0)
+    # view of an object while it waits; the busy robot's extra task below may copy a view of an object the relaxed
+    # round then judges complete, which must stay to keep it busy
+    mm = mini_mission(robots=2, work_stealing=False, tail_rebalance=False, recon_fill_nearest=0,
+                      recon_withdraw_complete=False)
     core = mm.core
     mm.step(150)  # turn-arounds done, the first exploration tasks out
     active = list(core.robots.values())
