@@ -72,6 +72,8 @@ class ObjectState:
     tasks: list[str] = field(default_factory=list)
     pending: set[str] = field(default_factory=set)
     dirty: bool = True
+    checked_points: int = 0
+    """Its points when a completeness check last looked at it while views were pending (``_check_pending``)."""
     pending_key: tuple[frozenset[str], int] | None = None
     """The pending tasks and the outstanding cap of its last assessment (one for spare robots is not repeated
     while they stay the same)."""
@@ -203,6 +205,8 @@ class ObjectReconstruction:
             return (s.points >= min_points and self._budget_left(s) > 0
                     and not self.history.no_more_tasks(s.instance))
 
+        if self.params.recon_check_pending:
+            self._check_pending(planning, occupancy, min_points)
         candidates = [s for s in self.states.values() if wanted(s)]
         candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))
         chosen = candidates if every_object else candidates[: self.params.recon_objects_per_round]
@@ -244,6 +248,36 @@ class ObjectReconstruction:
                 continue
             plans.append(ReconPlan.of(t))
         return released + plans
+
+    def _check_pending(self, planning: Any, occupancy: Any, min_points: int) -> None:
+        """Assess for completeness alone the objects with views pending whose scans grew by
+        ``recon_reassess_growth`` since they were last assessed or checked (``recon_check_pending``), those that
+        grew most first, ``recon_objects_per_round`` at most: the mission withdraws the views of those now judged
+        complete (``recon_withdraw_complete``). Nothing else of their state changes: their next views are still
+        chosen by the assessment after their pending ones are done."""
+        growth = self.params.recon_reassess_growth
+
+        def grown(s: ObjectState) -> int:
+            return s.points - max(s.assessed_points, s.checked_points)
+
+        checks = [s for s in self.states.values() if s.pending and s.points >= min_points
+                  and grown(s) > growth * max(s.assessed_points, s.checked_points, 1)]
+        checks.sort(key=lambda s: (-grown(s), s.instance))
+        checks = checks[: self.params.recon_objects_per_round]
+        if not checks:
+            return
+        observations = [ObjectObservation(s.instance, s.category, self.map.points(s.instance),
+                                          self.map.normals(s.instance), np.zeros((0, 5))) for s in checks]
+        result = generate_reconstruction_tasks(observations, self.completer, planning,
+                                               replace(self.recon_params, max_objects_per_round=0), self.history,
+                                               occupancy)
+        self.assessments += len(checks)
+        for s in checks:
+            s.checked_points = s.points
+        for a in result.objects:
+            s = self.states[a.instance]
+            s.complete = bool(a.complete)
+            s.completeness = None if a.completeness is None else float(a.completeness)
 
     def fill_plans(self, planning: Any, occupancy: Any, objects: int, near: np.ndarray | None = None,
                    nearest: int = 0) -> list[ReconPlan]:

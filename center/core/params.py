@@ -84,6 +84,13 @@ class MissionParams:
     made it complete; the views no longer decide anything and the mission waits for them (small seed 7: two
     robots drove 20 m for 46 s to two views of an object judged complete while they were on their way, and
     the mission ended 58 s later than without them). A view it is already taking is left to finish."""
+    recon_check_pending: bool = True
+    """An object with reconstruction views pending is assessed for completeness alone (no new views chosen) once
+    its scan grew by ``recon_reassess_growth`` since it was last assessed or checked, at most
+    ``recon_objects_per_round`` such objects a round (``ObjectReconstruction._check_pending``). Why: its next
+    views wait until its pending ones are done (``recon_assess_pending``), so an object that other robots' scans
+    made complete was only found so at the end, and ``recon_withdraw_complete`` came too late (small seed 16:
+    three views of such an object withdrawn 2 s before the mission's end)."""
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""
     steal_min_queue: int = 1

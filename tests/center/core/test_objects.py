@@ -23,13 +23,13 @@ def _plan(instance: int, x: float, y: float, coverage: float) -> ReconPlan:
     return ReconPlan(instance, x, y, 0.0, viewpoint, (x + 0.8, y, 0.5), coverage, (viewpoint,))
 
 
-def _component(budget: int, tasks: int, monkeypatch) -> ObjectReconstruction:
+def _component(budget: int, tasks: int, monkeypatch, **params) -> ObjectReconstruction:
     def generator(observations, *_args, **_kw):
         raise Generated([(o.instance, None if o.taken is None else o.taken.tolist()) for o in observations])
 
     monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
     monkeypatch.setattr(ObjectReconstruction, "refresh", lambda self: None)
-    comp = ObjectReconstruction(MissionParams(mission_id="m", recon_task_budget=budget))
+    comp = ObjectReconstruction(MissionParams(mission_id="m", recon_task_budget=budget, **params))
     comp.states[5] = ObjectState(5, "sofa", points=5000, dirty=True, tasks=[f"t{i}" for i in range(tasks)])
     monkeypatch.setattr(comp.map, "points", lambda _i: None)
     monkeypatch.setattr(comp.map, "normals", lambda _i: None)
@@ -83,7 +83,7 @@ def test_the_tsdf_memory_bound_comes_from_the_mission(tmp_path) -> None:
 def test_an_object_with_pending_tasks_waits_for_them_unless_asked(monkeypatch) -> None:
     """By default an object's next views wait until its pending tasks are done; with ``assess_pending``
     it is assessed with their views as taken, until the per-object cap is outstanding."""
-    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch)
+    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch, recon_check_pending=False)
     view = (1.0, 2.0, 0.8, 0.5, -0.2)
     comp.states[5].pending.add("t0")
     comp._task_info["t0"] = (5, view, 0.4)
@@ -107,7 +107,7 @@ def test_spare_robots_get_more_views_of_an_object_whose_views_are_all_pending(mo
         calls.append(([o.taken.tolist() for o in observations], params.max_tasks_per_object))
         return SimpleNamespace(objects=[], tasks=[])
 
-    comp = _component(budget=12, tasks=3, monkeypatch=monkeypatch)
+    comp = _component(budget=12, tasks=3, monkeypatch=monkeypatch, recon_check_pending=False)
     monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
     cap = comp.recon_params.max_tasks_per_object
     state = comp.states[5]
@@ -127,7 +127,7 @@ def test_spare_robots_get_more_views_of_an_object_whose_views_are_all_pending(mo
 def test_plans_no_robot_got_are_offered_again(monkeypatch) -> None:
     """A reconstruction plan the assignment left out comes back in the next two rounds (not only once the
     object's scan grows), unless a task was made of it or its object got complete."""
-    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch, recon_check_pending=False)
     comp.states[5].dirty = False  # nothing to re-assess: only offers come out
     plan = _plan(5, 1.0, 2.0, 3.0)
     other = _plan(5, 3.0, 2.0, 2.0)
@@ -303,3 +303,44 @@ def test_an_object_only_glimpsed_is_assessed_by_the_end_check(monkeypatch) -> No
         comp.plan(None, None, every_object=True, final_check=True)
     comp.states[5].points = p.recon_min_points_final - 1
     assert comp.plan(None, None, every_object=True, final_check=True) == []
+
+
+def test_an_object_with_views_pending_is_checked_for_completeness_alone(monkeypatch) -> None:
+    """While its views are pending, an object whose scan grew by ``recon_reassess_growth`` since it was last
+    looked at is assessed with no view search (``max_objects_per_round`` 0), so that the mission can withdraw
+    its views once it is complete; its assessment state (dirty, assessed points) is left for the assessment
+    after its views."""
+    calls: list[tuple[list[int], int | None]] = []
+
+    def generator(observations, _completer, _planning, params, *_args, **_kw):
+        calls.append(([o.instance for o in observations], params.max_objects_per_round))
+        return SimpleNamespace(objects=[SimpleNamespace(instance=o.instance, complete=True, completeness=0.8,
+                                                        mean_score=0.1, reason="complete", view_search=None)
+                                        for o in observations], tasks=[])
+
+    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch)
+    monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
+    state = comp.states[5]
+    state.assessed_points, state.pending = 4000, {"t0"}
+    comp._task_info["t0"] = (5, (1.0, 2.0, 0.8, 0.5, -0.2), 0.4)
+    assert comp.plan(None, None) == []
+    assert calls == [([5], 0)] and comp.judged_complete(5) and state.completeness == 0.8
+    assert state.checked_points == 5000 and state.assessed_points == 4000 and state.dirty
+    comp.plan(None, None)
+    state.points = 5500  # 10 % more than at the check
+    comp.plan(None, None)
+    assert len(calls) == 1
+    state.points = 6000
+    comp.plan(None, None)
+    assert len(calls) == 2
+    state.pending.clear()  # its views done: the object is assessed as usual (here: dirty, views chosen)
+    comp.plan(None, None)
+    assert calls[-1][1] is None
+
+
+def test_no_completeness_check_while_views_are_pending_when_off(monkeypatch) -> None:
+    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch, recon_check_pending=False)
+    comp.states[5].pending = {"t0"}
+    comp._task_info["t0"] = (5, (1.0, 2.0, 0.8, 0.5, -0.2), 0.4)
+    assert comp.plan(None, None) == []  # the stand-in generator raises if it is called
+    assert not comp.judged_complete(5)
