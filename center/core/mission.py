@@ -1178,14 +1178,9 @@ class MissionCore:
                 stale.append(task.id)
         if not stale:
             return False
-        keep_prefix = robot.path[: robot.task_index + 1]
-        rest = [t for t in robot.path[robot.task_index + 1 :] if t.id not in stale]
-        start = keep_prefix[-1] if keep_prefix else None
-        self._replace_from(robot, len(keep_prefix), rest, self.planner.reroute(snapshot, robot, start, rest))
         for tid in stale:
             self._task_targets.pop(tid, None)
-        self.planning.tasks_pruned += len(stale)
-        self.events.emit(self.now, "tasks_withdrawn", robot=robot.id, tasks=stale, reason="frontier explored")
+        self._withdraw(robot, snapshot, stale, robot.task_index + 1, "frontier explored")
         return True
 
     def _prune_complete(self, robot: RobotRecord, snapshot: Any) -> bool:
@@ -1200,14 +1195,19 @@ class MissionCore:
         if not done:
             return False
         cut = robot.task_index if driving and robot.path[robot.task_index].id in done else robot.task_index + 1
-        rest = [t for t in robot.path[cut:] if t.id not in done]
-        start = robot.path[cut - 1] if cut > robot.task_index else None
-        self._replace_from(robot, cut, rest, self.planner.reroute(snapshot, robot, start, rest))
         for tid in done:
             self.objects.task_withdrawn(tid)
-        self.planning.tasks_pruned += len(done)
-        self.events.emit(self.now, "tasks_withdrawn", robot=robot.id, tasks=done, reason="object complete")
+        self._withdraw(robot, snapshot, done, cut, "object complete")
         return True
+
+    def _withdraw(self, robot: RobotRecord, snapshot: Any, ids: list[str], cut: int, reason: str) -> None:
+        """Take the tasks ``ids`` off the robot's path from index ``cut`` on; the rest is routed again from the
+        task before ``cut``, or from where the robot stands when ``cut`` is its task in progress."""
+        rest = [t for t in robot.path[cut:] if t.id not in ids]
+        start = robot.path[cut - 1] if cut > robot.task_index else None
+        self._replace_from(robot, cut, rest, self.planner.reroute(snapshot, robot, start, rest))
+        self.planning.tasks_pruned += len(ids)
+        self.events.emit(self.now, "tasks_withdrawn", robot=robot.id, tasks=ids, reason=reason)
 
     def _mark_lost(self, robot: RobotRecord, why: str) -> None:
         """Release every unfinished task of the robot (the one in progress too) and plan again at once.
