@@ -83,7 +83,7 @@ def test_the_tsdf_memory_bound_comes_from_the_mission(tmp_path) -> None:
 def test_an_object_with_pending_tasks_waits_for_them_unless_asked(monkeypatch) -> None:
     """By default an object's next views wait until its pending tasks are done; with ``assess_pending``
     it is assessed with their views as taken, until the per-object cap is outstanding."""
-    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch, recon_check_pending=False)
+    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch)
     view = (1.0, 2.0, 0.8, 0.5, -0.2)
     comp.states[5].pending.add("t0")
     comp._task_info["t0"] = (5, view, 0.4)
@@ -107,7 +107,7 @@ def test_spare_robots_get_more_views_of_an_object_whose_views_are_all_pending(mo
         calls.append(([o.taken.tolist() for o in observations], params.max_tasks_per_object))
         return SimpleNamespace(objects=[], tasks=[])
 
-    comp = _component(budget=12, tasks=3, monkeypatch=monkeypatch, recon_check_pending=False)
+    comp = _component(budget=12, tasks=3, monkeypatch=monkeypatch)
     monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
     cap = comp.recon_params.max_tasks_per_object
     state = comp.states[5]
@@ -127,7 +127,7 @@ def test_spare_robots_get_more_views_of_an_object_whose_views_are_all_pending(mo
 def test_plans_no_robot_got_are_offered_again(monkeypatch) -> None:
     """A reconstruction plan the assignment left out comes back in the next two rounds (not only once the
     object's scan grows), unless a task was made of it or its object got complete."""
-    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch, recon_check_pending=False)
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
     comp.states[5].dirty = False  # nothing to re-assess: only offers come out
     plan = _plan(5, 1.0, 2.0, 3.0)
     other = _plan(5, 3.0, 2.0, 2.0)
@@ -318,7 +318,7 @@ def test_an_object_with_views_pending_is_checked_for_completeness_alone(monkeypa
                                                         mean_score=0.1, reason="complete", view_search=None)
                                         for o in observations], tasks=[])
 
-    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch)
+    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch, recon_check_pending=True)
     monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
     state = comp.states[5]
     state.assessed_points, state.pending = 4000, {"t0"}
