@@ -89,10 +89,10 @@ class MissionParams:
     its scan grew by ``recon_reassess_growth`` since it was last assessed or checked, at most
     ``recon_objects_per_round`` such objects a round (``ObjectReconstruction._check_pending``), so that
     ``recon_withdraw_complete`` can withdraw its views before the end. Off: the views it withdraws are ones the
-    completeness test no longer asks for but which still add surface. On small and medium seeds 0-19 it took T-C 2.745 -> 2.548 and 4.151
-    -> 3.878 min, but O-Comp 81.4 -> 80.6 and 81.7 -> 80.2, and on the two-room test scene (geometric
-    completer) it withdrew so many views that the reconstruction tasks added nothing over exploration alone
-    (O-Comp 98.1 -> 93.6 %, NoRe 93.5; BENCHMARKS.md, session 32)."""
+    completeness test no longer asks for but which still add surface. On small and medium seeds 0-19 it took
+    T-C 2.745 -> 2.548 and 4.151 -> 3.878 min, but O-Comp 81.4 -> 80.6 and 81.7 -> 80.2, and on the two-room
+    test scene (geometric completer) it withdrew so many views that the reconstruction tasks added nothing over
+    exploration alone (O-Comp 98.1 -> 93.6 %, NoRe 93.5; BENCHMARKS.md, session 32)."""
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""
     steal_min_queue: int = 1
