@@ -1186,12 +1186,11 @@ class MissionCore:
     def _prune_complete(self, robot: RobotRecord, snapshot: Any) -> bool:
         """Withdraw the robot's reconstruction tasks of objects judged complete (``recon_withdraw_complete``):
         the unstarted ones, and the one in progress while the robot is still driving to it (its other tasks are
-        then routed from where it stands, as in a take-over). A yielding fill view stays: it is meant for
-        objects judged complete, and holds no end."""
+        then routed from where it stands, as in a take-over). Fill views, made for objects already judged
+        complete, stay (``ObjectReconstruction.completed_since``)."""
         driving = robot.remaining > 0 and robot.state is RobotState.MOVING
         first = robot.task_index if driving else robot.task_index + 1
-        done = [t.id for t in robot.path[first:] if t.kind is TaskKind.RECONSTRUCTION
-                and t.id not in self._fill_ids and self.objects.judged_complete(t.target_instance)]
+        done = [t.id for t in robot.path[first:] if self.objects.completed_since(t.id)]
         if not done:
             return False
         cut = robot.task_index if driving and robot.path[robot.task_index].id in done else robot.task_index + 1

@@ -127,6 +127,7 @@ class ObjectReconstruction:
         self.history = ViewpointHistory(min_gain=params.recon_min_gain, give_up_after=params.recon_give_up_after)
         self.states: dict[int, ObjectState] = {}
         self._task_info: dict[str, tuple[int, tuple[float, ...], float | None]] = {}
+        self._for_complete: set[str] = set()  # views made while their object stood judged complete (fill views)
         self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []
         self._released: list[tuple[ReconPlan, int]] = []  # viewpoints of lost robots' tasks, offers left
         self._fill: dict[int, tuple[int, list[ReconPlan]]] = {}  # fill views per object: (its points then, plans)
@@ -164,9 +165,12 @@ class ObjectReconstruction:
             state.category = obj.category
             if obj.n_points != state.points:
                 state.points = obj.n_points
-                grown = state.points - state.assessed_points
-                if grown > self.params.recon_reassess_growth * max(state.assessed_points, 1):
+                if self._grew(state.points, state.assessed_points):
                     state.dirty = True
+
+    def _grew(self, points: int, since: int) -> bool:
+        """An object's scan of ``points`` grew by ``recon_reassess_growth`` since it had ``since``."""
+        return points - since > self.params.recon_reassess_growth * max(since, 1)
 
     # ---------------------------------------------------------------- planning
     def plan(self, planning: Any, occupancy: Any, assess_pending: bool = False, spare: int = 0,
@@ -255,14 +259,12 @@ class ObjectReconstruction:
         grew most first, ``recon_objects_per_round`` at most: the mission withdraws the views of those now judged
         complete (``recon_withdraw_complete``). Nothing else of their state changes: their next views are still
         chosen by the assessment after their pending ones are done."""
-        growth = self.params.recon_reassess_growth
-
-        def grown(s: ObjectState) -> int:
-            return s.points - max(s.assessed_points, s.checked_points)
+        def looked(s: ObjectState) -> int:
+            return max(s.assessed_points, s.checked_points)
 
         checks = [s for s in self.states.values() if s.pending and s.points >= min_points
-                  and grown(s) > growth * max(s.assessed_points, s.checked_points, 1)]
-        checks.sort(key=lambda s: (-grown(s), s.instance))
+                  and self._grew(s.points, looked(s))]
+        checks.sort(key=lambda s: (-(s.points - looked(s)), s.instance))
         checks = checks[: self.params.recon_objects_per_round]
         if not checks:
             return
@@ -390,8 +392,11 @@ class ObjectReconstruction:
         self._fill.pop(task.target_instance, None)
         before = float(state.points) if self.params.recon_history_gain == "surface" else state.completeness
         self._task_info[task.id] = (task.target_instance, task.viewpoint, before)
+        if state.complete:
+            self._for_complete.add(task.id)
 
     def task_finished(self, task: Task, ok: bool) -> None:
+        self._for_complete.discard(task.id)
         info = self._task_info.pop(task.id, None)
         if info is None:
             return
@@ -416,12 +421,16 @@ class ObjectReconstruction:
         self._awaiting = [(int(inst), tuple(float(v) for v in vp), None if before is None else float(before))
                           for inst, vp, before in data.get("awaiting", [])]
 
-    def judged_complete(self, instance: int | None) -> bool:
-        """Whether the object's last assessment passed the completeness test (``ObjectState.complete``)."""
-        state = self.states.get(instance) if instance is not None else None
-        return state is not None and state.complete
+    def completed_since(self, task_id: str) -> bool:
+        """Whether an assessment after this reconstruction view was made judged its object complete: the view
+        no longer decides anything (``recon_withdraw_complete``). A view made for an object already judged
+        complete (a fill view) is not; neither is a task that is no reconstruction view of this mission's."""
+        info = self._task_info.get(task_id)
+        state = self.states.get(info[0]) if info is not None else None
+        return state is not None and state.complete and task_id not in self._for_complete
 
     def task_withdrawn(self, task_id: str) -> None:
+        self._for_complete.discard(task_id)
         info = self._task_info.pop(task_id, None)
         if info is not None and info[0] in self.states:
             self.states[info[0]].pending.discard(task_id)

@@ -10,6 +10,7 @@ import pytest
 
 from center.core.methods import METHODS, method_overrides, unavailable
 from center.core.mission import MissionCore
+from center.core.objects import ObjectState
 from center.core.params import MissionParams
 from protocol import Mode, TaskKind
 from sim_agents.lockstep import LockstepConfig, LockstepWorld, build_lockstep
@@ -536,19 +537,20 @@ def test_a_robot_whose_task_just_failed_still_gets_some_of_the_work_left() -> No
 
 
 def _queue_with_views(instances: tuple[int, ...], complete: set[int], **params) -> MissionCore:
-    """r0 runs t0 (exploration, here) with one reconstruction view queued per instance (t1, t2, ...) at x = 1, 2, ..."""
-    from center.core.objects import ObjectState
+    """r0 runs t0 (exploration, here) with one reconstruction view queued per instance (t1, t2, ...) at x = 1, 2, ...;
+    each made while its object was incomplete, then an assessment judged the objects in ``complete`` complete."""
     from protocol import Task
 
     core = _core_with_queue(0, **params)
     r0 = core.robots["r0"]
     for k, instance in enumerate(instances, start=1):
         view = _plan(instance, float(k), 0.0, 1.0)
-        r0.path.append(Task(id=f"t{k}", kind=TaskKind.RECONSTRUCTION, x=float(k), y=0.0, theta=0.0,
-                            target_instance=instance, viewpoint=view.viewpoint, target=view.target,
-                            views=view.wire_views))
-    for instance in instances:
-        core.objects.states[instance] = ObjectState(instance, complete=instance in complete)
+        task = Task(id=f"t{k}", kind=TaskKind.RECONSTRUCTION, x=float(k), y=0.0, theta=0.0,
+                    target_instance=instance, viewpoint=view.viewpoint, target=view.target, views=view.wire_views)
+        core.objects.task_created(task)
+        r0.path.append(task)
+    for instance in complete:
+        core.objects.states[instance].complete = True
     return core
 
 
@@ -580,8 +582,19 @@ def test_the_view_a_robot_still_drives_to_goes_but_not_one_it_takes() -> None:
     assert [t.id for t in r0.path] == ["t2"] and r0.path[0].route[0] == (0.4, 0.0)
 
 
-def test_a_fill_view_of_a_complete_object_stays() -> None:
-    core = _queue_with_views((7,), complete={7})
-    core._fill_ids.add("t1")  # fill views are meant for objects judged complete, and hold no end
+@pytest.mark.parametrize("yields", [True, False])
+def test_a_fill_view_of_a_complete_object_stays(yields: bool) -> None:
+    """Fill views are made for objects already judged complete (yielding or not): the withdrawal leaves them."""
+    from protocol import Task
+
+    core = _queue_with_views((), complete=set(), recon_fill_yields=yields)
+    view = _plan(7, 1.0, 0.0, 1.0)
+    core.objects.states[7] = ObjectState(7, complete=True)
+    fill = Task(id="t1", kind=TaskKind.RECONSTRUCTION, x=1.0, y=0.0, theta=0.0, target_instance=7,
+                viewpoint=view.viewpoint, target=view.target, views=view.wire_views)
+    core.objects.task_created(fill)
+    core.robots["r0"].path.append(fill)
+    if yields:
+        core._fill_ids.add("t1")
     assert not core._prune_complete(core.robots["r0"], None)
     assert [t.id for t in core.robots["r0"].path] == ["t0", "t1"]

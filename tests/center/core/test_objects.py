@@ -324,7 +324,7 @@ def test_an_object_with_views_pending_is_checked_for_completeness_alone(monkeypa
     state.assessed_points, state.pending = 4000, {"t0"}
     comp._task_info["t0"] = (5, (1.0, 2.0, 0.8, 0.5, -0.2), 0.4)
     assert comp.plan(None, None) == []
-    assert calls == [([5], 0)] and comp.judged_complete(5) and state.completeness == 0.8
+    assert calls == [([5], 0)] and state.complete and state.completeness == 0.8
     assert state.checked_points == 5000 and state.assessed_points == 4000 and state.dirty
     comp.plan(None, None)
     state.points = 5500  # 10 % more than at the check
@@ -343,4 +343,22 @@ def test_no_completeness_check_while_views_are_pending_when_off(monkeypatch) -> 
     comp.states[5].pending = {"t0"}
     comp._task_info["t0"] = (5, (1.0, 2.0, 0.8, 0.5, -0.2), 0.4)
     assert comp.plan(None, None) == []  # the stand-in generator raises if it is called
-    assert not comp.judged_complete(5)
+    assert not comp.states[5].complete
+
+
+def test_a_view_is_moot_only_when_a_later_assessment_judged_its_object_complete(monkeypatch) -> None:
+    from protocol import Task, TaskKind
+
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch)
+    plan = _plan(5, 1.0, 2.0, 1.0)
+    view = Task(id="v", kind=TaskKind.RECONSTRUCTION, x=1.0, y=2.0, theta=0.0, target_instance=5,
+                viewpoint=plan.viewpoint, target=plan.target, views=plan.wire_views)
+    comp.task_created(view)
+    assert not comp.completed_since("v") and not comp.completed_since("some-exploration-task")
+    comp.states[5].complete = True  # a later assessment
+    assert comp.completed_since("v")
+    fill = view.model_copy(update={"id": "f"})
+    comp.task_created(fill)  # made for an object already judged complete
+    assert not comp.completed_since("f")
+    comp.task_withdrawn("v")
+    assert not comp.completed_since("v")
