@@ -108,7 +108,7 @@ function describe(e) {
     case "robot_lost": return `${e.robot} lost: ${e.reason}`;
     case "robot_back": return `${e.robot} is back`;
     case "task_failed": return `${e.robot} failed ${e.task_kind} task ${e.task}`;
-    case "tasks_withdrawn": return `${e.robot}: ${e.tasks.length} stale task(s) withdrawn`;
+    case "tasks_withdrawn": return `${e.robot}: ${e.tasks.length} task(s) withdrawn (${e.reason || "stale"})`;
     case "tasks_stolen": return `${e.robot} took ${e.tasks.length} task(s) from ${e.donor}`;
     case "idle_filled": return `${e.robot}, idle, got a view of object ${e.instance}`;
     case "mission_started": return "mission started";
