@@ -1184,19 +1184,21 @@ class MissionCore:
         return True
 
     def _prune_complete(self, robot: RobotRecord, snapshot: Any) -> bool:
-        """Withdraw the robot's reconstruction tasks of objects judged complete (``recon_withdraw_complete``):
-        the unstarted ones, and the one in progress while the robot is still driving to it (its other tasks are
+        """Withdraw the robot's reconstruction tasks that no longer need taking (``recon_withdraw_complete``):
+        of objects judged complete, or seen through by others' scans (``ObjectReconstruction.moot``); the
+        unstarted ones, and the one in progress while the robot is still driving to it (its other tasks are
         then routed from where it stands, as in a take-over). Fill views, made for objects already judged
-        complete, stay (``ObjectReconstruction.completed_since``)."""
+        complete, stay."""
         driving = robot.remaining > 0 and robot.state is RobotState.MOVING
         first = robot.task_index if driving else robot.task_index + 1
-        done = [t.id for t in robot.path[first:] if self.objects.completed_since(t.id)]
+        why = {t.id: self.objects.moot(t.id) for t in robot.path[first:]}
+        done = [tid for tid, reason in why.items() if reason]
         if not done:
             return False
         cut = robot.task_index if driving and robot.path[robot.task_index].id in done else robot.task_index + 1
         for tid in done:
             self.objects.task_withdrawn(tid)
-        self._withdraw(robot, snapshot, done, cut, "object complete")
+        self._withdraw(robot, snapshot, done, cut, " / ".join(sorted({str(why[t]) for t in done})))
         return True
 
     def _withdraw(self, robot: RobotRecord, snapshot: Any, ids: list[str], cut: int, reason: str) -> None:

@@ -17,7 +17,14 @@ import numpy as np
 
 from protocol import DepthFrame, Task
 
-from ..generation.reconstruction import ObjectObservation, ViewSearch, generate_reconstruction_tasks
+from ..generation.reconstruction import (
+    ObjectObservation,
+    ViewSearch,
+    coverage_floor,
+    generate_reconstruction_tasks,
+    score_object,
+    view_coverage,
+)
 from ..generation.reconstruction_params import ReconstructionParams
 from ..generation.viewpoint_history import ViewpointHistory
 from ..mapping.body_mask import body_mask
@@ -128,6 +135,8 @@ class ObjectReconstruction:
         self.states: dict[int, ObjectState] = {}
         self._task_info: dict[str, tuple[int, tuple[float, ...], float | None]] = {}
         self._for_complete: set[str] = set()  # views made while their object stood judged complete (fill views)
+        self._task_views: dict[str, np.ndarray] = {}  # (k, 5) hand-camera frames of each pending view
+        self._seen_through: set[str] = set()  # pending views a check found would see too little now
         self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []
         self._released: list[tuple[ReconPlan, int]] = []  # viewpoints of lost robots' tasks, offers left
         self._fill: dict[int, tuple[int, list[ReconPlan]]] = {}  # fill views per object: (its points then, plans)
@@ -210,7 +219,7 @@ class ObjectReconstruction:
                     and not self.history.no_more_tasks(s.instance))
 
         if self.params.recon_check_pending:
-            self._check_pending(planning, occupancy, min_points)
+            self._check_pending(min_points)
         candidates = [s for s in self.states.values() if wanted(s)]
         candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))
         chosen = candidates if every_object else candidates[: self.params.recon_objects_per_round]
@@ -253,33 +262,36 @@ class ObjectReconstruction:
             plans.append(ReconPlan.of(t))
         return released + plans
 
-    def _check_pending(self, planning: Any, occupancy: Any, min_points: int) -> None:
-        """Assess for completeness alone the objects with views pending whose scans grew by
-        ``recon_reassess_growth`` since they were last assessed or checked (``recon_check_pending``), those that
-        grew most first, ``recon_objects_per_round`` at most: the mission withdraws the views of those now judged
-        complete (``recon_withdraw_complete``). Nothing else of their state changes: their next views are still
-        chosen by the assessment after their pending ones are done."""
+    def _check_pending(self, min_points: int) -> None:
+        """Weigh the pending views of the objects whose scans grew by ``recon_reassess_growth`` since they were
+        last assessed or checked (``recon_check_pending``), those that grew most first, ``recon_objects_per_round``
+        at most: the object is scored against its scan now, and each pending view (fill views aside) that would
+        see less of the predicted surface not yet observed than the viewpoint search asks of a new view
+        (``view_coverage`` below ``coverage_floor``) is marked seen through; the mission withdraws it
+        (``recon_withdraw_complete``, :meth:`moot`). Nothing else of the object's state changes -- its
+        completeness verdict included: a view that still sees a missing part stays, whatever the mean score
+        says (the first version of this check withdrew every view of an object it judged complete and lost the
+        reconstruction tasks' whole gain on the two-room test scene)."""
         def looked(s: ObjectState) -> int:
             return max(s.assessed_points, s.checked_points)
 
         checks = [s for s in self.states.values() if s.pending and s.points >= min_points
                   and self._grew(s.points, looked(s))]
         checks.sort(key=lambda s: (-(s.points - looked(s)), s.instance))
-        checks = checks[: self.params.recon_objects_per_round]
-        if not checks:
-            return
-        observations = [ObjectObservation(s.instance, s.category, self.map.points(s.instance),
-                                          self.map.normals(s.instance), np.zeros((0, 5))) for s in checks]
-        result = generate_reconstruction_tasks(observations, self.completer, planning,
-                                               replace(self.recon_params, max_objects_per_round=0), self.history,
-                                               occupancy)
-        self.assessments += len(checks)
-        for s in checks:
+        for s in checks[: self.params.recon_objects_per_round]:
             s.checked_points = s.points
-        for a in result.objects:
-            s = self.states[a.instance]
-            s.complete = bool(a.complete)
-            s.completeness = None if a.completeness is None else float(a.completeness)
+            ids = [t for t in sorted(s.pending)
+                   if t in self._task_views and t not in self._for_complete and t not in self._seen_through]
+            if not ids:
+                continue
+            obs = ObjectObservation(s.instance, s.category, self.map.points(s.instance), self.map.normals(s.instance))
+            scores = score_object(obs, self.completer, self.recon_params)
+            self.assessments += 1
+            if isinstance(scores, str):  # too few points or the completion failed: nothing to weigh
+                continue
+            cover = view_coverage(obs, scores, [self._task_views[t] for t in ids], self.recon_params)
+            floor = coverage_floor(scores, self.recon_params)
+            self._seen_through.update(t for t, c in zip(ids, cover, strict=True) if c < floor)
 
     def fill_plans(self, planning: Any, occupancy: Any, objects: int, near: np.ndarray | None = None,
                    nearest: int = 0) -> list[ReconPlan]:
@@ -392,11 +404,13 @@ class ObjectReconstruction:
         self._fill.pop(task.target_instance, None)
         before = float(state.points) if self.params.recon_history_gain == "surface" else state.completeness
         self._task_info[task.id] = (task.target_instance, task.viewpoint, before)
+        self._task_views[task.id] = np.asarray(task.views if task.views else [task.viewpoint],
+                                               dtype=np.float64).reshape(-1, 5)
         if state.complete:
             self._for_complete.add(task.id)
 
     def task_finished(self, task: Task, ok: bool) -> None:
-        self._for_complete.discard(task.id)
+        self._forget(task.id)
         info = self._task_info.pop(task.id, None)
         if info is None:
             return
@@ -429,8 +443,21 @@ class ObjectReconstruction:
         state = self.states.get(info[0]) if info is not None else None
         return state is not None and state.complete and task_id not in self._for_complete
 
-    def task_withdrawn(self, task_id: str) -> None:
+    def moot(self, task_id: str) -> str | None:
+        """Why this reconstruction view no longer needs taking, or None: "object complete"
+        (:meth:`completed_since`) or "view seen through" (a check found it would see too little now,
+        ``recon_check_pending``)."""
+        if self.completed_since(task_id):
+            return "object complete"
+        return "view seen through" if task_id in self._seen_through else None
+
+    def _forget(self, task_id: str) -> None:
         self._for_complete.discard(task_id)
+        self._seen_through.discard(task_id)
+        self._task_views.pop(task_id, None)
+
+    def task_withdrawn(self, task_id: str) -> None:
+        self._forget(task_id)
         info = self._task_info.pop(task_id, None)
         if info is not None and info[0] in self.states:
             self.states[info[0]].pending.discard(task_id)

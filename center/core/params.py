@@ -84,15 +84,18 @@ class MissionParams:
     made it complete; the views no longer decide anything and the mission waits for them (small seed 7: two
     robots drove 20 m for 46 s to two views of an object judged complete while they were on their way, and
     the mission ended 58 s later than without them). A view it is already taking is left to finish."""
-    recon_check_pending: bool = False
-    """An object with reconstruction views pending is assessed for completeness alone (no new views chosen) once
-    its scan grew by ``recon_reassess_growth`` since it was last assessed or checked, at most
-    ``recon_objects_per_round`` such objects a round (``ObjectReconstruction._check_pending``), so that
-    ``recon_withdraw_complete`` can withdraw its views before the end. Off: the views it withdraws are ones the
-    completeness test no longer asks for but which still add surface. On small and medium seeds 0-19 it took
-    T-C 2.745 -> 2.548 and 4.151 -> 3.878 min, but O-Comp 81.4 -> 80.6 and 81.7 -> 80.2, and on the two-room
-    test scene (geometric completer) it withdrew so many views that the reconstruction tasks added nothing over
-    exploration alone (O-Comp 98.1 -> 93.6 %, NoRe 93.5; BENCHMARKS.md, session 32)."""
+    recon_check_pending: bool = True
+    """Weigh an object's pending reconstruction views once its scan grew by ``recon_reassess_growth`` since it was
+    last assessed or checked (at most ``recon_objects_per_round`` such objects a round,
+    ``ObjectReconstruction._check_pending``): scored against its scan now, a view that would see less of the
+    predicted surface not yet observed than the viewpoint search asks of a new view is seen through by other
+    robots' scans, and ``recon_withdraw_complete`` withdraws it. A view that still sees a missing part stays,
+    whatever the completeness test says: the first version of this check withdrew every view of an object it
+    judged complete, and on the two-room test scene (geometric completer) the reconstruction tasks then added
+    nothing over exploration alone (O-Comp 98.1 -> 93.6 %, NoRe 93.5); weighing the views, that scene's mission
+    takes 1.41 instead of 1.77 min at O-Comp 98.2 %. On generated scenes with the learned completer, whose
+    prediction leaves most views of a filled-in object something to see, it rarely fires (small seeds 0-19: 2
+    runs of 20 changed; BENCHMARKS.md, session 33)."""
     work_stealing: bool = True
     """An idle robot that gets no new task takes the second half of the longest queue (task-flow only)."""
     steal_min_queue: int = 1

@@ -24,7 +24,9 @@ from center.generation.reconstruction import (
     ViewSearch,
     behind_observed_surface,
     camera_frames,
+    completion_normals,
     cone_candidates,
+    coverage_floor,
     estimate_normals,
     generate_reconstruction_tasks,
     incompleteness_scores,
@@ -34,6 +36,7 @@ from center.generation.reconstruction import (
     rotated_about,
     sample_uniform_surface,
     score_object,
+    view_coverage,
     visible_points,
 )
 from center.generation.reconstruction_params import ReconstructionParams
@@ -62,7 +65,9 @@ __all__ = [
     "ViewpointRecord",
     "behind_observed_surface",
     "camera_frames",
+    "completion_normals",
     "cone_candidates",
+    "coverage_floor",
     "estimate_normals",
     "generate_reconstruction_tasks",
     "incompleteness_scores",
@@ -72,6 +77,7 @@ __all__ = [
     "rotated_about",
     "sample_uniform_surface",
     "score_object",
+    "view_coverage",
     "view_directions",
     "visible_points",
 ]

@@ -59,7 +59,9 @@ __all__ = [
     "ViewSearch",
     "behind_observed_surface",
     "camera_frames",
+    "completion_normals",
     "cone_candidates",
+    "coverage_floor",
     "estimate_normals",
     "generate_reconstruction_tasks",
     "incompleteness_scores",
@@ -69,6 +71,7 @@ __all__ = [
     "rotated_about",
     "sample_uniform_surface",
     "score_object",
+    "view_coverage",
     "visible_points",
 ]
 
@@ -303,6 +306,45 @@ def orient_normals_by_scan(
     sign = np.where(behind, along, np.sum(n * pn, axis=1))
     n[sign < 0] *= -1.0
     return n
+
+
+def completion_normals(obs: ObjectObservation, sc: ObjectScores, params: ReconstructionParams) -> np.ndarray:
+    """(M, 3) unit normals of the completed cloud C, their signs from the scan's camera-facing normals when
+    ``normal_orientation="scan"`` and the observation carries them (else away from C's centroid)."""
+    cloud = sc.completed
+    normals = estimate_normals(cloud, params.normal_k)
+    if params.normal_orientation == "scan" and obs.normals is not None:
+        pts = np.asarray(obs.points, dtype=np.float64).reshape(-1, 3)
+        nrm = np.asarray(obs.normals, dtype=np.float64).reshape(-1, 3)
+        if nrm.shape == pts.shape:
+            ok = np.all(np.isfinite(pts), axis=1) & np.all(np.isfinite(nrm), axis=1)
+            normals = orient_normals_by_scan(cloud, normals, sc.raw <= sc.dead_band, pts[ok], nrm[ok])
+    return normals
+
+
+def coverage_floor(sc: ObjectScores, params: ReconstructionParams) -> float:
+    """The least coverage a view must offer to be worth making: ``min_coverage`` (absolute) or
+    ``min_coverage_fraction`` of the object's total score, whichever is more."""
+    return max(params.min_coverage, params.min_coverage_fraction * float(sc.scores.sum()))
+
+
+def view_coverage(obs: ObjectObservation, sc: ObjectScores, views: Sequence[np.ndarray],
+                  params: ReconstructionParams) -> np.ndarray:
+    """(len(views),) what each view would still see of the predicted surface not yet observed: the sum of
+    the normalised incompleteness scores of C's points visible from any of its frames ((k, 5) rows x, y,
+    z, theta, phi each), as the viewpoint search weighs a candidate. Why: a view chosen some rounds ago may
+    since have been seen through by other robots' scans; one below :func:`coverage_floor` is a view the
+    search would not make now."""
+    if not len(views):
+        return np.zeros(0)
+    normals = completion_normals(obs, sc, params)
+    per_view = [np.asarray(v, dtype=np.float64).reshape(-1, 5) for v in views]
+    if any(len(v) == 0 for v in per_view):
+        raise ValueError("every view needs at least one frame")
+    frames = np.concatenate(per_view)
+    vis = visible_points(frames[:, :3], frames[:, 3], frames[:, 4], sc.completed, normals, params)
+    starts = np.cumsum([0] + [len(v) for v in per_view[:-1]])
+    return np.logical_or.reduceat(vis, starts, axis=0).astype(np.float64) @ sc.scores
 
 
 # ---------------------------------------------------------------------- geometry
@@ -670,13 +712,7 @@ def _select_viewpoints(
 ) -> tuple[list[ReconstructionTask], ViewSearch]:
     """Greedy optic-cone viewpoint selection on one incomplete object (step 3), with what it rejected."""
     cloud = sc.completed
-    normals = estimate_normals(cloud, params.normal_k)
-    if params.normal_orientation == "scan" and obs.normals is not None:
-        pts = np.asarray(obs.points, dtype=np.float64).reshape(-1, 3)
-        nrm = np.asarray(obs.normals, dtype=np.float64).reshape(-1, 3)
-        if nrm.shape == pts.shape:
-            ok = np.all(np.isfinite(pts), axis=1) & np.all(np.isfinite(nrm), axis=1)
-            normals = orient_normals_by_scan(cloud, normals, sc.raw <= sc.dead_band, pts[ok], nrm[ok])
+    normals = completion_normals(obs, sc, params)
     tree = cKDTree(cloud)
     scan, scan_normals = _observed_with_normals(obs)
     allowed = planning.traversable & ~_object_block_mask(planning, cloud, params)
@@ -691,7 +727,7 @@ def _select_viewpoints(
         scores[visible_points(taken[:, :3], taken[:, 3], taken[:, 4], cloud, normals, params).any(axis=0)] = 0.0
         limit -= len(taken)
     apex_ok = np.ones(cloud.shape[0], dtype=bool)
-    min_cov = max(params.min_coverage, params.min_coverage_fraction * float(sc.scores.sum()))
+    min_cov = coverage_floor(sc, params)
     tasks: list[ReconstructionTask] = []
     search = ViewSearch()
     rejected = search.rejected

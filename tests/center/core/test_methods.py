@@ -568,6 +568,19 @@ def test_views_of_an_object_judged_complete_are_withdrawn_unstarted() -> None:
     assert not core._prune_complete(r0, None)  # nothing left to withdraw
 
 
+def test_a_view_seen_through_is_withdrawn_with_its_reason() -> None:
+    """A view a completeness check found would see too little now (``recon_check_pending``) goes like one of
+    a complete object; the event names both reasons when both apply."""
+    core = _queue_with_views((7, 8, 9), complete={7})
+    r0 = core.robots["r0"]
+    core.objects._seen_through.add("t2")  # what ObjectReconstruction._check_pending marks
+    assert core._prune_complete(r0, None)
+    assert [t.id for t in r0.path] == ["t0", "t3"]
+    event = [e for e in core.events.recent if e["type"] == "tasks_withdrawn"][-1]
+    assert event["tasks"] == ["t1", "t2"] and event["reason"] == "object complete / view seen through"
+    assert core.objects.moot("t2") is None  # forgotten once withdrawn
+
+
 def test_the_view_a_robot_still_drives_to_goes_but_not_one_it_takes() -> None:
     from protocol import RobotState
 

@@ -29,6 +29,7 @@ def _component(budget: int, tasks: int, monkeypatch, **params) -> ObjectReconstr
 
     monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
     monkeypatch.setattr(ObjectReconstruction, "refresh", lambda self: None)
+    params.setdefault("recon_check_pending", False)  # it scores the object's points, which this stand-in has not
     comp = ObjectReconstruction(MissionParams(mission_id="m", recon_task_budget=budget, **params))
     comp.states[5] = ObjectState(5, "sofa", points=5000, dirty=True, tasks=[f"t{i}" for i in range(tasks)])
     monkeypatch.setattr(comp.map, "points", lambda _i: None)
@@ -305,45 +306,62 @@ def test_an_object_only_glimpsed_is_assessed_by_the_end_check(monkeypatch) -> No
     assert comp.plan(None, None, every_object=True, final_check=True) == []
 
 
-def test_an_object_with_views_pending_is_checked_for_completeness_alone(monkeypatch) -> None:
+def _view(task_id: str, camera: tuple[float, float, float, float, float]):
+    from protocol import Task, TaskKind
+
+    target = (camera[0] + 0.6 * np.cos(camera[3]), camera[1] + 0.6 * np.sin(camera[3]), 0.4)
+    return Task(id=task_id, kind=TaskKind.RECONSTRUCTION, x=camera[0], y=camera[1], theta=camera[3],
+                target_instance=5, viewpoint=camera, target=target, views=[camera])
+
+
+def test_pending_views_the_scans_have_seen_through_are_moot(monkeypatch) -> None:
     """While its views are pending, an object whose scan grew by ``recon_reassess_growth`` since it was last
-    looked at is assessed with no view search (``max_objects_per_round`` 0), so that the mission can withdraw
-    its views once it is complete; its assessment state (dirty, assessed points) is left for the assessment
-    after its views."""
-    calls: list[tuple[list[int], int | None]] = []
+    looked at is scored against its scan now, and each pending view is weighed: one that would see less of
+    the missing surface than the search asks of a new view is moot ("view seen through"), one that still
+    sees a missing part stays. Nothing else of the object's state changes (its verdict, dirty, assessed
+    points: the assessment after its views is the usual one), fill views are not weighed, and the object is
+    not weighed again before it grows by as much once more."""
+    from tests.center.generation.test_generation_reconstruction import (
+        BOX_HI,
+        BOX_LO,
+        FixedCompleter,
+        box_surface,
+    )
 
-    def generator(observations, _completer, _planning, params, *_args, **_kw):
-        calls.append(([o.instance for o in observations], params.max_objects_per_round))
-        return SimpleNamespace(objects=[SimpleNamespace(instance=o.instance, complete=True, completeness=0.8,
-                                                        mean_score=0.1, reason="complete", view_search=None)
-                                        for o in observations], tasks=[])
-
-    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch, recon_check_pending=True)
-    monkeypatch.setattr(objects_module, "generate_reconstruction_tasks", generator)
+    full = box_surface(BOX_LO, BOX_HI, 6000)
+    scan = {"points": full[full[:, 0] < 3.0]}  # the box's west half scanned
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch, recon_check_pending=True)
+    comp._completer = FixedCompleter(full)
+    monkeypatch.setattr(comp.map, "points", lambda _i: scan["points"])
     state = comp.states[5]
-    state.assessed_points, state.pending = 4000, {"t0"}
-    comp._task_info["t0"] = (5, (1.0, 2.0, 0.8, 0.5, -0.2), 0.4)
-    assert comp.plan(None, None) == []
-    assert calls == [([5], 0)] and state.complete and state.completeness == 0.8
-    assert state.checked_points == 5000 and state.assessed_points == 4000 and state.dirty
+    state.assessed_points, state.completeness = 4000, 0.5
+    east = _view("east", (3.9, 2.0, 0.6, np.pi, -0.2))  # looks west at the unscanned east face
+    west = _view("west", (2.1, 2.0, 0.6, 0.0, -0.2))  # looks east at the scanned west face
+    for task in (east, west):
+        comp.task_created(task)
+    state.complete = True  # a fill view: made while its object stood judged complete
+    comp.task_created(_view("fill", (2.1, 2.0, 0.6, 0.0, -0.2)))
+    state.complete = False
+    assert comp.plan(None, None) == []  # no assessment while views are pending (the generator would raise)
+    assert comp.moot("east") is None and comp.moot("west") == "view seen through" and comp.moot("fill") is None
+    assert comp.assessments == 1 and state.checked_points == 5000
+    assert not state.complete and state.completeness == 0.5 and state.dirty and state.assessed_points == 4000
+    state.points = 5500  # 10 % more than at the check: not weighed again
     comp.plan(None, None)
-    state.points = 5500  # 10 % more than at the check
+    assert comp.assessments == 1
+    scan["points"], state.points = full, 6000  # now the east face is scanned too
     comp.plan(None, None)
-    assert len(calls) == 1
-    state.points = 6000
-    comp.plan(None, None)
-    assert len(calls) == 2
-    state.pending.clear()  # its views done: the object is assessed as usual (here: dirty, views chosen)
-    comp.plan(None, None)
-    assert calls[-1][1] is None
+    assert comp.assessments == 2 and comp.moot("east") == "view seen through"
+    comp.task_withdrawn("west")
+    assert comp.moot("west") is None and "west" not in state.pending
 
 
-def test_no_completeness_check_while_views_are_pending_when_off(monkeypatch) -> None:
-    comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch, recon_check_pending=False)
-    comp.states[5].pending = {"t0"}
-    comp._task_info["t0"] = (5, (1.0, 2.0, 0.8, 0.5, -0.2), 0.4)
+def test_no_view_is_weighed_while_views_are_pending_when_off(monkeypatch) -> None:
+    comp = _component(budget=12, tasks=0, monkeypatch=monkeypatch, recon_check_pending=False)
+    comp.states[5].assessed_points = 1000
+    comp.task_created(_view("west", (2.1, 2.0, 0.6, 0.0, -0.2)))
     assert comp.plan(None, None) == []  # the stand-in generator raises if it is called
-    assert not comp.states[5].complete
+    assert comp.assessments == 0 and comp.moot("west") is None
 
 
 def test_a_view_is_moot_only_when_a_later_assessment_judged_its_object_complete(monkeypatch) -> None:
@@ -356,7 +374,7 @@ def test_a_view_is_moot_only_when_a_later_assessment_judged_its_object_complete(
     comp.task_created(view)
     assert not comp.completed_since("v") and not comp.completed_since("some-exploration-task")
     comp.states[5].complete = True  # a later assessment
-    assert comp.completed_since("v")
+    assert comp.completed_since("v") and comp.moot("v") == "object complete"
     fill = view.model_copy(update={"id": "f"})
     comp.task_created(fill)  # made for an object already judged complete
     assert not comp.completed_since("f")

@@ -14,12 +14,14 @@ from center.generation import (
     ViewpointHistory,
     behind_observed_surface,
     camera_frames,
+    coverage_floor,
     estimate_normals,
     generate_reconstruction_tasks,
     neighbour_angles,
     orient_normals_by_scan,
     rotated_about,
     score_object,
+    view_coverage,
     visible_points,
 )
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
@@ -327,6 +329,32 @@ def test_views_still_on_their_way_count_as_taken(full, half, room) -> None:
     assert again[0].coverage == pytest.approx(sc.scores[mine & ~seen].sum())  # credited only beyond it
     all_pending = np.array([t.viewpoint for t in first] + [first[0].viewpoint] * (3 - len(first)))
     assert run([ObjectObservation(1, "box", half, taken=all_pending)], FixedCompleter(full), room).tasks == []
+
+
+def test_a_view_seen_through_by_later_scans_would_see_too_little(full, half, room) -> None:
+    """``view_coverage`` weighs a pending view against the scan as it is now: the first view chosen for the
+    half-seen box sees its missing side (every frame of it counted); a view of the seen side sees nothing
+    missing; once the whole box is scanned (by anyone), the first view covers less than the search asks of a
+    new one (``coverage_floor``): a view the mission can withdraw (``recon_check_pending``)."""
+    p = ReconstructionParams()
+    first = run([ObjectObservation(1, "box", half)], FixedCompleter(full), room).tasks[0]
+    seen_side = np.array([[1.9, 2.0, 0.6, 0.0, -0.2]])  # west of the box, looking east at its scanned face
+    views = [np.array(first.views), seen_side]
+    obs = ObjectObservation(1, "box", half)
+    sc = score_object(obs, FixedCompleter(full), p)
+    cover = view_coverage(obs, sc, views, p)
+    frames = np.array(first.views)
+    normals = estimate_normals(sc.completed, p.normal_k)
+    union = visible_points(frames[:, :3], frames[:, 3], frames[:, 4], sc.completed, normals, p).any(axis=0)
+    assert cover[0] == pytest.approx(sc.scores[union].sum())
+    assert cover[0] >= first.coverage > coverage_floor(sc, p)  # its neighbour frames add to the viewpoint's
+    assert cover[1] < coverage_floor(sc, p)
+    done = ObjectObservation(1, "box", full)
+    sc_done = score_object(done, FixedCompleter(full), p)
+    assert view_coverage(done, sc_done, views, p)[0] < coverage_floor(sc_done, p)
+    assert view_coverage(obs, sc, [], p).shape == (0,)
+    with pytest.raises(ValueError, match="at least one frame"):
+        view_coverage(obs, sc, [np.zeros((0, 5))], p)
 
 
 def test_history_blocks_the_neighbourhood_after_three_useless_scans(full, half, room) -> None:
