@@ -1169,19 +1169,27 @@ class MissionCore:
                 self.objects.task_released(task)
 
     def _prune_stale(self, robot: RobotRecord, snapshot: Any) -> bool:
-        """Withdraw unstarted exploration tasks whose frontiers are already explored."""
-        pending = robot.exploration_pending()
+        """Withdraw exploration tasks whose frontiers are already explored: the unstarted ones, and with
+        ``prune_stale_driving`` the one the robot is still driving to (its other tasks are then routed from
+        where it stands, as in a take-over)."""
+        first = robot.task_index if self._driving(robot) and self.params.prune_stale_driving else robot.task_index + 1
         stale = []
-        for task in pending:
-            targets = self._task_targets.get(task.id)
+        for task in robot.path[first:]:
+            targets = self._task_targets.get(task.id) if task.kind is TaskKind.EXPLORATION else None
             if targets is not None and not self.planner.any_frontier_near(snapshot, targets):
                 stale.append(task.id)
         if not stale:
             return False
         for tid in stale:
             self._task_targets.pop(tid, None)
-        self._withdraw(robot, snapshot, stale, robot.task_index + 1, "frontier explored")
+        cut = robot.task_index if first == robot.task_index and robot.path[first].id in stale else robot.task_index + 1
+        self._withdraw(robot, snapshot, stale, cut, "frontier explored")
         return True
+
+    @staticmethod
+    def _driving(robot: RobotRecord) -> bool:
+        """The robot is still on its way to its task in progress (not yet taking it)."""
+        return robot.remaining > 0 and robot.state is RobotState.MOVING
 
     def _prune_complete(self, robot: RobotRecord, snapshot: Any) -> bool:
         """Withdraw the robot's reconstruction tasks that no longer need taking (``recon_withdraw_complete``):
@@ -1189,13 +1197,12 @@ class MissionCore:
         unstarted ones, and the one in progress while the robot is still driving to it (its other tasks are
         then routed from where it stands, as in a take-over). Fill views, made for objects already judged
         complete, stay."""
-        driving = robot.remaining > 0 and robot.state is RobotState.MOVING
-        first = robot.task_index if driving else robot.task_index + 1
+        first = robot.task_index if self._driving(robot) else robot.task_index + 1
         why = {t.id: self.objects.moot(t.id) for t in robot.path[first:]}
         done = [tid for tid, reason in why.items() if reason]
         if not done:
             return False
-        cut = robot.task_index if driving and robot.path[robot.task_index].id in done else robot.task_index + 1
+        cut = robot.task_index if first == robot.task_index and robot.path[first].id in done else robot.task_index + 1
         for tid in done:
             self.objects.task_withdrawn(tid)
         self._withdraw(robot, snapshot, done, cut, " / ".join(sorted({str(why[t]) for t in done})))

@@ -77,6 +77,13 @@ class MissionParams:
     ended with 68 % of the floor explored. The cells a robot drives through stay open (``trail_clearing``)."""
     prune_stale_tasks: bool = True
     """Withdraw a robot's unstarted exploration tasks whose frontier is explored (by anyone's scans) since."""
+    prune_stale_driving: bool = True
+    """With ``prune_stale_tasks``: also the exploration task a robot is still driving to (its other tasks are then
+    routed from where it stands); one it is taking is left to finish. Why: the trip no longer reveals anything,
+    and the robot's next task is nearer to start from here. On small and medium seeds 0-19 the robots took 17 %
+    fewer exploration views (small: 47.4 -> 39.3 a run), T-C 2.764 -> 2.659 and 4.108 -> 3.954 min, O-Comp
+    81.5 -> 81.1 and 81.6 -> 80.5 (the views not taken saw some object surface on the way); neither change
+    significant on its own (pooled p 0.20 and 0.17; BENCHMARKS.md, session 33)."""
     recon_withdraw_complete: bool = True
     """Withdraw a robot's reconstruction tasks of an object that a later assessment judged complete: those not
     started, and the one it is still driving to (``MissionCore._prune_complete``). Why: near a mission's end an

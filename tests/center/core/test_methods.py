@@ -536,6 +536,35 @@ def test_a_robot_whose_task_just_failed_still_gets_some_of_the_work_left() -> No
     assert core._rebalance([r0, r1], snap) == {"r0", "r1"} and [t.id for t in r1.path] == ["t3", "t4", "t5", "t6"]
 
 
+@pytest.mark.parametrize("driving", [False, True])
+def test_exploration_tasks_whose_frontier_is_explored_are_withdrawn(monkeypatch, driving: bool) -> None:
+    """Unstarted exploration tasks whose frontier others' scans explored come off the path (the rest rerouted
+    from the task before); the one a robot is still driving to only with ``prune_stale_driving`` (the rest then
+    routed from where the robot stands), and never one it is taking."""
+    from protocol import RobotState
+
+    core = _core_with_queue(3, prune_stale_driving=driving)
+    r0 = core.robots["r0"]
+    r0.x, r0.state = -0.5, RobotState.MOVING  # on its way to t0 (x = 0)
+    for task in r0.path:
+        core._task_targets[task.id] = np.array([[task.x, 1.0]])
+    explored = {0.0, 2.0}  # the frontiers of t0 and t2 are explored
+    monkeypatch.setattr(core.planner, "any_frontier_near", lambda _snap, pts: float(pts[0][0]) not in explored,
+                        raising=False)
+    assert core._prune_stale(r0, None)
+    kept = ["t1", "t3"] if driving else ["t0", "t1", "t3"]
+    assert [t.id for t in r0.path] == kept
+    first_rerouted = r0.path[0] if driving else r0.path[1]  # t1, from where the robot stands or from t0
+    assert first_rerouted.id == "t1" and first_rerouted.route[0] == ((-0.5, 0.0) if driving else (0.0, 0.0))
+    event = [e for e in core.events.recent if e["type"] == "tasks_withdrawn"][-1]
+    assert event["tasks"] == (["t0", "t2"] if driving else ["t2"]) and event["reason"] == "frontier explored"
+    assert not core._prune_stale(r0, None)
+    explored.add(1.0)
+    r0.state = RobotState.SCANNING  # taking its task in progress: left to finish
+    assert core._prune_stale(r0, None) is (not driving)
+    assert [t.id for t in r0.path] == (["t1", "t3"] if driving else ["t0", "t3"])
+
+
 def _queue_with_views(instances: tuple[int, ...], complete: set[int], **params) -> MissionCore:
     """r0 runs t0 (exploration, here) with one reconstruction view queued per instance (t1, t2, ...) at x = 1, 2, ...;
     each made while its object was incomplete, then an assessment judged the objects in ``complete`` complete."""

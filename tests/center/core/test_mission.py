@@ -352,7 +352,7 @@ def test_idle_robots_get_given_up_frontiers_again_before_every_robot_runs_dry(mi
     mm = mini_mission(robots=2, work_stealing=False, tail_rebalance=False, recon_fill_nearest=0,
                       recon_withdraw_complete=False)
     core = mm.core
-    mm.step(150)  # turn-arounds done, the first exploration tasks out
+    mm.step(100)  # turn-arounds done, the first exploration tasks out (frontier left to give up)
     active = list(core.robots.values())
     discs = np.array([(r.x, r.y, core.params.robot_radius_m) for r in active])
     assert len(core.planner.frontier_cells(core.map.snapshot(discs))) > 0
