@@ -218,7 +218,7 @@ class ObjectReconstruction:
             return (s.points >= min_points and self._budget_left(s) > 0
                     and not self.history.no_more_tasks(s.instance))
 
-        if self.params.recon_check_pending:
+        if self.params.recon_check_pending and self.params.recon_withdraw_complete:  # nothing to weigh them for
             self._check_pending(min_points)
         candidates = [s for s in self.states.values() if wanted(s)]
         candidates.sort(key=lambda s: (-(s.points - s.assessed_points), s.instance))

@@ -144,7 +144,3 @@ class RobotRecord:
         if not self.trail or self.trail[-1][1:] != (self.x, self.y):
             self.trail.append((status.sim_time, self.x, self.y))
         return True
-
-    def exploration_pending(self) -> list[Task]:
-        """Exploration tasks given but not started (strictly after the one in progress)."""
-        return [t for t in self.path[self.task_index + 1 :] if t.kind is TaskKind.EXPLORATION]
