@@ -191,21 +191,23 @@ RECORD_METHOD_SEEDS: dict[str, dict[str, tuple[int, ...]]] = {
     "noflow": {"small": tuple(range(10)), "medium": tuple(range(5))},
     "noex": {"small": tuple(range(5)), "medium": tuple(range(3))},
     "nbo1": {"small": tuple(range(5)), "medium": tuple(range(5))},
-    "nbo4": {"small": tuple(range(5)), "medium": tuple(range(5))},
+    "nbo4": {"small": tuple(range(10)), "medium": tuple(range(10))},
     "nore": {"medium": tuple(range(3))},
     "nosw-1e3r": {"medium": tuple(range(3))},
     "nosw-2e2r": {"medium": (0,)},
     "nosw-3e1r": {"medium": (0,)},
 }
 """The matrix of BENCHMARKS.md's table of record: Ours and Dong on every seed of every class (the orderings
-that pair them are the closest), the others on what sessions 22-29 ran them on."""
+that pair them are the closest), the others on what sessions 22-29 ran them on; NBO×4 on ten seeds since
+session 33 (a minute a run; on seeds 0-4 Ours was below it at p 0.007 or p 0.12 with one setting changed, on 0-9
+at neither: five seeds did not settle the ordering)."""
 
 SUITES: dict[str, Suite] = {
     "record": Suite(
         "record", "the table of record (BENCHMARKS.md): Ours and Dong on 20 seeds of each size class; NoFlow, "
         "NoEx, NBO×1, NBO×4 on small and medium seeds 0-2 to 0-9; NoRe and NoSw(1E3R) on medium seeds 0-2, the other "
         "NoSw on medium seed 0; fleet sweep "
-        "2/4/8/16 robots on medium seed 0 (about 3.5 h on 2 cores)",
+        "2/4/8/16 robots on medium seed 0 (about 3.7 h on 2 cores)",
         seeds=RECORD_SEEDS, fleet_robots=(2, 4, 8, 16), fleet_seeds=(0,), method_seeds=RECORD_METHOD_SEEDS),
     "paper": Suite(
         "paper", "every method, the three size classes, 5 seeds, 4 robots; fleet sweep 2/4/8/16 robots on medium",

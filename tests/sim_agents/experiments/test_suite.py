@@ -45,9 +45,9 @@ def test_the_record_suite_runs_the_slow_methods_on_fewer_seeds() -> None:
     assert all(count[(m, s)] == 20 for m in ("ours", "dong") for s in S.SIZES)
     assert count[("noflow", "small")] == 10 and count[("noflow", "medium")] == 5 and ("noflow", "large") not in count
     assert count[("noex", "medium")] == 3 and count[("nore", "medium")] == 3 and ("nore", "small") not in count
-    assert count[("nosw-3e1r", "medium")] == 1 and count[("nbo4", "small")] == 5
-    assert sum(count.values()) == 171
-    assert len(runs) == 171 + 3 * 3  # fleet: ours/noflow/dong on medium seed 0 at 2, 8 and 16 robots
+    assert count[("nosw-3e1r", "medium")] == 1 and count[("nbo4", "small")] == 10 and count[("nbo1", "small")] == 5
+    assert sum(count.values()) == 181
+    assert len(runs) == 181 + 3 * 3  # fleet: ours/noflow/dong on medium seed 0 at 2, 8 and 16 robots
     assert record.runs_seed("noex", "small", 4) and not record.runs_seed("noex", "small", 5)
     assert record.runs_seed("ours", "large", 19)
     narrow = record.narrowed(seeds=[3, 4, 12], fleet_robots=())
