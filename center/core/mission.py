@@ -1172,7 +1172,7 @@ class MissionCore:
         """Withdraw exploration tasks whose frontiers are already explored: the unstarted ones, and with
         ``prune_stale_driving`` the one the robot is still driving to (its other tasks are then routed from
         where it stands, as in a take-over)."""
-        first = robot.task_index if self._driving(robot) and self.params.prune_stale_driving else robot.task_index + 1
+        first = robot.task_index if robot.driving and self.params.prune_stale_driving else robot.task_index + 1
         stale = []
         for task in robot.path[first:]:
             targets = self._task_targets.get(task.id) if task.kind is TaskKind.EXPLORATION else None
@@ -1182,14 +1182,8 @@ class MissionCore:
             return False
         for tid in stale:
             self._task_targets.pop(tid, None)
-        cut = robot.task_index if first == robot.task_index and robot.path[first].id in stale else robot.task_index + 1
-        self._withdraw(robot, snapshot, stale, cut, "frontier explored")
+        self._withdraw(robot, snapshot, stale, "frontier explored")
         return True
-
-    @staticmethod
-    def _driving(robot: RobotRecord) -> bool:
-        """The robot is still on its way to its task in progress (not yet taking it)."""
-        return robot.remaining > 0 and robot.state is RobotState.MOVING
 
     def _prune_complete(self, robot: RobotRecord, snapshot: Any) -> bool:
         """Withdraw the robot's reconstruction tasks that no longer need taking (``recon_withdraw_complete``):
@@ -1197,20 +1191,21 @@ class MissionCore:
         unstarted ones, and the one in progress while the robot is still driving to it (its other tasks are
         then routed from where it stands, as in a take-over). Fill views, made for objects already judged
         complete, stay."""
-        first = robot.task_index if self._driving(robot) else robot.task_index + 1
+        first = robot.task_index if robot.driving else robot.task_index + 1
         why = {t.id: self.objects.moot(t.id) for t in robot.path[first:]}
         done = [tid for tid, reason in why.items() if reason]
         if not done:
             return False
-        cut = robot.task_index if first == robot.task_index and robot.path[first].id in done else robot.task_index + 1
         for tid in done:
             self.objects.task_withdrawn(tid)
-        self._withdraw(robot, snapshot, done, cut, " / ".join(sorted({str(why[t]) for t in done})))
+        self._withdraw(robot, snapshot, done, " / ".join(sorted({str(why[t]) for t in done})))
         return True
 
-    def _withdraw(self, robot: RobotRecord, snapshot: Any, ids: list[str], cut: int, reason: str) -> None:
-        """Take the tasks ``ids`` off the robot's path from index ``cut`` on; the rest is routed again from the
-        task before ``cut``, or from where the robot stands when ``cut`` is its task in progress."""
+    def _withdraw(self, robot: RobotRecord, snapshot: Any, ids: list[str], reason: str) -> None:
+        """Take the tasks ``ids`` off the robot's unfinished path; the rest is routed again from its task in
+        progress, or from where the robot stands when that one is among them."""
+        doing = robot.task_index < len(robot.path) and robot.path[robot.task_index].id in ids
+        cut = robot.task_index if doing else robot.task_index + 1
         rest = [t for t in robot.path[cut:] if t.id not in ids]
         start = robot.path[cut - 1] if cut > robot.task_index else None
         self._replace_from(robot, cut, rest, self.planner.reroute(snapshot, robot, start, rest))

@@ -99,6 +99,11 @@ class RobotRecord:
         return max(0, len(self.path) - self.task_index)
 
     @property
+    def driving(self) -> bool:
+        """Still on its way to its task in progress (not yet taking it)."""
+        return self.remaining > 0 and self.state is RobotState.MOVING
+
+    @property
     def tasks_done(self) -> int:
         return sum(1 for t in self.path[: self.task_index] if t.id not in self.failed)
 
