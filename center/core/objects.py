@@ -86,6 +86,22 @@ class ObjectState:
     while they stay the same)."""
 
 
+@dataclass
+class PendingView:
+    """What the component keeps of one reconstruction view of this mission's until it is finished or withdrawn."""
+
+    instance: int
+    viewpoint: tuple[float, ...]
+    before: float | None
+    """The object's completeness (or points, ``recon_history_gain="surface"``) when the view was made: its gain."""
+    frames: np.ndarray
+    """(k, 5) hand-camera frames (``Task.views``)."""
+    for_complete: bool = False
+    """Made while its object stood judged complete (a fill view)."""
+    seen_through: bool = False
+    """A check found it would see too little now (``_check_pending``)."""
+
+
 @dataclass(frozen=True)
 class ReconPlan:
     """A reconstruction task ready to append: base pose, camera viewpoint, target."""
@@ -133,10 +149,7 @@ class ObjectReconstruction:
         self._completer: Any = None
         self.history = ViewpointHistory(min_gain=params.recon_min_gain, give_up_after=params.recon_give_up_after)
         self.states: dict[int, ObjectState] = {}
-        self._task_info: dict[str, tuple[int, tuple[float, ...], float | None]] = {}
-        self._for_complete: set[str] = set()  # views made while their object stood judged complete (fill views)
-        self._task_views: dict[str, np.ndarray] = {}  # (k, 5) hand-camera frames of each pending view
-        self._seen_through: set[str] = set()  # pending views a check found would see too little now
+        self._views: dict[str, PendingView] = {}
         self._awaiting: list[tuple[int, tuple[float, ...], float | None]] = []
         self._released: list[tuple[ReconPlan, int]] = []  # viewpoints of lost robots' tasks, offers left
         self._fill: dict[int, tuple[int, list[ReconPlan]]] = {}  # fill views per object: (its points then, plans)
@@ -232,7 +245,7 @@ class ObjectReconstruction:
         for s in chosen:
             pts = self.map.points(s.instance)
             normals = self.map.normals(s.instance)
-            taken = [self._task_info[t][1] for t in sorted(s.pending) if t in self._task_info]
+            taken = [self._views[t].viewpoint for t in sorted(s.pending) if t in self._views]
             observations.append(ObjectObservation(s.instance, s.category, pts, normals,
                                                   np.array(taken, dtype=np.float64).reshape(-1, 5)))
         params = self.recon_params if outstanding == cap else replace(self.recon_params, max_tasks_per_object=outstanding)
@@ -280,18 +293,19 @@ class ObjectReconstruction:
         checks.sort(key=lambda s: (-(s.points - looked(s)), s.instance))
         for s in checks[: self.params.recon_objects_per_round]:
             s.checked_points = s.points
-            ids = [t for t in sorted(s.pending)
-                   if t in self._task_views and t not in self._for_complete and t not in self._seen_through]
-            if not ids:
+            views = [self._views[t] for t in sorted(s.pending) if t in self._views]
+            views = [v for v in views if not v.for_complete and not v.seen_through]
+            if not views:
                 continue
             obs = ObjectObservation(s.instance, s.category, self.map.points(s.instance), self.map.normals(s.instance))
             scores = score_object(obs, self.completer, self.recon_params)
             self.assessments += 1
             if isinstance(scores, str):  # too few points or the completion failed: nothing to weigh
                 continue
-            cover = view_coverage(obs, scores, [self._task_views[t] for t in ids], self.recon_params)
+            cover = view_coverage(obs, scores, [v.frames for v in views], self.recon_params)
             floor = coverage_floor(scores, self.recon_params)
-            self._seen_through.update(t for t, c in zip(ids, cover, strict=True) if c < floor)
+            for view, c in zip(views, cover, strict=True):
+                view.seen_through = bool(c < floor)
 
     def fill_plans(self, planning: Any, occupancy: Any, objects: int, near: np.ndarray | None = None,
                    nearest: int = 0) -> list[ReconPlan]:
@@ -368,11 +382,11 @@ class ObjectReconstruction:
 
     def task_released(self, task: Task) -> None:
         """A task of a lost robot: withdrawn from it, its viewpoint offered to the others."""
-        info = self._task_info.get(task.id)
+        info = self._views.get(task.id)
         self.task_withdrawn(task.id)
         if info is None or task.views is None:  # not one of this mission's reconstruction tasks
             return
-        plan = ReconPlan(info[0], task.x, task.y, task.theta, tuple(task.viewpoint), tuple(task.target), 0.0,
+        plan = ReconPlan(info.instance, task.x, task.y, task.theta, tuple(task.viewpoint), tuple(task.target), 0.0,
                          tuple(tuple(v) for v in task.views))
         self._released.append((plan, self._offers()))
 
@@ -403,18 +417,15 @@ class ObjectReconstruction:
         state.pending.add(task.id)
         self._fill.pop(task.target_instance, None)
         before = float(state.points) if self.params.recon_history_gain == "surface" else state.completeness
-        self._task_info[task.id] = (task.target_instance, task.viewpoint, before)
-        self._task_views[task.id] = np.asarray(task.views if task.views else [task.viewpoint],
-                                               dtype=np.float64).reshape(-1, 5)
-        if state.complete:
-            self._for_complete.add(task.id)
+        frames = np.asarray(task.views if task.views else [task.viewpoint], dtype=np.float64).reshape(-1, 5)
+        self._views[task.id] = PendingView(task.target_instance, task.viewpoint, before, frames,
+                                           for_complete=state.complete)
 
     def task_finished(self, task: Task, ok: bool) -> None:
-        self._forget(task.id)
-        info = self._task_info.pop(task.id, None)
+        info = self._views.pop(task.id, None)
         if info is None:
             return
-        instance, viewpoint, before = info
+        instance, viewpoint, before = info.instance, info.viewpoint, info.before
         state = self.states.get(instance)
         if state is not None:
             state.pending.discard(task.id)
@@ -439,9 +450,9 @@ class ObjectReconstruction:
         """Whether an assessment after this reconstruction view was made judged its object complete: the view
         no longer decides anything (``recon_withdraw_complete``). A view made for an object already judged
         complete (a fill view) is not; neither is a task that is no reconstruction view of this mission's."""
-        info = self._task_info.get(task_id)
-        state = self.states.get(info[0]) if info is not None else None
-        return state is not None and state.complete and task_id not in self._for_complete
+        view = self._views.get(task_id)
+        state = self.states.get(view.instance) if view is not None else None
+        return state is not None and state.complete and not view.for_complete
 
     def moot(self, task_id: str) -> str | None:
         """Why this reconstruction view no longer needs taking, or None: "object complete"
@@ -449,18 +460,13 @@ class ObjectReconstruction:
         ``recon_check_pending``)."""
         if self.completed_since(task_id):
             return "object complete"
-        return "view seen through" if task_id in self._seen_through else None
-
-    def _forget(self, task_id: str) -> None:
-        self._for_complete.discard(task_id)
-        self._seen_through.discard(task_id)
-        self._task_views.pop(task_id, None)
+        view = self._views.get(task_id)
+        return "view seen through" if view is not None and view.seen_through else None
 
     def task_withdrawn(self, task_id: str) -> None:
-        self._forget(task_id)
-        info = self._task_info.pop(task_id, None)
-        if info is not None and info[0] in self.states:
-            self.states[info[0]].pending.discard(task_id)
+        view = self._views.pop(task_id, None)
+        if view is not None and view.instance in self.states:
+            self.states[view.instance].pending.discard(task_id)
 
     # ---------------------------------------------------------------- views and outputs
     def views(self) -> list[dict[str, Any]]:

@@ -602,7 +602,7 @@ def test_a_view_seen_through_is_withdrawn_with_its_reason() -> None:
     a complete object; the event names both reasons when both apply."""
     core = _queue_with_views((7, 8, 9), complete={7})
     r0 = core.robots["r0"]
-    core.objects._seen_through.add("t2")  # what ObjectReconstruction._check_pending marks
+    core.objects._views["t2"].seen_through = True  # what ObjectReconstruction._check_pending marks
     assert core._prune_complete(r0, None)
     assert [t.id for t in r0.path] == ["t0", "t3"]
     event = [e for e in core.events.recent if e["type"] == "tasks_withdrawn"][-1]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import center.core.objects as objects_module
-from center.core.objects import ObjectReconstruction, ObjectState, ReconPlan
+from center.core.objects import ObjectReconstruction, ObjectState, PendingView, ReconPlan
 from center.core.params import MissionParams
 
 
@@ -87,7 +87,7 @@ def test_an_object_with_pending_tasks_waits_for_them_unless_asked(monkeypatch) -
     comp = _component(budget=12, tasks=1, monkeypatch=monkeypatch)
     view = (1.0, 2.0, 0.8, 0.5, -0.2)
     comp.states[5].pending.add("t0")
-    comp._task_info["t0"] = (5, view, 0.4)
+    comp._views["t0"] = PendingView(5, view, 0.4, np.array([view]))
     assert comp.plan(None, None) == []
     with pytest.raises(Generated) as got:
         comp.plan(None, None, assess_pending=True)
@@ -95,7 +95,7 @@ def test_an_object_with_pending_tasks_waits_for_them_unless_asked(monkeypatch) -
     cap = comp.recon_params.max_tasks_per_object
     for i in range(1, cap):
         comp.states[5].pending.add(f"t{i}")
-        comp._task_info[f"t{i}"] = (5, view, 0.4)
+        comp._views[f"t{i}"] = PendingView(5, view, 0.4, np.array([view]))
     assert comp.plan(None, None, assess_pending=True) == []  # the cap is outstanding
 
 
@@ -115,7 +115,8 @@ def test_spare_robots_get_more_views_of_an_object_whose_views_are_all_pending(mo
     state.dirty = False
     for i in range(cap):
         state.pending.add(f"t{i}")
-        comp._task_info[f"t{i}"] = (5, (1.0, 2.0 + i, 0.8, 0.5, -0.2), 0.4)
+        view = (1.0, 2.0 + i, 0.8, 0.5, -0.2)
+        comp._views[f"t{i}"] = PendingView(5, view, 0.4, np.array([view]))
     assert comp.plan(None, None) == [] and not calls
     assert comp.plan(None, None, spare=2) == []
     assert len(calls) == 1 and len(calls[0][0][0]) == cap and calls[0][1] == cap + 2
