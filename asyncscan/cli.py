@@ -18,6 +18,12 @@ from .errors import UsageError
 METHODS = ("ours", "dong", "nbo1", "nbo4", "nosw-3e1r", "nosw-2e2r", "nosw-1e3r", "nore", "noex", "noflow")
 ASSIGNER_NAMES = ("mdmtsp", "nearest")
 DEFAULT_ASSIGNER = "mdmtsp"
+DEFAULT_RUN_TIME_SCALE = 3.0
+"""``asyncscan run``'s simulated seconds per wall second. The center fuses scans and plans in one Python thread
+(about 0.27 s of CPU per simulated second on a medium mission); at 5x it fell behind four simulated robots
+on a 2-core machine (medium seed 0: eight stalls of 12-77 simulated seconds, the robots idle 39 % of the
+time, T-C 5.9 min against 4.0 in lockstep), at 3x it kept up (no stall, T-C 3.9 min) in the same wall time
+(BENCHMARKS.md, "the README's mission and its time scale")."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -95,8 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--method", choices=METHODS, default="ours")
     run.add_argument("--assigner", choices=ASSIGNER_NAMES, default=DEFAULT_ASSIGNER,
                      help=f"task assignment each planning round (default {DEFAULT_ASSIGNER})")
-    run.add_argument("--time-scale", type=_positive_float, default=5.0,
-                     help="simulated seconds per wall second in distributed runs (default 5)")
+    run.add_argument("--time-scale", type=_positive_float, default=DEFAULT_RUN_TIME_SCALE,
+                     help="simulated seconds per wall second in distributed runs (default "
+                          f"{DEFAULT_RUN_TIME_SCALE:g}; the run warns when the center falls behind)")
     run.add_argument("--out", default="out", metavar="DIR", help="missions are written to DIR/<mission-id>/")
     run.add_argument("--mission-id", default=None)
     run.add_argument("--api-port", type=_port, default=8000)

@@ -55,9 +55,26 @@ def _mission_id(args: argparse.Namespace, scene: Any) -> str:
 def _summary_line(metrics: dict[str, Any], out_dir: Path) -> str:
     frac = metrics.get("explored_fraction")
     explored = f", explored {100 * frac:.1f} %" if frac is not None else ""
-    return (f"mission {metrics['mission_id']}: {metrics['state']} ({metrics.get('end_reason')}) — "
+    line = (f"mission {metrics['mission_id']}: {metrics['state']} ({metrics.get('end_reason')}) — "
             f"T-C {metrics['t_c_min']:.1f} min, D-C {metrics['d_c_m']:.1f} m, D-LB {metrics['d_lb']:.3f}, "
             f"T-LB {metrics['t_lb']:.3f}{explored}\n  outputs in {out_dir}/ (metrics.json, map.png, events.jsonl)")
+    warning = stall_warning(metrics)
+    return line + (f"\n{warning}" if warning else "")
+
+
+def stall_warning(metrics: dict[str, Any]) -> str | None:
+    """A distributed run whose center fell behind its robots says so, and what to do about it: its T-C and
+    T-LB measure this machine's CPU, not the planner (robots that ran out of tasks waited for a center
+    busy fusing a backlog of scans)."""
+    stalls = metrics.get("center_stalls") or {}
+    if metrics.get("mode") != "distributed" or not stalls.get("count"):
+        return None
+    scale = metrics.get("time_scale")
+    lower = f" (it ran at {scale:g}x; try --time-scale {max(scale / 2, 1.0):g})" if scale else ""
+    return (f"warning: the center fell behind the robots {stalls['count']} time(s), "
+            f"{stalls['seconds']:.0f} simulated seconds in all: this machine did not keep up with the time scale"
+            f"{lower}; the robots waited for it, so T-C and T-LB are worse than the planner's "
+            "(`--lockstep` runs on a virtual clock that waits for the center)")
 
 
 def run_command(args: argparse.Namespace) -> int:

@@ -8,7 +8,7 @@
 #
 # Variables (shell environment or deploy/.env, see .env.example): ASYNCSCAN_API_TOKEN (required),
 # AGENTS (robots, 1..8: the medium scene has 8 start poses; default 4), SEED (scene seed, default 0),
-# TIME_SCALE (simulated seconds per wall second, default 5), MISSION (mission id, default sim),
+# TIME_SCALE (simulated seconds per wall second, default 3), MISSION (mission id, default sim),
 # ZENOH_IMAGE (the zenohd image, default eclipse/zenoh:1.10.2, the version of the Python package).
 #
 # Compose has no loops, so the robots are one service with AGENTS replicas running the same command:
@@ -78,7 +78,7 @@ services:
       - --expected-robots
       - ${AGENTS:-4}
       - --time-scale
-      - ${TIME_SCALE:-5}
+      - ${TIME_SCALE:-3}
     environment:
       # The center refuses a non-loopback API address without a token.
       ASYNCSCAN_API_TOKEN: ${ASYNCSCAN_API_TOKEN:?set ASYNCSCAN_API_TOKEN (see deploy/README.md)}
@@ -110,7 +110,7 @@ services:
       replicas: ${AGENTS:-4}
     command: [agent, --robot-id, auto, --mission-id, "${MISSION:-sim}", --driver, sim, --mode, client,
               --connect, tcp/zenoh-router:7447, --zenoh-config, /etc/asyncscan/zenoh/fleet.json5,
-              --scene, /data/scene, --seed, "${SEED:-0}", --time-scale, "${TIME_SCALE:-5}"]
+              --scene, /data/scene, --seed, "${SEED:-0}", --time-scale, "${TIME_SCALE:-3}"]
     volumes:
       - scene:/data:ro
       - ./zenoh/compose:/etc/asyncscan/zenoh:ro

@@ -60,6 +60,7 @@ def mission_metrics(core: MissionCore, extra: dict[str, Any] | None = None) -> d
             for r in robots
         ],
         "planning": core.planning.summary(),
+        "center_stalls": {"count": core.stalls, "seconds": round(core.stalled_s, 1)},
         "memory_mb": core.memory_mb(),
         "messages": {
             "received": c.received, "rejected": c.rejected, "bytes": c.bytes, "stale": c.stale,

@@ -170,6 +170,10 @@ class MissionCore:
         self._replan_now = False  # a robot was lost: its released tasks go into a round at once
         self._awake_since = -math.inf  # the tick after the center itself stalled: robots' silence counts from here
         self._last_tick: float | None = None
+        self.stalls = 0
+        """Ticks that came more than half ``lost_timeout_s`` after the one before (the center fell behind)."""
+        self.stalled_s = 0.0
+        """Simulated seconds those gaps lasted: time in which robots that ran out of tasks waited for it."""
         self.evaluator: Callable[[WorldMap], float] | None = None
         self.object_truth: dict[int, np.ndarray] | None = None
         """Ground-truth surface samples per object (simulation), for O-Comp / O-RMS."""
@@ -357,6 +361,8 @@ class MissionCore:
             # the center itself stood still (a hung host, a stopped process): what the robots sent meanwhile is
             # still on its way in, so their silence counts from now, not from their last status
             self._awake_since = self.now
+            self.stalls += 1
+            self.stalled_s += gap
             self.events.emit(self.now, "center_stalled", seconds=round(gap, 1))
         for robot in self.robots.values():
             if robot.lost:

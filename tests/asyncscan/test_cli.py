@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from asyncscan.cli import build_parser, main
+from asyncscan.run_cmd import stall_warning
 from sim_agents.scenes import two_room_scene
 
 
@@ -21,10 +22,22 @@ def test_every_option_has_a_default() -> None:
     args = build_parser().parse_args(["run"])
     assert (args.lockstep, args.scene_size, args.seed, args.robots, args.method) == (False, "medium", 0, 4, "ours")
     assert (args.out, args.api_port, args.no_progress) == ("out", 8000, False)
+    assert args.time_scale == 3.0  # what the center keeps up with on a 2-core machine (DEFAULT_RUN_TIME_SCALE)
     center = build_parser().parse_args(["center"])
     assert center.mission_id is None and center._listen_default == ["tcp/127.0.0.1:7447"]
     agent = build_parser().parse_args(["agent", "--robot-id", "r0"])
     assert agent.driver == "sim" and agent._connect_default == ["tcp/127.0.0.1:7447"]
+
+
+def test_a_center_that_fell_behind_is_reported() -> None:
+    """A distributed run whose center stalled says so, with the time scale to try; others say nothing."""
+    stalled = {"mode": "distributed", "time_scale": 5.0, "center_stalls": {"count": 3, "seconds": 61.2}}
+    text = stall_warning(stalled)
+    assert text is not None and "3 time(s)" in text and "61 simulated seconds" in text
+    assert "--time-scale 2.5" in text
+    assert stall_warning({**stalled, "center_stalls": {"count": 0, "seconds": 0.0}}) is None
+    assert stall_warning({**stalled, "mode": "lockstep"}) is None
+    assert stall_warning({"mode": "distributed"}) is None  # metrics of an older center
 
 
 @pytest.mark.parametrize("argv", [

@@ -180,7 +180,7 @@ def test_center_service(compose: dict, monkeypatch: pytest.MonkeyPatch) -> None:
     assert args.command == "center" and args.mode == "client"
     assert args.connect == ["tcp/zenoh-router:7447"] and args.api_host == "0.0.0.0"
     assert args.expected_robots == int(compose_variables()["AGENTS"] or 0) == 4
-    assert args.time_scale == 5.0
+    assert args.time_scale == 3.0
     # the settings validation of `asyncscan center` accepts it, with the token compose requires
     monkeypatch.setenv("ASYNCSCAN_API_TOKEN", "x" * 32)
     settings = settings_from_args(args)

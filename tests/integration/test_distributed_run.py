@@ -82,6 +82,7 @@ def test_distributed_mission_with_bad_input(distributed_mission, tmp_path: Path)
     assert {r["id"] for r in running[-1]["robots"]} == {"r0", "r1", "r2", "r3"}
     metrics = json.loads((tmp_path / mission / "metrics.json").read_text())
     assert metrics["terminated"] and metrics["mode"] == "distributed"
+    assert set(metrics["center_stalls"]) == {"count", "seconds"}
     assert metrics["explored_fraction"] >= 0.9
     rejected = metrics["messages"]["rejected_by_reason"]
     for reason in ("msgpack", "version", "schema", "unknown_robot", "key"):

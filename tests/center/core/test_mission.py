@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from center.core.metrics import mission_metrics
 from center.core.mission import MissionCore, MissionState
 from center.core.params import MissionParams
 from protocol import Mode, Pose2D, RobotState, RobotStatus, TaskKind
@@ -67,6 +68,8 @@ def test_a_stalled_center_does_not_blame_the_robots() -> None:
     core.tick(40.0)  # 39 s with no tick at all
     assert not any(r.lost for r in core.robots.values())
     assert [e["seconds"] for e in core.events.recent if e["type"] == "center_stalled"] == [39.0]
+    assert (core.stalls, core.stalled_s) == (1, 39.0)
+    assert mission_metrics(core)["center_stalls"] == {"count": 1, "seconds": 39.0}  # what `asyncscan run` warns of
     for t in range(41, 50):  # r0's heartbeats get through; r1 stays silent
         core.handle_status(_status("r0", t, float(t)))
         core.tick(float(t))
