@@ -32,6 +32,10 @@ def body_mask(depth_m: np.ndarray, intrinsics: tuple[float, float, float, float]
         return np.zeros(depth.shape, dtype=bool)
     if np.any(~np.isfinite(discs)) or np.any(discs[:, 2] < 0):
         raise ValueError("discs must be finite with non-negative radii")
+    if not _in_view(discs, height, margin, intrinsics, np.asarray(world_from_camera, dtype=np.float64), depth):
+        # most frames see no other robot: back-projecting every pixel of each of them to find none took
+        # 4.7 ms a frame, a tenth of the center's scan work (a cProfile of a medium lockstep mission)
+        return np.zeros(depth.shape, dtype=bool)
     pts = backproject(depth, intrinsics, world_from_camera).reshape(-1, 3)
     hit = np.isfinite(pts[:, 2]) & (pts[:, 2] >= -margin) & (pts[:, 2] <= height + margin)
     inside = np.zeros(len(pts), dtype=bool)
@@ -40,3 +44,36 @@ def body_mask(depth_m: np.ndarray, intrinsics: tuple[float, float, float, float]
         d2 = ((pts[sel, None, 0] - discs[None, :, 0]) ** 2 + (pts[sel, None, 1] - discs[None, :, 1]) ** 2)
         inside[sel] = np.any(d2 <= (discs[None, :, 2] + margin) ** 2, axis=1)
     return inside.reshape(depth.shape)
+
+
+def _in_view(discs: np.ndarray, height: float, margin: float, intrinsics: tuple[float, float, float, float],
+             world_from_camera: np.ndarray, depth: np.ndarray) -> bool:
+    """Whether any pixel of the frame can see into one of the (inflated) cylinders; False only when none can.
+
+    Each cylinder's bounding box is put in the camera frame: a box wholly behind the camera, or nearer
+    no part than the frame's farthest return, holds no pixel's point; a box wholly in front projects into
+    the hull of its corners' projections, so a box whose corners all land beside the image (a pixel of
+    slack for rounding) holds none either. A box that straddles the camera plane counts as in view."""
+    fx, fy, cx, cy = (float(v) for v in intrinsics)
+    h, w = depth.shape
+    far = float(np.max(depth)) if depth.size else 0.0
+    if not far > 0:
+        return False
+    r = discs[:, 2] + margin
+    sx = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0])
+    sy = np.array([-1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
+    zs = np.array([-margin] * 4 + [height + margin] * 4)
+    corners = np.stack([discs[:, None, 0] + sx * r[:, None], discs[:, None, 1] + sy * r[:, None],
+                        np.broadcast_to(zs, (len(discs), 8))], axis=-1)  # (k, 8, 3)
+    rot, t = world_from_camera[:3, :3], world_from_camera[:3, 3]
+    cam = (corners - t) @ rot  # camera frame: x right, y down, z forward
+    z = cam[..., 2]
+    straddles = (z.max(axis=1) > 0) & (z.min(axis=1) <= 1e-6)
+    front = z.min(axis=1) > 1e-6
+    if np.any(straddles & (z.min(axis=1) <= far)):
+        return True
+    zz = np.where(front[:, None], z, 1.0)
+    u = fx * cam[..., 0] / zz + cx
+    v = fy * cam[..., 1] / zz + cy
+    overlaps = (u.max(axis=1) >= -1) & (u.min(axis=1) <= w) & (v.max(axis=1) >= -1) & (v.min(axis=1) <= h)
+    return bool(np.any(front & (z.min(axis=1) <= far) & overlaps))

@@ -663,8 +663,9 @@ class TSDFMap:
             return o3d.geometry.TriangleMesh()
         v_all = np.concatenate(verts)
         new_id, keep = _merge_seam_vertices(v_all, np.unique(edges), self.params.voxel_size)
+        # int32 triangles: Open3D converts an int64 array element by element (0.6 s a million triangles)
         mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(v_all[keep]),
-                                         o3d.utility.Vector3iVector(new_id[np.concatenate(tris)]))
+                                         o3d.utility.Vector3iVector(new_id[np.concatenate(tris)].astype(np.int32)))
         if len(normals) == len(verts):
             mesh.vertex_normals = o3d.utility.Vector3dVector(np.concatenate(normals)[keep])
         return mesh

@@ -7,6 +7,7 @@ import open3d as o3d
 import pytest
 
 from center.mapping import TSDFMap, TSDFParams, body_mask
+from center.mapping.body_mask import _in_view
 from sim_agents.params import HEAD_CAMERA
 from sim_agents.sensors import look_pose, render_depth
 
@@ -66,3 +67,34 @@ def test_masked_tsdf_has_no_robot(frame) -> None:
         p = tsdf.extract_points()
         inside = (np.hypot(p[:, 0] - 2.0, p[:, 1] - 0.3) < 0.35) & (p[:, 2] > 0.1) & (p[:, 2] < 1.1)
         assert bool(inside.sum() > 100) is expect
+
+
+def _full_mask(depth, k, t, discs, height, margin):
+    """The mask by brute force: every pixel back-projected and tested against every cylinder."""
+    from center.mapping.tsdf import backproject
+
+    pts = backproject(depth, k, t).reshape(-1, 3)
+    ok = np.isfinite(pts[:, 2]) & (pts[:, 2] >= -margin) & (pts[:, 2] <= height + margin)
+    d2 = (pts[:, None, 0] - discs[None, :, 0]) ** 2 + (pts[:, None, 1] - discs[None, :, 1]) ** 2
+    return (ok & np.any(d2 <= (discs[None, :, 2] + margin) ** 2, axis=1)).reshape(depth.shape)
+
+
+def test_the_view_test_skips_only_frames_that_see_no_cylinder() -> None:
+    """Frames are skipped without back-projection when no cylinder can be in view; over random cameras and
+    robots (ahead, behind, beside, straddling the camera plane, beyond the farthest return) the mask is
+    the brute-force one every time, and both outcomes occur."""
+    rng = np.random.default_rng(7)
+    k = SPEC.intrinsics()
+    seen = skipped = 0
+    for _ in range(300):
+        cam = np.array([*rng.uniform(-3, 3, 2), 1.05])
+        pose = look_pose(cam, float(rng.uniform(-np.pi, np.pi)), float(rng.uniform(-0.6, 0.3)))
+        depth = np.where(rng.random((SPEC.height, SPEC.width)) < 0.9,
+                         rng.uniform(0.3, float(rng.uniform(0.5, 5.0)), (SPEC.height, SPEC.width)), 0.0)
+        discs = np.column_stack([cam[:2] + rng.uniform(-4, 4, (3, 2)), rng.uniform(0.1, 0.5, 3)])
+        want = _full_mask(depth, k, pose, discs, 1.2, 0.05)
+        got = body_mask(depth, k, pose, discs, height=1.2, margin=0.05)
+        assert np.array_equal(got, want)
+        seen += bool(want.any())
+        skipped += not _in_view(discs, 1.2, 0.05, k, pose, depth)
+    assert seen > 20 and skipped > 100  # the skip is taken, and never where a cylinder was in view

@@ -211,3 +211,21 @@ def test_params_validate() -> None:
         OccupancyParams(occupied_threshold=5.0)
     with pytest.raises(ValueError):
         OccupancyGrid(resolution=0.0)
+
+
+def test_disc_test_is_the_brute_force_one() -> None:
+    """The per-disc test with its x prefilter marks exactly the points the all-pairs test marks, points on
+    a disc's rim included."""
+    from center.mapping.occupancy import _in_discs
+
+    rng = np.random.default_rng(3)
+    discs = np.array([[1.0, 2.0, 0.8], [1.5, 2.2, 0.5], [-4.0, 4.0, 0.0], [3.0, -1.0, 0.75]])
+    x, y = rng.uniform(-6, 6, 20_000), rng.uniform(-6, 6, 20_000)
+    angle = rng.uniform(0, 2 * np.pi, 500)
+    x = np.concatenate([x, 1.0 + 0.8 * np.cos(angle), [-4.0, 3.75, 3.0]])  # on the rims, and a zero disc's centre
+    y = np.concatenate([y, 2.0 + 0.8 * np.sin(angle), [4.0, -1.0, -0.25]])
+    dx, dy = x[:, None] - discs[None, :, 0], y[:, None] - discs[None, :, 1]
+    want = np.any(dx * dx + dy * dy <= discs[None, :, 2] ** 2, axis=1)
+    got = _in_discs(x, y, discs)
+    assert np.array_equal(got, want) and 0 < got.sum() < len(x)
+    assert not _in_discs(x, y, np.empty((0, 3))).any()
