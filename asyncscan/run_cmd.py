@@ -62,12 +62,18 @@ def _summary_line(metrics: dict[str, Any], out_dir: Path) -> str:
     return line + (f"\n{warning}" if warning else "")
 
 
+STALL_WARN_SHARE = 0.05
+"""A distributed run warns of its center's stalls once they add up to this share of its mission time."""
+
+
 def stall_warning(metrics: dict[str, Any]) -> str | None:
     """A distributed run whose center fell behind its robots says so, and what to do about it: its T-C and
     T-LB measure this machine's CPU, not the planner (robots that ran out of tasks waited for a center
-    busy fusing a backlog of scans)."""
+    busy fusing a backlog of scans). Stalls under ``STALL_WARN_SHARE`` of the mission's time pass unremarked."""
     stalls = metrics.get("center_stalls") or {}
-    if metrics.get("mode") != "distributed" or not stalls.get("count"):
+    mission_s = 60.0 * float(metrics.get("t_c_min") or 0.0)
+    if metrics.get("mode") != "distributed" or not stalls.get("count") \
+            or stalls.get("seconds", 0.0) < STALL_WARN_SHARE * mission_s:
         return None
     scale = metrics.get("time_scale")
     lower = f" (it ran at {scale:g}x; try --time-scale {max(scale / 2, 1.0):g})" if scale else ""

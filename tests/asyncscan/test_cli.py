@@ -30,12 +30,14 @@ def test_every_option_has_a_default() -> None:
 
 
 def test_a_center_that_fell_behind_is_reported() -> None:
-    """A distributed run whose center stalled says so, with the time scale to try; others say nothing."""
-    stalled = {"mode": "distributed", "time_scale": 5.0, "center_stalls": {"count": 3, "seconds": 61.2}}
+    """A distributed run whose center stalled for 5 % of its time or more says so, with the time scale to try;
+    others say nothing."""
+    stalled = {"mode": "distributed", "time_scale": 5.0, "t_c_min": 5.0, "center_stalls": {"count": 3, "seconds": 61.2}}
     text = stall_warning(stalled)
     assert text is not None and "3 time(s)" in text and "61 simulated seconds" in text
     assert "--time-scale 2.5" in text
     assert stall_warning({**stalled, "center_stalls": {"count": 0, "seconds": 0.0}}) is None
+    assert stall_warning({**stalled, "center_stalls": {"count": 1, "seconds": 11.0}}) is None  # under 5 % of 300 s
     assert stall_warning({**stalled, "mode": "lockstep"}) is None
     assert stall_warning({"mode": "distributed"}) is None  # metrics of an older center
 
