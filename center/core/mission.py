@@ -149,6 +149,7 @@ class MissionCore:
         self.planning = PlanningStats()
         self._task_seq = 0
         self._task_targets: dict[str, np.ndarray] = {}  # exploration task id -> frontier points it covers
+        self._unseen_tasks: set[str] = set()  # exploration tasks made for obstacles no camera saw (planner)
         self._fill_ids: set[str] = set()  # fill views that give way to work and hold no end (recon_fill_yields)
         self._logged_ends: set[str] = set()  # task ends the event log has from before a restart (``restore``)
         self._attempts: list[np.ndarray] = []  # frontier points targeted by finished tasks
@@ -596,6 +597,7 @@ class MissionCore:
                              task_kind=str(task.kind), x=round(task.x, 3), y=round(task.y, 3))
         targets = self._task_targets.pop(task.id, None)
         self._fill_ids.discard(task.id)
+        self._unseen_tasks.discard(task.id)
         if targets is not None and len(targets):
             self._attempts.append(targets)
         if task.kind is TaskKind.RECONSTRUCTION:
@@ -689,6 +691,8 @@ class MissionCore:
                     self.objects.task_created(task)
                 else:
                     self._task_targets[task.id] = planned.targets
+                    if planned.unseen:
+                        self._unseen_tasks.add(task.id)
                 robot.path.append(task)
                 assigned += 1
             self._set_transits(robot, first_new)
@@ -1184,7 +1188,8 @@ class MissionCore:
         stale = []
         for task in robot.path[first:]:
             targets = self._task_targets.get(task.id)  # exploration tasks only
-            if targets is not None and not self.planner.any_frontier_near(snapshot, targets):
+            if targets is not None and not self.planner.any_frontier_near(snapshot, targets,
+                                                                          unseen=task.id in self._unseen_tasks):
                 stale.append(task.id)
         if not stale:
             return False
@@ -1324,6 +1329,7 @@ class MissionCore:
             "objects": self.objects.bookkeeping(),
             "bumps": self.bumps.to_json(),
             "fill_ids": sorted(self._fill_ids),
+            "unseen_ids": sorted(self._unseen_tasks),
         }
 
     def restore(self, data: dict[str, Any], targets: dict[str, np.ndarray], now: float,
@@ -1362,6 +1368,7 @@ class MissionCore:
         self.bumps = Bumps(data.get("bumps") or None, ttl_s=self._bump_ttl(), now=self.now)
         unfinished = {t.id for r in self.robots.values() for t in r.path[r.task_index :]}
         self._fill_ids = {str(t) for t in data.get("fill_ids", []) if t in unfinished}
+        self._unseen_tasks = {str(t) for t in data.get("unseen_ids", []) if t in unfinished}
         for robot in self.robots.values():
             for i, task in enumerate(robot.path):
                 pts = targets.get(task.id)

@@ -239,6 +239,17 @@ class MissionParams:
     temporary directory. They are a cache: a resumed center rebuilds the TSDF from its scan store."""
     hole_max_m2: float = 0.5
     """Unknown holes up to this size inside free space (e.g. other robots' lidar shadows) count as free."""
+    unseen_obstacle_targets: bool = False
+    """Once the frontier yields no exploration task and none is queued, free cells beside obstacles the lidar
+    mapped and no camera saw are exploration targets like frontier cells (``WorldMap.unseen_obstacle_cells``,
+    ``ExplorationPlanner.plan``): the lidar clears floor twice as far as the head camera sees, and objects
+    against far walls ended missions unseen (O-Comp 0 each). Off by default: on small and medium seeds 0-19
+    it changed a sixth of the missions, each by a trip at the end and the reconstruction of what it found
+    (O-Comp +0.5 points, T-C +2 to 5 %, neither significant); on in ``configs/thorough-reconstruction.toml``."""
+    unseen_tolerance_m: float = 0.5
+    """A lidar obstacle cell counts as seen when the depth layer knows a cell this close to it."""
+    unseen_min_length_m: float = 0.3
+    """Unseen obstacle runs shorter than this across (bounding-box diagonal) make no target."""
     body_mask_margin_m: float = 0.15
     mode_policy: str = "switch"
     """``switch``: a robot takes the mode of the task it runs (ours). ``fixed``: modes frozen per robot

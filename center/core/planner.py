@@ -35,6 +35,7 @@ class PlannedTask:
     mode: Mode | None = None  # the mode to run it in, when the method overrides the kind's own
     theta_tolerance: float | None = None  # exploration: how far the base may stop short of theta (radians)
     views: list[tuple[float, float, float, float, float]] | None = None  # reconstruction: the hand camera's frames
+    unseen: bool = False  # exploration: made for obstacles no camera saw (the frontier yielded no task)
 
 
 @dataclass(frozen=True)
@@ -68,14 +69,18 @@ class ExplorationPlanner:
                                                                   min_unknown_m2=self.exploration.frontier_min_unknown_m2)
         return snapshot._cache["frontiers"]  # type: ignore[return-value]
 
-    def any_frontier_near(self, snapshot: MapSnapshot, targets: np.ndarray, radius: float = 0.35) -> bool:
-        cells = self.frontier_cells(snapshot)
-        if len(cells) == 0 or len(targets) == 0:
+    def any_frontier_near(self, snapshot: MapSnapshot, targets: np.ndarray, radius: float = 0.35,
+                          unseen: bool = False) -> bool:
+        """Whether a frontier cell (with ``unseen``: a cell beside an obstacle no camera saw, for the tasks
+        made for those) lies within ``radius`` of one of ``targets``."""
+        cells = self.frontier_cells(snapshot) if not unseen else snapshot.unseen
+        if cells is None or len(cells) == 0 or len(targets) == 0:
             return False
-        tree = snapshot._cache.get("frontier_tree")
+        name = "unseen_tree" if unseen else "frontier_tree"
+        tree = snapshot._cache.get(name)
         if tree is None:
             tree = cKDTree(cells)
-            snapshot._cache["frontier_tree"] = tree
+            snapshot._cache[name] = tree
         d, _ = tree.query(np.asarray(targets).reshape(-1, 2), k=1)  # type: ignore[union-attr]
         return bool(np.any(d <= radius))
 
@@ -137,10 +142,18 @@ class ExplorationPlanner:
         params = replace(self.exploration, max_tasks=max_tasks)
         in_region = self.params.region_of if self.params.region_points else None
         result = generate_exploration_tasks(snapshot.grid, snapshot.planning, robot_xy, params, blocked, in_region)
+        unseen = not result.tasks and len(pending) == 0 and snapshot.unseen is not None and len(snapshot.unseen) > 0
+        if unseen:
+            # exploration is over but for obstacles no camera saw (``WorldMap.unseen_obstacle_cells``). Only
+            # now: offered beside the frontier all along, they sent robots after every wall the lidar mapped
+            # ahead of the cameras, which the frontier's own views would have seen anyway (small seeds 0-5:
+            # T-C +17 %)
+            result = generate_exploration_tasks(snapshot.grid, snapshot.planning, robot_xy, params, blocked,
+                                                in_region, targets=snapshot.unseen)
         generated = [
             PlannedTask(TaskKind.EXPLORATION, float(t.x), float(t.y), float(t.theta), np.zeros((0, 2)),
                         np.asarray(t.covered, dtype=np.float64).reshape(-1, 2),
-                        theta_tolerance=self._theta_tolerance(t))
+                        theta_tolerance=self._theta_tolerance(t), unseen=unseen)
             for t in result.tasks
         ]
         recon = list(recon or [])

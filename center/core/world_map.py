@@ -26,6 +26,7 @@ from scipy.spatial import cKDTree
 
 from protocol import DepthFrame, LidarScan
 
+from ..generation.frontiers import filter_frontier_segments
 from ..mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, unknown_pockets
 from ..mapping.segmentation import frame_points_grid
 from ..planning.grid_paths import PlanningGrid
@@ -53,6 +54,9 @@ class MapSnapshot:
     """(N, 2) points robot centres drove through (``PlanningGrid.from_occupancy``'s ``trail``)."""
     cut_corners: bool = False
     """Diagonal steps may cut corners (``PlanningGrid.from_occupancy``; ``MissionParams.relaxed_corner_cut``)."""
+    unseen: np.ndarray | None = None
+    """(N, 2) free cells beside obstacles no camera saw (``WorldMap.unseen_obstacle_cells``): exploration
+    targets once the frontier yields no task (``MissionParams.unseen_obstacle_targets``); None: the option off."""
     _cache: dict[str, object] = field(default_factory=dict)
 
     @cached_property
@@ -174,8 +178,35 @@ class WorldMap:
             if trail_points is not None and len(trail_points):
                 trail_points = _off_contacts(trail_points, obstacle_discs, self.params.robot_radius_m)
         fill_small_unknown_holes(grid, self.params.hole_max_m2)
+        unseen = self.unseen_obstacle_cells(grid) if self.params.unseen_obstacle_targets else None
         return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m, trail_points,
-                           cut_corners)
+                           cut_corners, unseen)
+
+    def unseen_obstacle_cells(self, grid: OccupancyGrid) -> np.ndarray:
+        """(N, 2) world xy of the free cells of ``grid`` beside obstacles the lidar found and no depth frame saw.
+
+        Why: exploration is done when the map has no frontier, and the lidar (10 m) clears floor twice as
+        far as the head camera (5 m) sees. An object against a far wall can then end a mission unseen by
+        any camera, with the whole floor known: on small seed 5 a shelf and a lamp (O-Comp 0 each) stood
+        where the robots turned back 5 m short of the wall. An obstacle cell of the lidar layer counts as
+        seen when the depth layer knows a cell within ``unseen_tolerance_m`` of it (an obstacle point or
+        floor seen through it); unseen runs shorter than ``unseen_min_length_m`` across are left out (a
+        chair leg between two beams)."""
+        win = self.lidar.touched_window()
+        if win is None:
+            return np.zeros((0, 2))
+        structure = np.ones((3, 3), dtype=bool)
+        occupied = self.lidar.state(win) == OCCUPIED
+        known = self.depth.state(win) != UNKNOWN
+        steps = int(np.ceil(self.params.unseen_tolerance_m / self.lidar.resolution - 1e-9))
+        if steps > 0 and known.any():
+            known = ndimage.binary_dilation(known, structure=structure, iterations=steps)
+        unseen = filter_frontier_segments(occupied & ~known, self.lidar.resolution, self.params.unseen_min_length_m)
+        if not unseen.any():
+            return np.zeros((0, 2))
+        beside = (grid.state(win) == FREE) & ndimage.binary_dilation(unseen, structure=structure)
+        iy, ix = np.nonzero(beside)
+        return grid.cell_to_world(iy + win[0], ix + win[2])
 
     def state(self) -> tuple[np.ndarray, tuple[int, int, int, int] | None]:
         grid = self.combined()

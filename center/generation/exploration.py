@@ -55,7 +55,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from center.generation.exploration_params import ExplorationParams
-from center.generation.frontiers import extract_frontier_cells, farthest_point_sampling
+from center.generation.frontiers import extract_frontier_cells, farthest_point_sampling, points_outside_discs
 from center.mapping.occupancy import OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning.grid_paths import PlanningGrid
 
@@ -260,6 +260,7 @@ def generate_exploration_tasks(
     params: ExplorationParams | None = None,
     blocked: np.ndarray | list[tuple[float, float, float]] | None = None,
     keep: Callable[[np.ndarray], np.ndarray] | None = None,
+    targets: np.ndarray | None = None,
 ) -> ExplorationResult:
     """Exploration viewpoints for this round (see module docstring).
 
@@ -274,6 +275,8 @@ def generate_exploration_tasks(
         keep: (N, 2) frontier cells -> (N,) bool, False for cells to ignore (a mission on one region of a
             pre-split scene). Filtering the cells rather than the tasks matters: the ``max_tasks`` best
             viewpoints of the whole map may all look outside the region while frontier inside it remains.
+        targets: (M, 2) free cells to observe instead of the frontier (the planner's cells beside obstacles
+            no camera saw, once the frontier yields no task: ``ExplorationPlanner.plan``), sampled and covered alike.
     """
     p = params if params is not None else ExplorationParams()
     if planning is None:
@@ -284,7 +287,11 @@ def generate_exploration_tasks(
     blocked_arr = None if blocked is None or len(blocked) == 0 else np.asarray(blocked, dtype=np.float64).reshape(-1, 3)
     empty2 = np.empty((0, 2))
 
-    cells = extract_frontier_cells(grid, p.frontier_min_length_m, blocked_arr, p.frontier_min_unknown_m2)
+    if targets is None:
+        cells = extract_frontier_cells(grid, p.frontier_min_length_m, blocked_arr, p.frontier_min_unknown_m2)
+    else:
+        cells = np.asarray(targets, dtype=np.float64).reshape(-1, 2)
+        cells = cells[points_outside_discs(cells, blocked_arr)]
     if keep is not None and cells.shape[0]:
         cells = cells[np.asarray(keep(cells), dtype=bool)]
     start = robots.mean(axis=0) if robots.shape[0] else None

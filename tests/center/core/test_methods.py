@@ -549,7 +549,7 @@ def test_exploration_tasks_whose_frontier_is_explored_are_withdrawn(monkeypatch,
     for task in r0.path:
         core._task_targets[task.id] = np.array([[task.x, 1.0]])
     explored = {0.0, 2.0}  # the frontiers of t0 and t2 are explored
-    monkeypatch.setattr(core.planner, "any_frontier_near", lambda _snap, pts: float(pts[0][0]) not in explored,
+    monkeypatch.setattr(core.planner, "any_frontier_near", lambda _snap, pts, unseen=False: float(pts[0][0]) not in explored,
                         raising=False)
     assert core._prune_stale(r0, None)
     kept = ["t1", "t3"] if driving else ["t0", "t1", "t3"]

@@ -83,3 +83,46 @@ def test_a_contact_on_a_trail_closes_it_the_trail_elsewhere_stays_open() -> None
     assert np.isinf(bumped.distances(a, b)[0, 0])
     far = wm.snapshot(obstacle_discs=np.array([[0.0, y0 + 2.0, 0.1]]), trail_points=trail).planning
     assert np.isfinite(far.distances(a, b)[0, 0])
+
+
+def _room_seen_by_lidar(wm: WorldMap) -> None:
+    """A 9 m x 3 m room: the lidar at (0.5, 1.5) maps all of it (walls at 10 m range)."""
+    angles = np.linspace(-np.pi, np.pi, 1440, endpoint=False)
+    x0, y0 = 0.5, 1.5
+    dx, dy = np.cos(angles), np.sin(angles)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(dx > 0, (9.0 - x0) / dx, np.where(dx < 0, (0.0 - x0) / dx, np.inf))
+        ty = np.where(dy > 0, (3.0 - y0) / dy, np.where(dy < 0, (0.0 - y0) / dy, np.inf))
+    ranges = np.minimum(tx, ty)
+    for _ in range(3):
+        wm.lidar.integrate_lidar(x0, y0, 0.0, angles, ranges, 10.0)
+    wm._version += 1
+
+
+def _depth_of_wall(wm: WorldMap, x: float) -> None:
+    """Head-camera points on the wall at ``x`` (the obstacle band) and the floor before it."""
+    ys = np.linspace(0.1, 2.9, 60)
+    wall = np.column_stack([np.full(60, x), ys, np.full(60, 0.6)])
+    floor = np.column_stack([np.full(60, x - 0.5), ys, np.zeros(60)])
+    for _ in range(3):
+        wm.depth.integrate_points(np.array([x - 3.0, 1.5, 1.05]), np.vstack([wall, floor]))
+    wm._version += 1
+
+
+def test_walls_the_lidar_mapped_and_no_camera_saw_are_targets_until_a_camera_sees_them() -> None:
+    wm = WorldMap(MissionParams(map_extent_m=24.0, unseen_obstacle_targets=True))
+    _room_seen_by_lidar(wm)
+    _depth_of_wall(wm, 0.0)  # the camera saw the near wall only
+    cells = wm.snapshot().unseen
+    assert cells is not None and len(cells) > 50
+    grid = wm.combined()
+    iy, ix = grid.world_to_cell(cells)
+    assert (grid.logodds[iy, ix] < grid.params.free_threshold).all()  # free cells, where a view can look from
+    mid = (cells[:, 1] > 0.3) & (cells[:, 1] < 2.7)  # away from the side walls, which no camera saw either
+    assert not np.any(mid & (cells[:, 0] < 0.5))  # nothing beside the wall the camera saw
+    assert np.any(mid & (cells[:, 0] > 8.7))  # beside the far wall the lidar alone mapped
+    assert np.any(~mid)
+    _depth_of_wall(wm, 9.0)  # a camera looks at the far wall
+    left = wm.snapshot().unseen
+    assert left is not None and len(left) and not np.any((left[:, 1] > 0.3) & (left[:, 1] < 2.7) & (left[:, 0] > 8.0))
+    assert WorldMap(MissionParams(map_extent_m=24.0)).snapshot().unseen is None  # off by default

@@ -14,7 +14,7 @@ from center.generation import (
 from center.generation.exploration import _ViewGains
 from center.mapping import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from center.planning import PlanningGrid
-from tests.center.grids import cell_centres, rect_grid
+from tests.center.grids import cell_centres, rect_grid, rect_mask
 
 RES = 0.05
 
@@ -334,3 +334,23 @@ def test_a_frontier_up_a_bent_corridor_gets_a_view_only_when_corners_may_be_cut(
     tasks = generate_exploration_tasks(g, cut, robot, p).tasks
     assert tasks and all(t.x > 5.5 and t.y > 5.5 for t in tasks)
     assert cut.route(robot[0], np.array([tasks[0].x, tasks[0].y])) is not None
+
+
+def test_given_targets_are_covered_like_frontier_cells_and_blocked_ones_are_not() -> None:
+    """A closed room has no frontier; cells beside an obstacle no camera saw, given as targets, get a
+    view that faces them within range, and the discs the center gave up on remove them as they do frontiers."""
+    g = closed_room()
+    centres = cell_centres(g)
+    extra = centres[rect_mask(centres, (5.85, 0.5, 5.95, 3.5)) & (g.state() == FREE)]  # along the far wall
+    assert len(extra) > 20
+    p = ExplorationParams()
+    pg = PlanningGrid.from_occupancy(g, robot_radius=p.robot_radius_m, coarse_resolution=p.coarse_resolution_m)
+    res = generate_exploration_tasks(g, pg, np.array([[1.0, 2.0]]), p, targets=extra)
+    assert res.tasks and res.frontier_points.shape[0] > 0
+    covered = np.vstack([np.asarray(t.covered).reshape(-1, 2) for t in res.tasks])
+    assert np.all(np.min(np.hypot(*(covered[:, None, :] - extra[None, :, :]).transpose(2, 0, 1)), axis=1) < 1e-6)
+    for t in res.tasks:
+        c = np.asarray(t.covered).reshape(-1, 2)
+        assert np.all(np.hypot(c[:, 0] - t.x, c[:, 1] - t.y) <= p.max_view_dist_m + 1e-9)
+    gone = generate_exploration_tasks(g, pg, np.array([[1.0, 2.0]]), p, blocked=[(5.9, 2.0, 2.0)], targets=extra)
+    assert gone.tasks == [] and gone.frontier_points.shape[0] == 0
