@@ -29,3 +29,5 @@ def test_the_thorough_profile_switches_both_tests() -> None:
                      ("mission", "reconstruction"))
     assert data["reconstruction"]["completeness_test"] == "coverage"
     assert data["mission"]["recon_history_gain"] == "surface"
+    mission = MissionParams.from_dict({"mission_id": "m", **data["mission"]})
+    assert mission.unseen_obstacle_targets and not MissionParams().unseen_obstacle_targets  # on here, off by default
