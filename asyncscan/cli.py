@@ -22,8 +22,8 @@ DEFAULT_RUN_TIME_SCALE = 3.0
 """``asyncscan run``'s simulated seconds per wall second. The center fuses scans and plans in one Python thread
 (about 0.27 s of CPU per simulated second on a medium mission); at 5x it fell behind four simulated robots
 on a 2-core machine (medium seed 0: eight stalls of 12-77 simulated seconds, the robots idle 39 % of the
-time, T-C 5.9 min against 4.0 in lockstep), at 3x it kept up (no stall, T-C 3.9 min) in the same wall time
-(BENCHMARKS.md, "the README's mission and its time scale")."""
+time, T-C 5.9 min against 4.0 in lockstep), at 3x it nearly kept up (0-2 stalls of 11-25 s, T-C 3.5-4.4 min)
+in about the same wall time (BENCHMARKS.md, "the README's mission and its time scale")."""
 
 
 class _Parser(argparse.ArgumentParser):

@@ -17,6 +17,7 @@ larger, and thin real ones are hit frame after frame.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -54,10 +55,21 @@ class MapSnapshot:
     """(N, 2) points robot centres drove through (``PlanningGrid.from_occupancy``'s ``trail``)."""
     cut_corners: bool = False
     """Diagonal steps may cut corners (``PlanningGrid.from_occupancy``; ``MissionParams.relaxed_corner_cut``)."""
-    unseen: np.ndarray | None = None
-    """(N, 2) free cells beside obstacles no camera saw (``WorldMap.unseen_obstacle_cells``): exploration
-    targets once the frontier yields no task (``MissionParams.unseen_obstacle_targets``); None: the option off."""
+    unseen_of: Callable[[OccupancyGrid], np.ndarray] | None = None
+    """Finds the free cells of a grid beside obstacles no camera saw (``WorldMap.unseen_obstacle_cells``);
+    None: ``MissionParams.unseen_obstacle_targets`` is off."""
     _cache: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def unseen(self) -> np.ndarray | None:
+        """(N, 2) free cells beside obstacles no camera saw: exploration targets once the frontier yields no
+        task. Found on first use only: most snapshots (reroutes, steals, rounds with frontier tasks) never
+        ask, and the search dilates the whole known window."""
+        if self.unseen_of is None:
+            return None
+        if "unseen" not in self._cache:
+            self._cache["unseen"] = self.unseen_of(self.grid)
+        return self._cache["unseen"]  # type: ignore[return-value]
 
     @cached_property
     def planning(self) -> PlanningGrid:
@@ -178,9 +190,9 @@ class WorldMap:
             if trail_points is not None and len(trail_points):
                 trail_points = _off_contacts(trail_points, obstacle_discs, self.params.robot_radius_m)
         fill_small_unknown_holes(grid, self.params.hole_max_m2)
-        unseen = self.unseen_obstacle_cells(grid) if self.params.unseen_obstacle_targets else None
+        unseen_of = self.unseen_obstacle_cells if self.params.unseen_obstacle_targets else None
         return MapSnapshot(grid, self.params.robot_radius_m, self.params.planning_resolution_m, trail_points,
-                           cut_corners, unseen)
+                           cut_corners, unseen_of)
 
     def unseen_obstacle_cells(self, grid: OccupancyGrid) -> np.ndarray:
         """(N, 2) world xy of the free cells of ``grid`` beside obstacles the lidar found and no depth frame saw.

@@ -68,9 +68,8 @@ def _in_view(discs: np.ndarray, height: float, margin: float, intrinsics: tuple[
     rot, t = world_from_camera[:3, :3], world_from_camera[:3, 3]
     cam = (corners - t) @ rot  # camera frame: x right, y down, z forward
     z = cam[..., 2]
-    straddles = (z.max(axis=1) > 0) & (z.min(axis=1) <= 1e-6)
     front = z.min(axis=1) > 1e-6
-    if np.any(straddles & (z.min(axis=1) <= far)):
+    if np.any(~front & (z.max(axis=1) > 0)):  # straddles the camera plane
         return True
     zz = np.where(front[:, None], z, 1.0)
     u = fx * cam[..., 0] / zz + cx

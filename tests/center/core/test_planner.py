@@ -23,7 +23,7 @@ def _snapshot(open_room: bool) -> MapSnapshot:
     grid = rect_grid(6, 4, free, walls, margin_m=8.0, resolution_m=0.05)
     centres = cell_centres(grid)
     unseen = centres[rect_mask(centres, (0.0, 0.5, 0.1, 3.5)) & (grid.state() == FREE)]
-    return MapSnapshot(grid, 0.3, 0.1, unseen=unseen)
+    return MapSnapshot(grid, 0.3, 0.1, unseen_of=lambda _grid: unseen)
 
 
 def _plan(snapshot: MapSnapshot, pending: np.ndarray | None = None):
