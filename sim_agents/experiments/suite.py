@@ -212,14 +212,15 @@ SUITES: dict[str, Suite] = {
     "paper": Suite(
         "paper", "every method, the three size classes, 5 seeds, 4 robots; fleet sweep 2/4/8/16 robots on medium",
         seeds=(0, 1, 2, 3, 4), fleet_robots=(2, 4, 8, 16), fleet_seeds=(0, 1, 2)),
+    # the quick suite used half-size depth images until session 36: in that regime exploration alone left objects
+    # thin (Dong's O-Comp 61.8 against 76.0), Ours made five times the reconstruction views and took a third longer
+    # than Dong, so the check after a change answered for another regime than the tables of record. With the paper
+    # suite's cameras it runs in 7.6 min on 2 cores (bar 10; half-size: 4.0) and its seeds agree with the record.
     "quick": Suite(
         "quick", "the methods of the orderings (ours, dong, nbo1, nbo4, noex, noflow) on small scenes, 3 seeds, "
-        "4 robots, half-size depth images; fleet sweep 2/4/8 robots (seed 0)",
+        "4 robots, the paper suite's cameras; fleet sweep 2/4/8 robots (seed 0)",
         methods=("ours", "dong", "nbo1", "nbo4", "noex", "noflow"), sizes=("small",), seeds=(0, 1, 2),
-        fleet_size="small", fleet_robots=(2, 4, 8), fleet_seeds=(0,),
-        overrides={"sim": {"head_camera": {"width": 160, "height": 120},
-                           "hand_camera": {"width": 128, "height": 96}}},
-        max_sim_s=1800.0),
+        fleet_size="small", fleet_robots=(2, 4, 8), fleet_seeds=(0,), max_sim_s=1800.0),
     "smoke": Suite(
         "smoke", "ours and noflow on the two-room test scene, 2 seeds, 2 robots, tiny depth images (tests)",
         methods=("ours", "noflow"), sizes=(FIXTURE,), seeds=(0, 1), robots=(2,), fleet_methods=(),

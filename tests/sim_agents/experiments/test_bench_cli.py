@@ -97,15 +97,15 @@ def test_a_config_file_reaches_every_run_and_bad_ones_are_usage_errors(tmp_path,
     from asyncscan.bench_cmd import _with_config
     from sim_agents.experiments.suite import SUITES
 
-    quick = SUITES["quick"]
+    smoke = SUITES["smoke"]  # a suite with settings of its own (tiny cameras)
     from pathlib import Path
 
-    merged = _with_config(quick, str(Path(__file__).resolve().parents[3] / "configs" / "solid-bodies.toml"))
+    merged = _with_config(smoke, str(Path(__file__).resolve().parents[3] / "configs" / "solid-bodies.toml"))
     assert merged["sim"]["body"]["robot_contacts"] is True
-    assert merged["sim"]["head_camera"] == quick.overrides["sim"]["head_camera"]  # the suite's own settings stay
+    assert merged["sim"]["head_camera"] == smoke.overrides["sim"]["head_camera"]  # the suite's own settings stay
     from dataclasses import replace
 
-    assert replace(quick, overrides=merged).config_tag() != quick.config_tag()  # kept apart in one --out
+    assert replace(smoke, overrides=merged).config_tag() != smoke.config_tag()  # kept apart in one --out
     for text, says in (("[mission]\nsynchronous = true\n", "define the methods"),
                        ("[mission]\nregion_labels = [0]\n", "define the methods"),
                        ("[sim.body]\nrobot_wait_s = -1\n", "robot_wait_s"),

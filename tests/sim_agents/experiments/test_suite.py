@@ -144,7 +144,7 @@ def test_a_broken_suite_file_is_an_error_that_names_it(tmp_path, text: str, matc
 
 
 def test_a_suite_file_whose_overrides_were_edited_is_refused(tmp_path) -> None:
-    path = S.write_suite_file(tmp_path, S.SUITES["quick"])
+    path = S.write_suite_file(tmp_path, S.SUITES["smoke"])  # a suite with overrides of its own
     data = json.loads(path.read_text(encoding="utf-8"))
     data["overrides"] = {}
     path.write_text(json.dumps(data), encoding="utf-8")
