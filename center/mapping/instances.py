@@ -258,12 +258,12 @@ class ObjectMap:
     # ------------------------------------------------------------------ queries
     def points(self, instance: int) -> np.ndarray:
         """Voxel-downsampled points (N, 3) of an instance (centroid of its points in each voxel)."""
-        v = self._votes.values[self._votes.rows_of(instance)]
+        v = self._votes.values_at(self._votes.rows_of(instance))
         return v[:, :3] / v[:, 6:7]
 
     def normals(self, instance: int) -> np.ndarray:
         """Unit normals (N, 3) matching :meth:`points`, oriented towards the observing cameras."""
-        n = self._votes.values[self._votes.rows_of(instance), 3:6]
+        n = self._votes.values_at(self._votes.rows_of(instance))[:, 3:6]
         norm = np.linalg.norm(n, axis=1, keepdims=True)
         out = np.zeros_like(n)
         ok = norm[:, 0] > 1e-12

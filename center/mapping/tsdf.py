@@ -77,9 +77,11 @@ class VoxelVotes:
 
     A dict-free hash: each (voxel, label) pair is one int64 (48-bit voxel key << 15 | label) kept sorted
     with its vote count, and each voxel key is kept sorted with its current majority label, that
-    label's count and ``channels`` summed float attributes. A frame's votes are collapsed with
-    ``np.unique``, located with ``searchsorted`` (counts added in place) and new entries inserted with
-    one ``np.insert`` per array (a linear copy, ~ms for a million entries). Because counts only grow, the
+    label's count and the row of its ``channels`` summed float attributes. A frame's votes are collapsed
+    with ``np.unique``, located with ``searchsorted`` (counts added in place) and new entries inserted with
+    one ``np.insert`` per array (a linear copy, ~ms for a million entries). The attributes stay in the
+    order voxels were first voted, in a buffer that grows by half (a new voxel appends a row): inserting
+    seven float columns in key order was two thirds of the object map's insert time. Because counts only grow, the
     majority of a voxel can only change to a label voted in this frame, so it is updated for the touched
     voxels only (no global re-sort). Ties keep the label that reached the count first (deterministic).
     Labels must be in ``[0, MAX_LABEL]``.
@@ -100,17 +102,41 @@ class VoxelVotes:
         """Majority label of each voxel in :attr:`keys`."""
         self.votes = np.empty(0, dtype=np.int64)
         """Votes of the majority label of each voxel."""
-        self.values = np.empty((0, channels))
-        """Summed attributes of each voxel (``channels`` columns)."""
+        self._store = np.empty((0, channels))
+        self._stored = 0
+        self._vrow = np.empty(0, dtype=np.int64)
+        """Row of :attr:`_store` holding the summed attributes of each voxel in :attr:`keys`."""
 
     def __len__(self) -> int:
         return int(len(self.keys))
 
     @property
     def nbytes(self) -> int:
-        """Bytes held by the vote arrays (what the soak benchmark reads as map memory)."""
+        """Bytes held by the vote arrays (what the soak benchmark reads as map memory), the attribute
+        buffer's spare rows included."""
         return int(self._pairs.nbytes + self._pair_counts.nbytes + self.keys.nbytes + self.label.nbytes
-                   + self.votes.nbytes + self.values.nbytes)
+                   + self.votes.nbytes + self._vrow.nbytes + self._store.nbytes)
+
+    @property
+    def values(self) -> np.ndarray:
+        """Summed attributes (``len(self), channels``) of each voxel in :attr:`keys` (a copy)."""
+        return self._store[self._vrow]
+
+    def values_at(self, rows: np.ndarray) -> np.ndarray:
+        """Summed attributes of the voxels at ``rows`` of :attr:`keys` (what :attr:`values` has there, without
+        gathering every voxel's)."""
+        return self._store[self._vrow[np.asarray(rows, dtype=np.int64)]]
+
+    def _append(self, vals: np.ndarray) -> np.ndarray:
+        """Rows of :attr:`_store` for new voxels' attributes ``vals`` (k, channels), growing it by half when full."""
+        k, n = len(vals), self._stored
+        if n + k > len(self._store):
+            grown = np.empty((max(n + k, int(1.5 * len(self._store)) + 1024), self.channels))
+            grown[:n] = self._store[:n]
+            self._store = grown
+        self._store[n : n + k] = vals
+        self._stored = n + k
+        return np.arange(n, n + k, dtype=np.int64)
 
     def add(self, points: np.ndarray, labels: np.ndarray, values: np.ndarray | None = None) -> None:
         """One vote per point (N, 3) for its label (N,), and its ``values`` (N, channels) summed into the
@@ -147,15 +173,15 @@ class VoxelVotes:
         hit = vpos < len(self.keys)
         hit[hit] = self.keys[vpos[hit]] == uv[hit]
         if vals is not None:
-            self.values[vpos[hit]] += vals[hit]
+            self._store[self._vrow[vpos[hit]]] += vals[hit]  # one row per voxel: no repeated index
         new = ~hit
         if np.any(new):
             at = vpos[new]
+            rows = self._append(vals[new] if vals is not None else np.zeros((len(at), self.channels)))
             self.keys = np.insert(self.keys, at, uv[new])
             self.label = np.insert(self.label, at, -1)
             self.votes = np.insert(self.votes, at, 0)
-            add = vals[new] if vals is not None else np.zeros((len(at), 0))
-            self.values = np.insert(self.values, at, add, axis=0)
+            self._vrow = np.insert(self._vrow, at, rows)
         vidx = np.searchsorted(self.keys, vkey)  # voxel row of every touched pair
         plab = pair & MAX_LABEL
         same = self.label[vidx] == plab

@@ -7,6 +7,7 @@ import open3d as o3d
 import pytest
 
 from center.mapping import TSDFMap, TSDFParams, VoxelVotes
+from center.mapping.tsdf import unpack_voxel_keys
 from sim_agents.params import HEAD_CAMERA
 from sim_agents.scenes import two_room_scene
 from sim_agents.sensors import render_depth
@@ -136,6 +137,28 @@ def test_voxel_votes_match_a_brute_force_count() -> None:
         counts = np.bincount(lab[keys == k], minlength=4)
         got = v.labels_at(pts[keys == k][:1])[0]
         assert counts[got] == counts.max()
+
+
+def test_voxel_votes_sum_each_voxels_attributes_whatever_order_voxels_arrive() -> None:
+    """The attributes live in first-vote order behind an index (new voxels append a row, the buffer grows): every
+    voxel's sums match a brute-force count, in key order and row by row."""
+    rng = np.random.default_rng(5)
+    v = VoxelVotes(0.25, channels=2)
+    sums: dict[tuple[int, int, int], np.ndarray] = {}
+    for step in range(40):  # a window moving along x: old voxels seen again, new ones appended
+        pts = rng.uniform((0.1 * step, 0, 0), (0.1 * step + 1.0, 1.0, 0.5), size=(300, 3))
+        vals = rng.normal(size=(300, 2))
+        v.add(pts, rng.integers(0, 3, size=300), vals)
+        for c, val in zip(map(tuple, np.floor(pts / 0.25).astype(int)), vals, strict=True):
+            sums[c] = sums.get(c, 0.0) + val
+    assert len(v) == len(sums) and v._stored == len(sums) and len(v._store) >= len(sums)
+    cells = np.floor(unpack_voxel_keys(v.keys, 0.25) / 0.25).astype(int)
+    expected = np.array([sums[tuple(c)] for c in cells])
+    np.testing.assert_allclose(v.values, expected, rtol=1e-12, atol=1e-12)
+    rows = np.array([0, len(v) // 2, len(v) - 1])
+    np.testing.assert_array_equal(v.values_at(rows), v.values[rows])
+    with pytest.raises(ValueError, match="values"):
+        v.add(pts, np.zeros(len(pts), dtype=np.int64))  # a store with attributes needs them
 
 
 def test_params_validate() -> None:
