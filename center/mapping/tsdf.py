@@ -650,6 +650,21 @@ class TSDFMap:
         except RuntimeError:
             return o3d.geometry.TriangleMesh()
 
+    def _slab_mesh(self, grid: o3d.t.geometry.VoxelBlockGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """A slab grid's marching-cubes mesh as arrays ``(vertices (V, 3) float64, triangles (T, 3) int64, vertex
+        normals or None)``, read off Open3D's tensor mesh: its legacy copy (``to_legacy``, then ``np.asarray``)
+        took longer than the marching cubes. The same numbers as the legacy mesh's (float32 widened)."""
+        try:
+            m = grid.extract_triangle_mesh(weight_threshold=self.params.weight_threshold)
+        except RuntimeError:
+            return np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), None
+        if "indices" not in m.triangle or "positions" not in m.vertex:
+            return np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), None
+        v = m.vertex.positions.numpy().astype(np.float64)
+        f = m.triangle.indices.numpy().astype(np.int64)
+        n = m.vertex.normals.numpy().astype(np.float64) if "normals" in m.vertex else None
+        return v, f.reshape(-1, 3), n
+
     def extract_points(self) -> np.ndarray:
         """Zero-crossing surface points (N, 3) float64 of voxels observed with weight >= threshold."""
         if self.block_count == 0:
@@ -673,17 +688,19 @@ class TSDFMap:
         verts, normals, tris, edges, offset = [], [], [], [], 0
         for grid, lo, hi in self._slab_grids():
             edges += [lo, hi]
-            m = self._grid_mesh(grid)
-            v, f = np.asarray(m.vertices), np.asarray(m.triangles)
+            v, f, n = self._slab_mesh(grid)
             if len(f) == 0:
                 continue
-            cx = v[f].mean(axis=1)[:, 0]
+            cx = (v[f[:, 0], 0] + v[f[:, 1], 0] + v[f[:, 2], 0]) / 3.0  # the triangle's centroid, as a mean of 3
             f = f[(cx >= lo) & (cx < hi)]
-            used, f = np.unique(f, return_inverse=True)
+            mask = np.zeros(len(v), dtype=bool)  # the vertices kept, renumbered in order (np.unique, linear)
+            mask[f.ravel()] = True
+            used = np.flatnonzero(mask)
+            f = (np.cumsum(mask) - 1)[f]
             verts.append(v[used])
-            if m.has_vertex_normals():
-                normals.append(np.asarray(m.vertex_normals)[used])
-            tris.append(f.reshape(-1, 3) + offset)
+            if n is not None:
+                normals.append(n[used])
+            tris.append(f + offset)
             offset += len(used)
         if not tris:
             return o3d.geometry.TriangleMesh()
