@@ -652,8 +652,8 @@ class TSDFMap:
 
     def _slab_mesh(self, grid: o3d.t.geometry.VoxelBlockGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """A slab grid's marching-cubes mesh as arrays ``(vertices (V, 3) float64, triangles (T, 3) int64, vertex
-        normals or None)``, read off Open3D's tensor mesh: its legacy copy (``to_legacy``, then ``np.asarray``)
-        took longer than the marching cubes. The same numbers as the legacy mesh's (float32 widened)."""
+        normals or None)``, read off Open3D's tensor mesh without its legacy copy (``to_legacy``, then ``np.asarray``,
+        each a pass over millions of vertices). The same numbers as the legacy mesh's (float32 widened)."""
         try:
             m = grid.extract_triangle_mesh(weight_threshold=self.params.weight_threshold)
         except RuntimeError:
@@ -661,7 +661,7 @@ class TSDFMap:
         if "indices" not in m.triangle or "positions" not in m.vertex:
             return np.empty((0, 3)), np.empty((0, 3), dtype=np.int64), None
         v = m.vertex.positions.numpy().astype(np.float64)
-        f = m.triangle.indices.numpy().astype(np.int64)
+        f = m.triangle.indices.numpy().astype(np.int64, copy=False)
         n = m.vertex.normals.numpy().astype(np.float64) if "normals" in m.vertex else None
         return v, f.reshape(-1, 3), n
 
