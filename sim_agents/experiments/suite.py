@@ -215,7 +215,7 @@ SUITES: dict[str, Suite] = {
     # the quick suite used half-size depth images until session 36: in that regime exploration alone left objects
     # thin (Dong's O-Comp 61.8 against 76.0), Ours made five times the reconstruction views and took a third longer
     # than Dong, so the check after a change answered for another regime than the tables of record. With the paper
-    # suite's cameras it runs in 7.6 min on 2 cores (bar 10; half-size: 4.0) and its seeds agree with the record.
+    # suite's cameras it runs in 7.6-8.7 min on 2 cores (bar 10; half-size: 4.0) and its seeds agree with the record.
     "quick": Suite(
         "quick", "the methods of the orderings (ours, dong, nbo1, nbo4, noex, noflow) on small scenes, 3 seeds, "
         "4 robots, the paper suite's cameras; fleet sweep 2/4/8 robots (seed 0)",
