@@ -16,11 +16,11 @@ import time
 import numpy as np
 
 from center.mapping import VoxelVotes
-from center.mapping.tsdf import _LABEL_BITS, MAX_LABEL, _merge_counts
 
 
 class KeyOrderVotes(VoxelVotes):
-    """``VoxelVotes`` as it was: the attributes in key order, one ``np.insert`` along axis 0 per frame."""
+    """``VoxelVotes`` as it was: the attributes in key order, one ``np.insert`` along axis 0 per frame (the
+    store's two attribute hooks overridden; the votes and majorities are the same code)."""
 
     def __init__(self, voxel_size: float, channels: int = 0) -> None:
         super().__init__(voxel_size, channels)
@@ -37,35 +37,11 @@ class KeyOrderVotes(VoxelVotes):
     def nbytes(self) -> int:
         return int(super().nbytes + self._sorted.nbytes)
 
-    def _add_pairs(self, pair: np.ndarray, cnt: np.ndarray, vals: np.ndarray | None) -> None:
-        pos = _merge_counts(self, "_pairs", "_pair_counts", pair, cnt)
-        total = self._pair_counts[pos]
-        vkey = pair >> _LABEL_BITS
-        uv = np.unique(vkey)
-        vpos = np.searchsorted(self.keys, uv)
-        hit = vpos < len(self.keys)
-        hit[hit] = self.keys[vpos[hit]] == uv[hit]
-        if vals is not None:
-            self._sorted[vpos[hit]] += vals[hit]
-        new = ~hit
-        if np.any(new):
-            at = vpos[new]
-            self.keys = np.insert(self.keys, at, uv[new])
-            self.label = np.insert(self.label, at, -1)
-            self.votes = np.insert(self.votes, at, 0)
-            add = vals[new] if vals is not None else np.zeros((len(at), self.channels))
-            self._sorted = np.insert(self._sorted, at, add, axis=0)
-        vidx = np.searchsorted(self.keys, vkey)
-        plab = pair & MAX_LABEL
-        same = self.label[vidx] == plab
-        self.votes[vidx[same]] = total[same]
-        order = np.lexsort((total, vidx))
-        last = np.ones(len(order), dtype=bool)
-        last[:-1] = vidx[order][1:] != vidx[order][:-1]
-        top = order[last]
-        win = total[top] > self.votes[vidx[top]]
-        self.label[vidx[top[win]]] = plab[top[win]]
-        self.votes[vidx[top[win]]] = total[top[win]]
+    def _add_values(self, rows: np.ndarray, vals: np.ndarray) -> None:
+        self._sorted[rows] += vals
+
+    def _insert_values(self, at: np.ndarray, vals: np.ndarray) -> None:
+        self._sorted = np.insert(self._sorted, at, vals, axis=0)
 
 
 def _stream(frames: int, points: int, seed: int):

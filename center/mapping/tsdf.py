@@ -138,6 +138,14 @@ class VoxelVotes:
         self._stored = n + k
         return np.arange(n, n + k, dtype=np.int64)
 
+    def _add_values(self, rows: np.ndarray, vals: np.ndarray) -> None:
+        """Add ``vals`` to the attributes of the voxels at ``rows`` of :attr:`keys` (distinct rows)."""
+        self._store[self._vrow[rows]] += vals
+
+    def _insert_values(self, at: np.ndarray, vals: np.ndarray) -> None:
+        """New voxels' attributes, for voxels about to be inserted into :attr:`keys` before rows ``at``."""
+        self._vrow = np.insert(self._vrow, at, self._append(vals))
+
     def add(self, points: np.ndarray, labels: np.ndarray, values: np.ndarray | None = None) -> None:
         """One vote per point (N, 3) for its label (N,), and its ``values`` (N, channels) summed into the
         voxel; points with NaN or label < 0 are ignored."""
@@ -173,15 +181,14 @@ class VoxelVotes:
         hit = vpos < len(self.keys)
         hit[hit] = self.keys[vpos[hit]] == uv[hit]
         if vals is not None:
-            self._store[self._vrow[vpos[hit]]] += vals[hit]  # one row per voxel: no repeated index
+            self._add_values(vpos[hit], vals[hit])
         new = ~hit
         if np.any(new):
             at = vpos[new]
-            rows = self._append(vals[new] if vals is not None else np.zeros((len(at), self.channels)))
+            self._insert_values(at, vals[new] if vals is not None else np.zeros((len(at), self.channels)))
             self.keys = np.insert(self.keys, at, uv[new])
             self.label = np.insert(self.label, at, -1)
             self.votes = np.insert(self.votes, at, 0)
-            self._vrow = np.insert(self._vrow, at, rows)
         vidx = np.searchsorted(self.keys, vkey)  # voxel row of every touched pair
         plab = pair & MAX_LABEL
         same = self.label[vidx] == plab
