@@ -187,28 +187,30 @@ class Suite:
 
 
 RECORD_SEEDS: tuple[int, ...] = tuple(range(20))
+_ABLATION_SEEDS: dict[str, tuple[int, ...]] = {size: (0, 1, 2) for size in SIZES}
 RECORD_METHOD_SEEDS: dict[str, dict[str, tuple[int, ...]]] = {
-    "noflow": {"small": tuple(range(10)), "medium": tuple(range(5))},
-    "noex": {"small": tuple(range(5)), "medium": tuple(range(3))},
-    "nbo1": {"small": tuple(range(5)), "medium": tuple(range(5))},
-    "nbo4": {"small": tuple(range(10)), "medium": tuple(range(10))},
-    "nore": {"medium": tuple(range(3))},
-    "nosw-1e3r": {"medium": tuple(range(3))},
-    "nosw-2e2r": {"medium": (0,)},
-    "nosw-3e1r": {"medium": (0,)},
+    "noflow": {"small": tuple(range(10)), "medium": tuple(range(5)), "large": tuple(range(5))},
+    "noex": {"small": tuple(range(5)), "medium": tuple(range(3)), "large": tuple(range(3))},
+    "nbo1": {size: tuple(range(5)) for size in SIZES},
+    "nbo4": {size: tuple(range(10)) for size in SIZES},
+    "nore": _ABLATION_SEEDS,
+    "nosw-1e3r": _ABLATION_SEEDS,
+    "nosw-2e2r": _ABLATION_SEEDS,
+    "nosw-3e1r": _ABLATION_SEEDS,
 }
 """The matrix of BENCHMARKS.md's table of record: Ours and Dong on every seed of every class (the orderings
-that pair them are the closest), the others on what sessions 22-29 ran them on; NBO×4 on ten seeds since
-session 33 (a minute a run; on seeds 0-4 Ours was below it at p 0.007 or p 0.12 with one setting changed, on 0-9
-at neither: five seeds did not settle the ordering)."""
+that pair them are the closest), the others on fewer; NBO×4 on ten seeds since session 33 (a minute a run; on
+seeds 0-4 Ours was below it at p 0.007 or p 0.12 with one setting changed, on 0-9 at neither: five seeds did not
+settle the ordering). Since session 38 every method runs on every size class, and every ablation on seeds 0-2 of
+each, so that Table 3's pooled rows compare the methods on the same nine scenes (``tables.common_scenes``);
+before, NoSw(3E1R) and NoSw(2E2R) had one medium run each and no method but Ours and Dong a large one."""
 
 SUITES: dict[str, Suite] = {
     "record": Suite(
         "record", "the table of record (BENCHMARKS.md): Ours and Dong on 20 seeds of each size class; NoFlow, "
-        "NoEx, NBO×1, NBO×4 on small and medium seeds 0-2 to 0-9; NoRe and NoSw(1E3R) on medium seeds 0-2, the other "
-        "NoSw on medium seed 0; fleet sweep "
-        "2/4/8/16 robots on medium seed 0 (about 3.7 h on 2 cores)",
-        seeds=RECORD_SEEDS, fleet_robots=(2, 4, 8, 16), fleet_seeds=(0,), method_seeds=RECORD_METHOD_SEEDS),
+        "NoEx, NBO×1, NBO×4 on seeds 0-2 to 0-9 of each; NoRe and the three NoSw on seeds 0-2 of each; fleet sweep "
+        "2/4/8/16 robots on medium seeds 0-2 (about 5.3 h on 2 cores)",
+        seeds=RECORD_SEEDS, fleet_robots=(2, 4, 8, 16), fleet_seeds=(0, 1, 2), method_seeds=RECORD_METHOD_SEEDS),
     "paper": Suite(
         "paper", "every method, the three size classes, 5 seeds, 4 robots; fleet sweep 2/4/8/16 robots on medium",
         seeds=(0, 1, 2, 3, 4), fleet_robots=(2, 4, 8, 16), fleet_seeds=(0, 1, 2)),

@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,10 +61,11 @@ class Summary:
 
 def summarise(records: Iterable[dict[str, Any]], method: str, sizes: Sequence[str], robots: int,
               available: Iterable[str], metrics: Sequence[Metric] = METRICS,
-              seeds: Sequence[int] | None = None) -> Summary:
-    """The runs of ``method`` on ``sizes`` with ``robots`` robots (all their seeds, or ``seeds``)."""
+              seeds: Sequence[int] | None = None, scenes: Collection[tuple[str, int]] | None = None) -> Summary:
+    """The runs of ``method`` on ``sizes`` with ``robots`` robots (all their seeds, or ``seeds``; only the
+    (size class, seed) pairs in ``scenes`` when given)."""
     group = [r for r in records if r["method"] == method and r["size"] in sizes and r["robots"] == robots
-             and (seeds is None or r["seed"] in seeds)]
+             and (seeds is None or r["seed"] in seeds) and (scenes is None or (r["size"], r["seed"]) in scenes)]
     ok = [r for r in group if r.get("status") == "ok"]
     failed = len(group) - len(ok)
     if not group:
@@ -164,15 +165,61 @@ def method_table(records: Sequence[dict[str, Any]], title: str, methods: Sequenc
     available = tuple(available)
     header = ["Scenes", "Method", *(m.label for m in METRICS), "n", "ended"]
     table = Table(title, header)
-    groups: list[tuple[str, tuple[str, ...]]] = [(s, (s,)) for s in sizes]
-    if pooled and len(sizes) > 1:
-        groups.insert(0, ("all", tuple(sizes)))
-    for name, group in groups:
+    common = common_scenes(records, methods, sizes, robots) if pooled and len(sizes) > 1 else None
+    if common is not None:
         for method in methods:
-            s = summarise(records, method, group, robots, available)
-            _add_row(table, [name], {"scenes": name, "robots": robots}, method, s)
+            s = summarise(records, method, sizes, robots, available, scenes=common)
+            _add_row(table, ["all"], {"scenes": "all", "robots": robots}, method, s)
+    for size in sizes:
+        for method in methods:
+            s = summarise(records, method, (size,), robots, available)
+            _add_row(table, [size], {"scenes": size, "robots": robots}, method, s)
     table.notes = _notes(robots, records, sizes)
+    if common is not None:
+        table.notes.append(_common_note(common, sizes))
     return table
+
+
+def common_scenes(records: Sequence[dict[str, Any]], methods: Sequence[str], sizes: Sequence[str],
+                  robots: int) -> set[tuple[str, int]]:
+    """The (size class, seed) scenes on which every method of ``methods`` that ran at all ended a run.
+
+    Why: the pooled rows of Table 3 set methods side by side, and a method's mean over other scenes than
+    another's says little of the two (the table of record ran NoFlow on fifteen small and medium scenes and Ours on
+    sixty of all classes: pooled over what each ran, NoFlow's T-C read 10 % above Ours'; on NoFlow's own scenes
+    it is 52 % above).
+    """
+    sets = [{(r["size"], r["seed"]) for r in records if r["method"] == m and r["size"] in sizes
+             and r["robots"] == robots and r.get("status") == "ok"} for m in methods]
+    sets = [s for s in sets if s]
+    return set.intersection(*sets) if sets else set()
+
+
+def _common_note(common: set[tuple[str, int]], sizes: Sequence[str]) -> str:
+    if not common:
+        return "all: no scene on which every method here ended a run, so no pooled rows."
+    parts = []
+    for size in sizes:
+        seeds = sorted(seed for s, seed in common if s == size)
+        if seeds:
+            parts.append(f"{size} {_seed_ranges(seeds)}")
+    return (f"all = the size classes pooled over the {len(common)} scenes every method here ended a run on "
+            f"({'; '.join(parts)}), so that its rows compare like with like; the rows by size class average "
+            "every run of each method.")
+
+
+def _seed_ranges(seeds: Sequence[int]) -> str:
+    """[0, 1, 2, 5] -> '0-2, 5'."""
+    out: list[str] = []
+    start = prev = seeds[0]
+    for s in (*seeds[1:], None):
+        if s is not None and s == prev + 1:
+            prev = s
+            continue
+        out.append(f"{start}" if start == prev else f"{start}-{prev}")
+        if s is not None:
+            start = prev = s
+    return ", ".join(out)
 
 
 def _notes(robots: int, records: Sequence[dict[str, Any]], sizes: Sequence[str]) -> list[str]:

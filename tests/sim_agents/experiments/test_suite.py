@@ -43,16 +43,18 @@ def test_the_record_suite_runs_the_slow_methods_on_fewer_seeds() -> None:
         if r.robots == 4:
             count[(r.method, r.size)] = count.get((r.method, r.size), 0) + 1
     assert all(count[(m, s)] == 20 for m in ("ours", "dong") for s in S.SIZES)
-    assert count[("noflow", "small")] == 10 and count[("noflow", "medium")] == 5 and ("noflow", "large") not in count
-    assert count[("noex", "medium")] == 3 and count[("nore", "medium")] == 3 and ("nore", "small") not in count
-    assert count[("nosw-3e1r", "medium")] == 1 and count[("nbo4", "small")] == 10 and count[("nbo1", "small")] == 5
-    assert sum(count.values()) == 181
-    assert len(runs) == 181 + 3 * 3  # fleet: ours/noflow/dong on medium seed 0 at 2, 8 and 16 robots
+    assert count[("noflow", "small")] == 10 and count[("noflow", "medium")] == 5 and count[("noflow", "large")] == 5
+    assert count[("noex", "medium")] == 3 and count[("noex", "large")] == 3
+    # every ablation on seeds 0-2 of every class: Table 3's pooled rows compare them on the same nine scenes
+    assert all(count[(m, s)] == 3 for m in ("nore", "nosw-1e3r", "nosw-2e2r", "nosw-3e1r") for s in S.SIZES)
+    assert all(count[("nbo4", s)] == 10 and count[("nbo1", s)] == 5 for s in S.SIZES)
+    assert sum(count.values()) == 232
+    assert len(runs) == 232 + 3 * 3 * 3  # fleet: ours/noflow/dong on medium seeds 0-2 at 2, 8 and 16 robots
     assert record.runs_seed("noex", "small", 4) and not record.runs_seed("noex", "small", 5)
     assert record.runs_seed("ours", "large", 19)
     narrow = record.narrowed(seeds=[3, 4, 12], fleet_robots=())
-    assert {r.key for r in narrow.runs() if r.method == "noflow"} == {"noflow_small_s3_r4", "noflow_small_s4_r4",
-                                                                       "noflow_medium_s3_r4", "noflow_medium_s4_r4"}
+    assert {r.key for r in narrow.runs() if r.method == "noflow"} == {
+        f"noflow_{size}_s{seed}_r4" for size in S.SIZES for seed in (3, 4)}
     assert record.config_tag() == S.SUITES["paper"].config_tag()  # what runs is the same; the matrix differs
     with pytest.raises(ValueError, match="unknown size class"):
         S.Suite("x", "", method_seeds={"ours": {"huge": (0,)}})

@@ -52,6 +52,26 @@ def test_table3_pools_the_size_classes_first(ours_vs_dong) -> None:
     assert first[:2] == ["all", "Ours"] and first[-2] == "10"
 
 
+def test_table3_pools_only_the_scenes_every_method_ran_on(ours_vs_dong) -> None:
+    # NoRe ran on medium seeds 0-2 only (and failed on seed 2): its pooled row and Ours' cover medium 0-1 alone
+    recs = ours_vs_dong + [record("nore", "medium", s, t_c_min=5.0) for s in (0, 1)]
+    recs.append(record("nore", "medium", 2, status="failed"))
+    t = tables.table3(recs, ("small", "medium"), 4, (*ALL, "nore"))
+    pooled = {r["method"]: r for r in t.csv_rows if r["scenes"] == "all"}
+    assert pooled["ours"]["n"] == 2 and math.isclose(pooled["ours"]["t_c_min_mean"], 10.5)  # medium 0, 1
+    assert pooled["nore"]["n"] == 2 and pooled["noflow"]["status"] == tables.NOT_RUN
+    by_size = {(r["scenes"], r["method"]): r for r in t.csv_rows}
+    assert by_size[("small", "ours")]["n"] == 5 and by_size[("medium", "ours")]["n"] == 5  # every run, per class
+    assert "pooled over the 2 scenes every method here ended a run on (medium 0-1)" in t.markdown()
+    assert tables.common_scenes(recs, ("ours", "noflow"), ("small", "medium"), 4) == {
+        (size, s) for size in ("small", "medium") for s in range(5)}  # NoFlow never ran: it narrows nothing
+
+
+def test_seed_ranges() -> None:
+    assert tables._seed_ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5, 7-8"
+    assert tables._seed_ranges([3]) == "3"
+
+
 def test_single_run_has_no_std() -> None:
     t = tables.table1([record("ours", "small", 0, t_c_min=9.0)], ("small",), 4, ("ours",))
     assert "9.0 ± –" in t.markdown()
