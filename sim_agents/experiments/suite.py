@@ -209,7 +209,7 @@ SUITES: dict[str, Suite] = {
     "record": Suite(
         "record", "the table of record (BENCHMARKS.md): Ours and Dong on 20 seeds of each size class; NoFlow, "
         "NoEx, NBO×1, NBO×4 on seeds 0-2 to 0-9 of each; NoRe and the three NoSw on seeds 0-2 of each; fleet sweep "
-        "2/4/8/16 robots on medium seeds 0-2 (about 5.3 h on 2 cores)",
+        "2/4/8/16 robots on medium seeds 0-2 (about 4.8 h on 2 cores)",
         seeds=RECORD_SEEDS, fleet_robots=(2, 4, 8, 16), fleet_seeds=(0, 1, 2), method_seeds=RECORD_METHOD_SEEDS),
     "paper": Suite(
         "paper", "every method, the three size classes, 5 seeds, 4 robots; fleet sweep 2/4/8/16 robots on medium",
