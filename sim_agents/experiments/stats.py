@@ -278,11 +278,11 @@ WHY: dict[str, str] = {
                "reconstruction views later (BENCHMARKS.md, sessions 20 and 25)",
     "dong-tc25": "see 'Ours below Dong in T-C': the two do different amounts of work, and Ours' margin is what "
                  "Dong's robots lose waiting for each other less what Ours spends on reconstruction and extra "
-                 "views. Dong's waiting grows with the fleet and Ours' extra work does not: on medium seeds 0-2 "
-                 "Dong's robots waited 21 / 44 / 53 / 69 % of their time at 2 / 4 / 8 / 16 robots, Ours spent "
-                 "28 / 23 / 16 / 17 % on reconstruction, and Ours' T-C was 20 % above Dong's at 2 robots, then "
-                 "19 / 34 / 42 % below it (the fleet sweep; BENCHMARKS.md, session 38): at 4 robots a quarter is "
-                 "near what the waiting leaves. And the claim is tested: "
+                 "views. Dong's waiting grows with the fleet and Ours' extra work does not, so Ours' gain grows "
+                 "with the fleet (fleet.md): with two robots Dong waits least and was the faster on the table of "
+                 "record's medium seeds 0-2, and at four robots a quarter is about what the waiting leaves after "
+                 "the reconstruction (the waiting and reconstruction shares by fleet size: BENCHMARKS.md, session "
+                 "38). And the claim is tested: "
                  "to hold at p < 0.05 in a class, Ours' mean margin must pass 25 % by about 1.7 standard errors of "
                  "the paired difference (at 20 seeds 7-8 % of Dong's T-C; the rows' resolvable column gives the "
                  "scale), so a margin of 25 % on average does not pass (BENCHMARKS.md, session 37)",

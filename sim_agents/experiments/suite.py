@@ -217,12 +217,17 @@ SUITES: dict[str, Suite] = {
     # the quick suite used half-size depth images until session 36: in that regime exploration alone left objects
     # thin (Dong's O-Comp 61.8 against 76.0), Ours made five times the reconstruction views and took a third longer
     # than Dong, so the check after a change answered for another regime than the tables of record. With the paper
-    # suite's cameras it runs in 7.6-8.7 min on 2 cores (bar 10; half-size: 4.0) and its seeds agree with the record.
+    # suite's cameras it ran in 7.6-8.7 min on 2 cores in session 36 and 10.5 min, quiet, in session 38 (bar 10):
+    # its NoEx runs were 30 % of the CPU time (120 s a run, 3x Ours') and its 8-robot fleet point 14 %, so NoEx runs
+    # on two seeds (its ordering needs two pairs; it is 2.5x Ours' T-C) and the fleet sweep on 2 and 4 robots (the
+    # record's sweep on medium scenes has 2-16): 8.2 min, quiet, in session 38. At two pairs the NoEx ordering comes
+    # out "not significant" here (p 0.155; the record holds it at p < 0.001 on 11 pairs).
     "quick": Suite(
-        "quick", "the methods of the orderings (ours, dong, nbo1, nbo4, noex, noflow) on small scenes, 3 seeds, "
-        "4 robots, the paper suite's cameras; fleet sweep 2/4/8 robots (seed 0)",
+        "quick", "the methods of the orderings (ours, dong, nbo1, nbo4, noflow on small seeds 0-2, noex on 1-2), "
+        "4 robots, the paper suite's cameras; fleet sweep 2/4 robots (seed 0)",
         methods=("ours", "dong", "nbo1", "nbo4", "noex", "noflow"), sizes=("small",), seeds=(0, 1, 2),
-        fleet_size="small", fleet_robots=(2, 4, 8), fleet_seeds=(0,), max_sim_s=1800.0),
+        fleet_size="small", fleet_robots=(2, 4), fleet_seeds=(0,), max_sim_s=1800.0,
+        method_seeds={"noex": {"small": (1, 2)}}),
     "smoke": Suite(
         "smoke", "ours and noflow on the two-room test scene, 2 seeds, 2 robots, tiny depth images (tests)",
         methods=("ours", "noflow"), sizes=(FIXTURE,), seeds=(0, 1), robots=(2,), fleet_methods=(),

@@ -166,7 +166,7 @@ def method_table(records: Sequence[dict[str, Any]], title: str, methods: Sequenc
     header = ["Scenes", "Method", *(m.label for m in METRICS), "n", "ended"]
     table = Table(title, header)
     common = common_scenes(records, methods, sizes, robots) if pooled and len(sizes) > 1 else None
-    if common is not None:
+    if common:  # none in common: no pooled rows (the note says so), not a row of "not run" for each method
         for method in methods:
             s = summarise(records, method, sizes, robots, available, scenes=common)
             _add_row(table, ["all"], {"scenes": "all", "robots": robots}, method, s)

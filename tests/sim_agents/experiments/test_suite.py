@@ -60,6 +60,16 @@ def test_the_record_suite_runs_the_slow_methods_on_fewer_seeds() -> None:
         S.Suite("x", "", method_seeds={"ours": {"huge": (0,)}})
 
 
+def test_the_quick_suite_runs_noex_on_two_seeds_and_the_fleet_on_two_counts() -> None:
+    """The quick suite must stay under the issue's 10 minutes on 2 cores (10.5 min in session 38 with NoEx on
+    three seeds and an 8-robot fleet point): NoEx, 3x Ours' CPU time a run, keeps the two pairs its ordering needs."""
+    quick = S.SUITES["quick"]
+    keys = {r.key for r in quick.runs()}
+    assert {k for k in keys if k.startswith("noex")} == {"noex_small_s1_r4", "noex_small_s2_r4"}
+    assert {k for k in keys if k.startswith("ours")} == {"ours_small_s0_r2", *(f"ours_small_s{s}_r4" for s in range(3))}
+    assert len(keys) == 5 * 3 + 2 + 3  # five methods on 3 seeds, NoEx on 2, ours/noflow/dong at 2 robots
+
+
 def test_a_folder_suite_keeps_the_method_seeds_and_widens_them(tmp_path) -> None:
     made = S.SUITES["record"].narrowed(methods=["ours", "noex"], sizes=["small"], seeds=[0, 1, 7], fleet_robots=())
     assert {r.key for r in made.runs()} == {"ours_small_s0_r4", "ours_small_s1_r4", "ours_small_s7_r4",

@@ -67,6 +67,14 @@ def test_table3_pools_only_the_scenes_every_method_ran_on(ours_vs_dong) -> None:
         (size, s) for size in ("small", "medium") for s in range(5)}  # NoFlow never ran: it narrows nothing
 
 
+def test_table3_without_a_common_scene_has_no_pooled_rows(ours_vs_dong) -> None:
+    recs = [r for r in ours_vs_dong if r["size"] == "small"] + [record("nore", "medium", 0)]
+    t = tables.table3(recs, ("small", "medium"), 4, (*ALL, "nore"))
+    assert not [r for r in t.rows if r[0] == "all"]
+    assert "no scene on which every method here ended a run" in t.markdown()
+    assert any(r[:2] == ["medium", "NoRe"] for r in t.rows)  # the per-class rows are all there
+
+
 def test_seed_ranges() -> None:
     assert tables._seed_ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5, 7-8"
     assert tables._seed_ranges([3]) == "3"
