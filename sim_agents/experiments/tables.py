@@ -185,9 +185,9 @@ def common_scenes(records: Sequence[dict[str, Any]], methods: Sequence[str], siz
     """The (size class, seed) scenes on which every method of ``methods`` that ran at all ended a run.
 
     Why: the pooled rows of Table 3 set methods side by side, and a method's mean over other scenes than
-    another's says little of the two (the table of record ran NoFlow on fifteen small and medium scenes and Ours on
-    sixty of all classes: pooled over what each ran, NoFlow's T-C read 10 % above Ours'; on NoFlow's own scenes
-    it is 52 % above).
+    another's says little of the two: a slow method run on small scenes only can read faster than one run on
+    every class (BENCHMARKS.md, session 38: NoFlow read 10 % slower than Ours pooled over what each ran, 52 %
+    on NoFlow's own scenes).
     """
     sets = [{(r["size"], r["seed"]) for r in records if r["method"] == m and r["size"] in sizes
              and r["robots"] == robots and r.get("status") == "ok"} for m in methods]
